@@ -1,0 +1,37 @@
+# One entry point for set-up and work. `make test` and `make book` create .venv on demand.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+QUICK ?=
+PYTEST_ARGS ?=
+
+.PHONY: venv test lint book bench reproduce clean
+
+venv: $(STAMP)
+
+# Rebuilt when missing or older than the requirements (or the package metadata).
+$(STAMP): environment.txt pyproject.toml
+	@echo ">> creating $(VENV) from environment.txt"
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r environment.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m ruff check .
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(PY) -m ruff check .
+
+reproduce: $(STAMP)
+	$(PY) -m legmodel reproduce --out results
+
+bench: $(STAMP)
+	$(PY) benchmarks/run.py
+
+clean:
+	rm -rf _build .pytest_cache .ruff_cache

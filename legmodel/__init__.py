@@ -1,0 +1,40 @@
+"""legmodel: co-designed compliance for a multi-articular leg (a reproducible paper).
+
+Data flows one way: parameters -> model -> problem -> solve -> result -> tables and figures.
+"""
+
+from .configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
+from .leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
+from .params import (
+    ActuatorParams,
+    LegParams,
+    MotorParams,
+    ParameterError,
+    ProblemSettings,
+    Weights,
+)
+from .system import ActuatedSystem, RigidSystem, get_system
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CONFIGURATIONS",
+    "JOINTS",
+    "ActuatedSystem",
+    "ActuatorParams",
+    "Configuration",
+    "ConfigurationError",
+    "Leg",
+    "LegParams",
+    "MotorParams",
+    "ParameterError",
+    "ProblemSettings",
+    "RigidSystem",
+    "Weights",
+    "com",
+    "configuration",
+    "get_leg",
+    "get_system",
+    "gravity_torque",
+    "mass_matrix",
+]

@@ -1,0 +1,79 @@
+"""Command line: ``python -m legmodel info | reproduce | notebook``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from .configurations import CONFIGURATIONS, ConfigurationError, configuration
+from .params import ActuatorParams, LegParams, ParameterError
+
+__all__ = ["main"]
+
+_UNITS = {
+    "l1": "m", "l2": "m", "l3": "m", "x_toe": "m", "x_heel": "m",
+    "m0": "kg", "m1": "kg", "m2": "kg", "m3": "kg", "m4": "kg",
+    "J1": "kg m^2", "J2": "kg m^2", "J3": "kg m^2", "J4": "kg m^2",
+    "q_min": "rad", "q_max": "rad", "d_joint": "N m s/rad", "g": "m/s^2",
+    "sea_n": "-", "sea_k": "N m/rad", "d_m": "N m s/rad", "k_min": "N/m", "k_max": "N/m",
+    "n_min": "rad/m", "n_max": "rad/m",
+}
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, tuple) and all(isinstance(v, float) for v in value):
+        return "(" + ", ".join(f"{v:.4g}" for v in value) + ")"
+    return str(value)
+
+
+def info(config: int | None) -> str:
+    """A newcomer's first look: parameters with units and the configurations' actuators."""
+    leg, act = LegParams(), ActuatorParams()
+    out = ["legmodel: a planar 3-DoF leg (ankle, knee, hip) carrying a load, driven by SEAs and",
+           "muscle-like actuators whose stiffness k and transmission n are co-designed.", "",
+           "Leg (Table I, design.md section 1)"]
+    for f in dataclasses.fields(leg):
+        out.append(f"  {f.name:8s} = {_fmt(getattr(leg, f.name)):28s} [{_UNITS.get(f.name, '')}]")
+    out.append("Actuators (Section IV-A, design.md section 3)")
+    for f in dataclasses.fields(act):
+        if f.name in ("radii", "sea_motor", "ma_motor"):
+            continue
+        out.append(f"  {f.name:8s} = {_fmt(getattr(act, f.name)):28s} [{_UNITS.get(f.name, '')}]")
+    for label, m in (("SEA motor", act.sea_motor), ("MA motor", act.ma_motor)):
+        out.append(f"  {label}: {m.name}: I_m = {m.inertia:.3g} kg m^2, k_t = {m.torque_constant * 1e3:.3g}"
+                   f" mN m/A, R = {m.resistance:.3g} Ohm, R/k_t^2 = {m.loss_coefficient:.4g} W/(N m)^2")
+    out.append("")
+    chosen = CONFIGURATIONS if config is None else (configuration(config),)
+    for c in chosen:
+        out.append(str(c))
+    return "\n".join(out)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m legmodel", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_info = sub.add_parser("info", help="parameters, units and the configurations' actuators")
+    p_info.add_argument("--config", type=str, default=None, help="one configuration (number or name)")
+    from . import pipeline_cli  # the solve commands live beside the pipeline
+
+    pipeline_cli.add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "info":
+            print(info(args.config))
+            return 0
+        return args.run(args)
+    except (ConfigurationError, ParameterError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

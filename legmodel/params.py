@@ -1,0 +1,272 @@
+"""Every number of the model, as frozen dataclasses with units.
+
+Defaults are the paper's Table I, Table II and Section IV-A, completed by ``shared/design.md``
+(motor data, link inertias). Any field can be overridden at construction
+(``LegParams(m4=12.0)``); invalid values raise :class:`ParameterError` naming the field and the
+rule it breaks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = [
+    "ActuatorParams",
+    "LegParams",
+    "MotorParams",
+    "ParameterError",
+    "ProblemSettings",
+    "Weights",
+    "SEA_MOTOR",
+    "MA_MOTOR",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter value or name that the model cannot accept."""
+
+
+def _strict(cls):
+    """Make a dataclass refuse unknown fields with a message that lists the valid ones."""
+    init = cls.__init__
+    names = [f.name for f in dataclasses.fields(cls)]
+
+    @functools.wraps(init)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        unknown = sorted(set(kwargs) - set(names))
+        if unknown:
+            raise ParameterError(
+                f"{cls.__name__}: unknown field(s) {', '.join(unknown)}; "
+                f"valid fields are {', '.join(names)}"
+            )
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+    return cls
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ParameterError(f"{type(obj).__name__}.{name} = {value!r}: must be a positive number")
+
+
+def _non_negative(obj: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ParameterError(
+                f"{type(obj).__name__}.{name} = {value!r}: must be a non-negative number"
+            )
+
+
+def _ordered(obj: Any, lower: str, upper: str, index: int | None = None) -> None:
+    lo, hi = getattr(obj, lower), getattr(obj, upper)
+    if index is not None:
+        lo, hi = lo[index], hi[index]
+        lower, upper = f"{lower}[{index}]", f"{upper}[{index}]"
+    if not lo < hi:
+        raise ParameterError(
+            f"{type(obj).__name__}: {lower} = {lo!r} must be below {upper} = {hi!r}"
+        )
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class MotorParams:
+    """A brushless DC motor (maxon catalogue data, design.md section 3).
+
+    inertia: rotor inertia I_m [kg m^2]; torque_constant: k_t [N m / A];
+    resistance: terminal resistance R [Ohm].
+    """
+
+    name: str
+    inertia: float
+    torque_constant: float
+    resistance: float
+
+    def __post_init__(self) -> None:
+        _positive(self, "inertia", "torque_constant", "resistance")
+
+    @property
+    def loss_coefficient(self) -> float:
+        """Copper loss per squared motor torque, R / k_t^2 [W / (N m)^2] (eq. 34, corrected)."""
+        return self.resistance / self.torque_constant**2
+
+
+SEA_MOTOR = MotorParams("maxon EC 90 flat 90 W 24 V (323772)", 3.06e-4, 70.5e-3, 0.343)
+MA_MOTOR = MotorParams("maxon EC 22 100 W 48 V (386675)", 4.09e-7, 14.2e-3, 0.797)
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class LegParams:
+    """The planar three-link leg of Fig. 1 and Table I.
+
+    Lengths l1 (shank), l2 (thigh), l3 (hip to load) [m]; foot x_toe, x_heel [m] from the ankle;
+    masses m0 (foot, CoM/ZMP only), m1..m3 (links, at their centres), m4 (load at the top of
+    link 3) [kg]; rotational inertias J1..J4 [kg m^2] (None: uniform rod m l^2 / 12; J4 = 0 is a
+    point load); joint limits q_min, q_max [rad] (ankle, knee, hip); viscous joint friction
+    d_joint [N m s / rad]; gravity g [m / s^2].
+    """
+
+    l1: float = 0.5
+    l2: float = 0.5
+    l3: float = 0.25
+    x_toe: float = 0.4
+    x_heel: float = -0.1
+    m0: float = 0.5
+    m1: float = 1.0
+    m2: float = 2.0
+    m3: float = 2.0
+    m4: float = 10.0
+    J1: float | None = None
+    J2: float | None = None
+    J3: float | None = None
+    J4: float = 0.0
+    q_min: tuple[float, float, float] = (-math.pi / 3, 1e-4, -math.pi)
+    q_max: tuple[float, float, float] = (math.pi / 16, math.pi, math.pi / 8)
+    d_joint: float = 1e-4
+    g: float = 9.81
+
+    def __post_init__(self) -> None:
+        _positive(self, "l1", "l2", "l3", "m1", "m2", "m3", "m4", "g")
+        _non_negative(self, "m0", "J4", "d_joint")
+        for i, (m, l) in enumerate(((self.m1, self.l1), (self.m2, self.l2), (self.m3, self.l3))):
+            name = f"J{i + 1}"
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, m * l**2 / 12.0)
+            _non_negative(self, name)
+        _ordered(self, "x_heel", "x_toe")
+        if not self.x_heel <= 0.0 <= self.x_toe:
+            raise ParameterError("LegParams: the ankle (x = 0) must lie between x_heel and x_toe")
+        for name in ("q_min", "q_max"):
+            value = tuple(float(v) for v in getattr(self, name))
+            if len(value) != 3:
+                raise ParameterError(f"LegParams.{name}: needs three joint angles, got {value!r}")
+            object.__setattr__(self, name, value)
+        for i in range(3):
+            _ordered(self, "q_min", "q_max", i)
+
+    @property
+    def lengths(self) -> tuple[float, float, float]:
+        return (self.l1, self.l2, self.l3)
+
+    @property
+    def total_mass(self) -> float:
+        """All masses including the foot [kg]."""
+        return self.m0 + self.m1 + self.m2 + self.m3 + self.m4
+
+
+#: Table II, pulley radius vectors r = [r_ankle, r_knee, r_hip] in metres (signs included).
+TABLE_II_RADII: tuple[tuple[str, tuple[float, float, float]], ...] = (
+    ("SOL", (-0.075, 0.0, 0.0)),
+    ("VAS", (0.0, 0.075, 0.0)),
+    ("GMAX", (0.0, 0.0, -0.075)),
+    ("GAS", (-0.075, -0.035, 0.0)),
+    ("RF", (0.0, 0.075, 0.035)),
+    ("HAM", (0.0, -0.075, -0.035)),
+)
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class ActuatorParams:
+    """Actuator constants (Section IV-A) and the co-design bounds (eq. 46).
+
+    sea_n: SEA gearbox ratio [-]; sea_k: SEA torsional stiffness [N m / rad]; d_m: actuator
+    viscous friction in eq. (4) [N m s / rad at the motor]; k_min, k_max: MA stiffness bounds
+    [N / m]; n_min, n_max: MA transmission bounds [rad / m] (the paper writes m/rad); radii:
+    Table II pulley radii per muscle [m].
+    """
+
+    sea_n: float = 25.0
+    sea_k: float = 1000.0
+    d_m: float = 1e-3
+    sea_motor: MotorParams = SEA_MOTOR
+    ma_motor: MotorParams = MA_MOTOR
+    k_min: float = 1.0
+    k_max: float = 1e5
+    n_min: float = 1.0
+    n_max: float = 6.3e5
+    radii: Mapping[str, tuple[float, float, float]] | tuple = TABLE_II_RADII
+
+    def __post_init__(self) -> None:
+        _positive(self, "sea_n", "sea_k", "k_min", "k_max", "n_min", "n_max")
+        _non_negative(self, "d_m")
+        _ordered(self, "k_min", "k_max")
+        _ordered(self, "n_min", "n_max")
+        radii = []
+        for name, r in dict(self.radii).items():
+            r = tuple(float(v) for v in r)
+            if len(r) != 3 or not any(r):
+                raise ParameterError(
+                    f"ActuatorParams.radii[{name!r}] = {r!r}: needs three radii, not all zero"
+                )
+            radii.append((name, r))
+        object.__setattr__(self, "radii", tuple(radii))  # hashable, so parameter sets can key caches
+
+    def radius(self, name: str) -> tuple[float, float, float]:
+        """Table II pulley radii of one muscle [m]."""
+        return dict(self.radii)[name]
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class Weights:
+    """Cost weights of eqs. (39)-(40), Section IV-A.
+
+    w_power on the energy of positive electrical power [1/J]; w_time on T_total [1/s];
+    w_delta_sea, w_delta_ma on the squared elongation rate (eq. 35); w_zmp and beta_zmp [1/m] on the
+    ZMP barrier (eq. 36); eps_power [W]: width of the tanh smoothing of P^+ (not in the paper).
+    """
+
+    w_power: float = 1.0
+    w_time: float = 1.0
+    w_delta_sea: float = 100.0
+    w_delta_ma: float = 1.0
+    w_zmp: float = 1.0
+    beta_zmp: float = 100.0
+    eps_power: float = 1.0
+
+    def __post_init__(self) -> None:
+        _non_negative(self, "w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp")
+        _positive(self, "beta_zmp", "eps_power")
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class ProblemSettings:
+    """Settings of the transcribed problem that are not weights.
+
+    segments: collocation segments per task; T_max: bound on the total time [s] (eq. 42);
+    T_task_min: lower bound on each task duration [s] (eq. 41); zmp_bounds, zmp_bounds_rigid:
+    the ZMP box [m] of eq. (45) for the actuated and the rigid-body stage; theta2_min: knee
+    lower bound used on the trajectory [rad] (the paper's 1e-4 excludes the upright start);
+    tol: IPOPT tolerance; max_iter: IPOPT iteration cap.
+    """
+
+    segments: int = 50
+    T_max: float = 30.0
+    T_task_min: float = 0.1
+    zmp_bounds: tuple[float, float] = (-0.2, 0.5)
+    zmp_bounds_rigid: tuple[float, float] = (-0.1, 0.4)
+    theta2_min: float = 0.0
+    tol: float = 1e-6
+    max_iter: int = 3000
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.segments, int) and self.segments >= 1):
+            raise ParameterError(f"ProblemSettings.segments = {self.segments!r}: must be a whole number >= 1")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ParameterError(f"ProblemSettings.max_iter = {self.max_iter!r}: must be a whole number >= 1")
+        _positive(self, "T_max", "T_task_min", "tol")
+        for name in ("zmp_bounds", "zmp_bounds_rigid"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ParameterError(f"ProblemSettings.{name} = {(lo, hi)!r}: lower must be below upper")
