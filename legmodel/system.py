@@ -45,6 +45,9 @@ class RigidSystem:
         a, a_in = leg.dynamics(model)(s, v, u), ca.SX.sym("a", 3)
         self.acceleration = ca.Function("acc", [s, v, u, gamma], [a], ["s", "v", "u", "gamma"], ["a"])
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(s, v, a_in)])
+        # implicit form of eq. (1): M(q) qdd - (tau + G - D qd [- C qd]) = 0, in N m
+        res = leg.mass_matrix(s) @ a_in - (u + leg.bias[model](s, v))
+        self.residual = ca.Function("residual", [s, v, a_in, u, gamma], [res], ["s", "v", "a", "u", "gamma"], ["r"])
 
 
 class ActuatedSystem:
@@ -103,6 +106,9 @@ class ActuatedSystem:
         a_in = ca.SX.sym("a", 3 + na)
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(q, qd, a_in[:3])])
         self.zmp_of_state = ca.Function("zmp_state", args, [x_zmp], names, ["x_zmp"])
+        # implicit leg rows (N m) and explicit actuator rows (m/s^2 or rad/s^2): eqs. (1), (4)
+        res = ca.vertcat(leg.mass_matrix(q) @ a_in[:3] - (tau + leg.bias[model](q, qd)), a_in[3:] - pdd)
+        self.residual = ca.Function("residual", [s, v, a_in, u, gamma], [res], ["s", "v", "a", "u", "gamma"], ["r"])
         self.energy = ca.Function(
             "energy", [s, v, gamma],
             [leg.kinetic(q, qd), leg.potential(q), motor_kinetic, spring],

@@ -102,7 +102,8 @@ def test_models_differ_only_by_velocity_squared_terms():
                                    np.array(complete(q, np.zeros(3), tau)), atol=1e-12)
         qd = rng.normal(size=3)
         diff = np.array(paper(q, qd, tau) - complete(q, qd, tau)).ravel()
-        np.testing.assert_allclose(diff, np.linalg.solve(lm.mass_matrix(q), np.array(leg.coriolis(q, qd)).ravel()), atol=1e-10)
+        coriolis = np.array(leg.coriolis(q, qd)).ravel()
+        np.testing.assert_allclose(diff, np.linalg.solve(lm.mass_matrix(q), coriolis), atol=1e-10)
         # the difference is quadratic in velocity
         diff2 = np.array(paper(q, 2 * qd, tau) - complete(q, 2 * qd, tau)).ravel()
         np.testing.assert_allclose(diff2, 4 * diff, rtol=1e-9, atol=1e-12)

@@ -1,0 +1,164 @@
+"""The initialisation pipeline of Fig. 5 (Section III-D).
+
+(a) rigid-body TO with joint torques, (b) actuator states from (a) with estimated design values,
+(c) TO with the design fixed, (d) co-design with the design free. Each stage warm-starts the
+next; configuration 0 has nothing to co-design and stops after (c).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .configurations import configuration
+from .leg import Model, get_leg
+from .params import LegParams, ProblemSettings, Weights
+from .problem import Guess, StageProblem, StageResult
+from .tasks import TaskSequence, holding_hip_angle
+
+__all__ = ["PipelineResult", "run_pipeline", "rigid_guess", "actuator_guess", "estimated_design", "TABLE_III"]
+
+#: The paper's Table III: co-designed (k [N/m], n [rad/m]) per configuration and muscle.
+#: None stands for n_max.
+TABLE_III: dict[int, dict[str, tuple[float, float | None]]] = {
+    1: {"SOL": (3610, 12860), "VAS": (4623, None)},
+    2: {"GAS": (21570, 8940), "VAS": (5670, None)},
+    3: {"GAS": (22400, 19700), "RF": (6470, 16200), "GMAX": (4050, None)},
+    4: {"GAS": (30660, 5830), "RF": (6160, 12220), "HAM": (958, 2640)},
+}
+
+
+def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
+    """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it."""
+    c = configuration(config)
+    n_max = c.params.n_max
+    return {m: (k, n if n is not None else n_at_bound * n_max) for m, (k, n) in TABLE_III.get(config, {}).items()}
+
+
+def _smoothstep(sigma: np.ndarray) -> np.ndarray:
+    return 0.5 * (1 - np.cos(np.pi * sigma))
+
+
+def rigid_guess(problem: StageProblem, duration: float | None = None) -> Guess:
+    """Rest-to-rest moves between held waypoints, with gravity-compensating joint torques."""
+    tasks, N, lp = problem.tasks, problem.N, problem.leg_params
+    nt = tasks.n_tasks
+    T_each = duration / nt if duration else min(1.5, 0.5 * problem.settings.T_max / nt)
+    T = np.full(nt, max(T_each, problem.settings.T_task_min))
+    way = tasks.as_array()
+    poses = np.array([[w[0], w[1], holding_hip_angle(w[0], w[1], lp)[0] if i not in (0, nt) else 0.0]
+                      for i, w in enumerate(way)])
+    sigma = np.linspace(0, 1, N + 1)[:-1]
+    S = np.zeros((3, problem.K + 1))
+    V = np.zeros_like(S)
+    for i in range(nt):
+        k = slice(i * N, (i + 1) * N)
+        d = poses[i + 1] - poses[i]
+        S[:, k] = poses[i][:, None] + d[:, None] * _smoothstep(sigma)
+        V[:, k] = d[:, None] * (0.5 * np.pi / T[i]) * np.sin(np.pi * sigma)
+    S[:, -1] = poses[-1]
+    leg = get_leg(lp)
+    U = -np.array(leg.gravity.map(problem.K + 1)(S))
+    UC = 0.5 * (U[:, :-1] + U[:, 1:])
+    return Guess(T, S, V, U, UC)
+
+
+def actuator_guess(rigid: StageProblem, sol: Guess, target: StageProblem, gamma: np.ndarray) -> Guess:
+    """Stage (b): actuator states that reproduce the rigid-body joint torques with design gamma.
+
+    Every muscle starts as a passive spring at zero pretension (p = 0, so Delta = r . q); the
+    SEAs supply the rest of the rigid-body torque through their elongation k Delta (eq. 12).
+    Rates follow by differentiation in time and motor torques from eq. (4). A muscle that
+    follows the joint torques instead has to accelerate its reflected inertia n^2 I_m (up to
+    1e4 kg at large n), which gives a start far from any sensible solution.
+    """
+    sys_ = target.system
+    pts = rigid.points(sol)
+    t, q, qd = pts["t"], pts["s"], pts["v"]
+    k, n = sys_.full_design(gamma)
+    acts = sys_.actuators
+    r = np.array([a.r for a in acts])  # (n_act, 3)
+    p = np.zeros((len(acts), t.size))
+    tau_ma = np.zeros_like(q)
+    for i, a in enumerate(acts):
+        if a.kind == "MA":
+            tau_ma += -np.outer(a.r, k[i] * (r[i] @ q))  # eq. (10)-(11) with p = 0
+    for i, a in enumerate(acts):
+        if a.kind == "SEA":
+            joint = a.joints[0]
+            p[i] = q[joint] + (pts["u"][joint] - tau_ma[joint]) / k[i]  # eq. (8)-(9)
+    p[:, 0] = p[:, -1] = 0.0
+    delta = p + r @ q  # eq. (5)
+    pd = np.gradient(p, t, axis=1)
+    pdd = np.gradient(pd, t, axis=1)
+    inertia = np.array([a.motor.inertia for a in acts])[:, None]
+    d_m = target.config.params.d_m
+    nn = n[:, None]
+    tau_m = (nn**2 * inertia * pdd + nn**2 * d_m * pd + k[:, None] * delta) / nn  # eq. (4)
+    S = np.vstack([q, p])[:, 0::2]
+    V = np.vstack([qd, pd])[:, 0::2]
+    V[:, 0] = V[:, -1] = 0.0
+    return Guess(sol.T.copy(), S, V, tau_m[:, 0::2], tau_m[:, 1::2], np.asarray(gamma, float))
+
+
+@dataclasses.dataclass
+class PipelineResult:
+    """Every stage of one configuration's pipeline, the last one being the answer."""
+
+    config: int
+    stages: list[StageResult]
+    problem: StageProblem
+    gamma0: np.ndarray | None
+    wall_s: float
+
+    @property
+    def final(self) -> StageResult:
+        return self.stages[-1]
+
+    @property
+    def converged(self) -> bool:
+        return all(s.success for s in self.stages)
+
+
+def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
+                 settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
+                 scheme: str = "hermite-simpson", model: Model = "paper",
+                 design0: dict[str, tuple[float, float]] | None = None,
+                 log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
+                 rigid: tuple[StageProblem, StageResult] | None = None) -> PipelineResult:
+    """Stages (a)-(d) of Fig. 5 for one configuration; ``rigid`` reuses a solved stage (a)."""
+    t0 = time.perf_counter()
+    common = dict(weights=weights, settings=settings, leg_params=leg_params, scheme=scheme, model=model)
+    log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{config}-{name}.log")
+    stages: list[StageResult] = []
+    if rigid is None:
+        p_rigid = StageProblem("rigid", config, tasks, **common)
+        r_rigid = p_rigid.solve(rigid_guess(p_rigid), log("rigid"), progress=progress)
+    else:
+        p_rigid, r_rigid = rigid
+    stages.append(r_rigid)
+
+    cfg = configuration(config)
+    design0 = design0 if design0 is not None else estimated_design(config)
+    gamma0 = None
+    if cfg.codesigned:
+        k0 = {m: design0[m][0] for m in cfg.muscles}
+        n0 = {m: design0[m][1] for m in cfg.muscles}
+        gamma0 = np.array([k0[m] for m in cfg.muscles] + [n0[m] for m in cfg.muscles], float)
+    p_fixed = StageProblem("fixed", config, tasks, gamma_fixed=gamma0, **common)
+    guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
+    r_fixed = p_fixed.solve(guess, log("fixed"), progress=progress)
+    stages.append(r_fixed)
+    problem = p_fixed
+    if cfg.codesigned:
+        p_cd = StageProblem("codesign", config, tasks, **common)
+        start = r_fixed.solution.copy()
+        start.gamma = gamma0
+        r_cd = p_cd.solve(start, log("codesign"), warm=True, progress=progress)
+        stages.append(r_cd)
+        problem = p_cd
+    return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0)

@@ -1,0 +1,138 @@
+"""Task sequences (Section III-A, IV-A.3): waypoints on the ankle and knee angles.
+
+The paper gives its waypoints only in Fig. 6, which we do not have, so the package ships a
+reconstructed sequence (``data/tasks-paper.json``, design.md section 6). A sequence starts and
+ends upright at rest; every task ends at a waypoint (theta1, theta2); theta3 is free. Each
+waypoint is checked against the joint limits and for a statically holdable pose: some theta3
+within its limits puts the whole-body CoM over the base of support.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .leg import get_leg
+from .params import LegParams
+
+__all__ = ["TaskSequence", "TaskError", "load_tasks", "paper_tasks", "short_tasks", "holding_hip_angle"]
+
+
+class TaskError(ValueError):
+    """A task sequence that the problem cannot accept."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSequence:
+    """Waypoints [rad] of (theta1, theta2) reached at the end of each task, the last one upright."""
+
+    waypoints: tuple[tuple[float, float], ...]
+    name: str = "custom"
+    description: str = ""
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.waypoints)
+
+    def as_array(self) -> np.ndarray:
+        """(n_tasks + 1, 2): the upright start, then every waypoint."""
+        return np.vstack([[0.0, 0.0], np.asarray(self.waypoints, float)])
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "description": self.description,
+                "waypoints": [list(w) for w in self.waypoints]}
+
+
+def holding_hip_angle(theta1: float, theta2: float, params: LegParams | None = None,
+                      margin: float = 0.05, samples: int = 721) -> tuple[float, float]:
+    """A hip angle theta3 that holds the pose statically, and the CoM x [m] it gives.
+
+    Among the hip angles within the joint limits that put the CoM over the foot (``margin`` [m]
+    inside its edges), the one with the trunk closest to vertical; if there is none, the one
+    with the CoM closest to the middle of the foot. A coarse scan is enough: it only decides
+    holdability and seeds the initial guess.
+    """
+    params = params or LegParams()
+    leg = get_leg(params)
+    theta3 = np.linspace(params.q_min[2], params.q_max[2], samples)
+    q = np.vstack([np.full(samples, theta1), np.full(samples, theta2), theta3])
+    x = np.array(leg.com.map(samples)(q))[0]
+    inside = (x >= params.x_heel + margin) & (x <= params.x_toe - margin)
+    if inside.any():
+        trunk = np.abs(theta1 + theta2 + theta3)
+        best = int(np.argmin(np.where(inside, trunk, np.inf)))
+    else:
+        best = int(np.argmin(np.abs(x - 0.5 * (params.x_heel + params.x_toe))))
+    return float(theta3[best]), float(x[best])
+
+
+def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: float = 0.0) -> None:
+    """Refuse a sequence whose waypoints break a joint limit or cannot be held statically."""
+    params = params or LegParams()
+    if tasks.n_tasks < 1:
+        raise TaskError("a task sequence needs at least one waypoint")
+    last = tasks.waypoints[-1]
+    if any(abs(v) > 1e-12 for v in last):
+        raise TaskError(f"the last waypoint must be upright (0, 0), got {tuple(last)}")
+    lower = (params.q_min[0], min(params.q_min[1], theta2_min))
+    names = ("theta1", "theta2")
+    for i, w in enumerate(tasks.waypoints, start=1):
+        if len(w) != 2 or not all(np.isfinite(w)):
+            raise TaskError(f"waypoint {i} = {w!r}: needs two finite angles (theta1, theta2)")
+        for j in range(2):
+            if not lower[j] <= w[j] <= params.q_max[j]:
+                raise TaskError(
+                    f"waypoint {i}: {names[j]} = {w[j]:.4g} rad is outside the joint limits "
+                    f"[{lower[j]:.4g}, {params.q_max[j]:.4g}]"
+                )
+        if i < tasks.n_tasks:
+            _, x = holding_hip_angle(w[0], w[1], params)
+            if not params.x_heel <= x <= params.x_toe:
+                raise TaskError(
+                    f"waypoint {i} = ({w[0]:.3g}, {w[1]:.3g}) cannot be held statically: the best hip "
+                    f"angle leaves the CoM at x = {x:.3f} m, outside the foot [{params.x_heel}, {params.x_toe}]"
+                )
+
+
+def _from_dict(data: dict, default_name: str) -> TaskSequence:
+    try:
+        waypoints = tuple(tuple(float(v) for v in w) for w in data["waypoints"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise TaskError(f"a task file needs a list 'waypoints' of [theta1, theta2] pairs ({err})") from None
+    return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""))
+
+
+def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | None = None,
+               theta2_min: float = 0.0) -> TaskSequence:
+    """A validated task sequence from a JSON file, a list of waypoints or a sequence.
+
+    ``"paper"`` and ``"short"`` name the packaged sequences.
+    """
+    if isinstance(source, TaskSequence):
+        tasks = source
+    elif isinstance(source, list | tuple):
+        tasks = _from_dict({"waypoints": source}, "custom")
+    elif str(source) in ("paper", "short"):
+        text = resources.files("legmodel").joinpath(f"data/tasks-{source}.json").read_text()
+        tasks = _from_dict(json.loads(text), str(source))
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise TaskError(f"task file {path} does not exist")
+        tasks = _from_dict(json.loads(path.read_text()), path.stem)
+    validate(tasks, params, theta2_min)
+    return tasks
+
+
+def paper_tasks() -> TaskSequence:
+    """The reconstructed 10-task sequence of Fig. 6."""
+    return load_tasks("paper")
+
+
+def short_tasks() -> TaskSequence:
+    """A 3-task sequence for tests and quick builds."""
+    return load_tasks("short")
