@@ -129,10 +129,11 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  design0: dict[str, tuple[float, float]] | None = None,
                  log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
-                 rigid: tuple[StageProblem, StageResult] | None = None) -> PipelineResult:
+                 rigid: tuple[StageProblem, StageResult] | None = None, **problem_options) -> PipelineResult:
     """Stages (a)-(d) of Fig. 5 for one configuration; ``rigid`` reuses a solved stage (a)."""
     t0 = time.perf_counter()
-    common = dict(weights=weights, settings=settings, leg_params=leg_params, scheme=scheme, model=model)
+    common = dict(weights=weights, settings=settings, leg_params=leg_params, scheme=scheme, model=model,
+                  **problem_options)
     log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{config}-{name}.log")
     stages: list[StageResult] = []
     if rigid is None:

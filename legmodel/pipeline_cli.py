@@ -1,9 +1,53 @@
-"""Solve commands of the command line (filled by the co-design pipeline)."""
+"""Solve commands of the command line: ``reproduce``."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+
+from .params import ProblemSettings, Weights
+
+__all__ = ["add_commands"]
+
+
+def _configs(text: str) -> list[str]:
+    return [c.strip() for c in text.split(",") if c.strip()]
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import Options, reproduce
+
+    weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
+                      w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
+    settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
+    options = Options(scheme=args.scheme, formulation=args.formulation, model=args.model,
+                      midpoint_control=args.midpoint_control)
+    summary = reproduce(_configs(args.configs), args.tasks, weights, settings, options=options, out=args.out,
+                        use_cache=not args.no_cache)
+    failed = [c for c, e in summary.items() if not e["converged"]]
+    if failed:
+        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
+              file=sys.stderr)
+        return 1
+    return 0
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the solve commands."""
+    w, s = Weights(), ProblemSettings()
+    p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
+    p.add_argument("--configs", default="0,1,2,3,4", help="comma-separated numbers or names (default all)")
+    p.add_argument("--tasks", default="paper", help="task file (JSON), or 'paper' / 'short'")
+    p.add_argument("--segments", type=int, default=s.segments, help="collocation segments per task")
+    p.add_argument("--out", default="results", help="output folder")
+    p.add_argument("--t-max", type=float, default=s.T_max, help="bound on the total time [s]")
+    p.add_argument("--tol", type=float, default=s.tol, help="IPOPT tolerance")
+    p.add_argument("--max-iter", type=int, default=s.max_iter, help="IPOPT iteration cap per stage")
+    for name in ("w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp", "eps_power"):
+        p.add_argument("--" + name.replace("_", "-"), dest=name, type=float, default=getattr(w, name))
+    p.add_argument("--scheme", default="hermite-simpson", choices=["hermite-simpson", "trapezoidal"])
+    p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
+    p.add_argument("--model", default="paper", choices=["paper", "complete"])
+    p.add_argument("--midpoint-control", default="mean", choices=["mean", "free"])
+    p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
+    p.set_defaults(run=_reproduce)

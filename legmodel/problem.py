@@ -158,7 +158,8 @@ class StageProblem:
     def __init__(self, stage: Stage, config: int, tasks: TaskSequence, weights: Weights | None = None,
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
-                 gamma_fixed: np.ndarray | None = None, formulation: str = "separated") -> None:
+                 gamma_fixed: np.ndarray | None = None, formulation: str = "separated",
+                 midpoint_control: str = "free") -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -170,6 +171,9 @@ class StageProblem:
         if formulation not in ("separated", "compressed"):
             raise SolveError(f"unknown formulation {formulation!r}; choose separated or compressed")
         self.formulation = formulation
+        if midpoint_control not in ("free", "mean"):
+            raise SolveError(f"unknown midpoint_control {midpoint_control!r}; choose free or mean")
+        self.midpoint_control = midpoint_control
         self.expand = False  # True: expand the whole NLP to SX (slower to build, a little faster to run)
         st = self.settings
         if st.T_max < tasks.n_tasks * st.T_task_min:
@@ -224,7 +228,8 @@ class StageProblem:
         lay.add("S", (n_s, K + 1), s_scale, s_lb, s_ub)  # eq. (43) at the knots
         lay.add("V", (n_s, K + 1), v_scale, v_lb, v_ub)
         lay.add("W", (n_u, K + 1), u_scale)
-        if hs:
+        free_mid = hs and self.midpoint_control == "free"
+        if free_mid:
             lay.add("WC", (n_u, K), u_scale)
         if self.formulation == "separated":
             a_scale = 10.0 * v_scale
@@ -244,6 +249,8 @@ class StageProblem:
             lay.add("log_gamma", (2 * m, 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
         self.layout = lay
         x, var = lay.symbols()
+        if hs and not free_mid:
+            var["WC"] = 0.5 * (var["W"][:, :-1] + var["W"][:, 1:])
 
         if self.stage == "codesign":
             gamma = 10 ** var["log_gamma"]
@@ -414,7 +421,7 @@ class StageProblem:
         """Decision vector from a physical-unit guess (motor torques become output efforts)."""
         n = self._n_of(guess.gamma)[:, None]
         values = {"T": guess.T[:, None], "S": guess.S, "V": guess.V, "W": guess.U * n}
-        if self.method.has_midpoint:
+        if "WC" in self.layout.blocks:
             values["WC"] = guess.UC * n
         if self.stage == "codesign":
             values["log_gamma"] = np.log10(guess.gamma)[:, None]
@@ -435,7 +442,7 @@ class StageProblem:
             gamma = None if self.gamma_fixed is None else self.gamma_fixed.copy()
         n = self._n_of(gamma)[:, None]
         U = val["W"] / n
-        if self.method.has_midpoint:
+        if "WC" in val:
             UC = val["WC"] / n
         else:
             UC = 0.5 * (U[:, :-1] + U[:, 1:])

@@ -1,0 +1,122 @@
+"""Solve, verify and save every requested configuration: the ``reproduce`` command's engine.
+
+Everything that determines a solve (configuration, tasks, weights, settings, leg parameters,
+transcription options, package version) goes into a cache key stored in the result file; a
+rerun with the same key loads the file instead of solving.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .configurations import configuration
+from .params import LegParams, ParameterError, ProblemSettings, Weights
+from .pipeline import run_pipeline
+from .problem import StageProblem
+from .results import read_result, summary_entry, to_dataset, write_dataset, write_json
+from .tasks import TaskSequence, load_tasks
+from .verify import verify
+
+__all__ = ["Options", "reproduce", "cache_key", "INFEASIBLE"]
+
+INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """Transcription choices (see the reproduction notes)."""
+
+    scheme: str = "hermite-simpson"
+    formulation: str = "separated"
+    model: str = "paper"
+    midpoint_control: str = "mean"
+
+
+def cache_key(config: int, tasks: TaskSequence, weights: Weights, settings: ProblemSettings,
+              leg: LegParams, options: Options) -> str:
+    """A hash of everything that determines a configuration's solve."""
+    from . import __version__
+
+    payload = {"config": config, "tasks": tasks.to_dict()["waypoints"], "weights": dataclasses.asdict(weights),
+               "settings": dataclasses.asdict(settings), "leg": dataclasses.asdict(leg),
+               "options": dataclasses.asdict(options), "version": __version__}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _cached(path: Path, key: str) -> bool:
+    if not path.exists():
+        return False
+    try:
+        ds = read_result(path)
+    except (OSError, ValueError):
+        return False
+    return ds.attrs.get("cache_key") == key and bool(ds.attrs.get("converged"))
+
+
+def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path | list | TaskSequence = "paper",
+              weights: Weights | None = None, settings: ProblemSettings | None = None,
+              leg: LegParams | None = None, options: Options | None = None, out: str | Path = "results",
+              progress: Callable[[str], None] | None = print, use_cache: bool = True) -> dict:
+    """Solve the pipeline of Fig. 5 for each configuration, verify, write results; returns the summary.
+
+    All input is checked before the first solve; a bad value raises ``ValueError`` naming it.
+    """
+    weights, settings = weights or Weights(), settings or ProblemSettings()
+    leg, options = leg or LegParams(), options or Options()
+    numbers = [configuration(c).number for c in configs]
+    if not numbers:
+        raise ParameterError("no configuration requested")
+    tasks = load_tasks(tasks, leg, settings.theta2_min)
+    if settings.T_max < tasks.n_tasks * settings.T_task_min:
+        raise ParameterError(f"T_max = {settings.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
+                             f"{settings.T_task_min:g} s each")
+    out = Path(out)
+    say = progress or (lambda _: None)
+    meta = {"weights": dataclasses.asdict(weights), "settings": dataclasses.asdict(settings),
+            "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    opts = dataclasses.asdict(options)
+    rigid = None
+    for c in numbers:
+        path = out / f"config-{c}.nc"
+        key = cache_key(c, tasks, weights, settings, leg, options)
+        if use_cache and _cached(path, key):
+            say(f"config {c}: cached result {path} (key {key})")
+            summary[str(c)] = summary_entry(read_result(path))
+            continue
+        say(f"config {c}: {configuration(c).title}, {tasks.n_tasks} tasks x {settings.segments} segments")
+        t0 = time.perf_counter()
+        if rigid is None:
+            p_rigid = StageProblem("rigid", c, tasks, weights, settings, leg, options.scheme, options.model,
+                                   formulation=options.formulation, midpoint_control=options.midpoint_control)
+            from .pipeline import rigid_guess
+
+            rigid = (p_rigid, p_rigid.solve(rigid_guess(p_rigid), out / "logs" / "rigid.log",
+                                            progress=lambda line: say(f"  {line}")))
+        result = run_pipeline(c, tasks, weights, settings, leg, log_dir=out / "logs",
+                              progress=lambda line: say(f"  {line}"), rigid=rigid, **opts)
+        for st in result.stages:
+            if st.status in INFEASIBLE:
+                say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "
+                    f"check T_max = {settings.T_max:g} s, the waypoints and the ZMP bounds")
+        ver = verify(result.problem, result.final.solution)
+        ds = to_dataset(result, ver, meta)
+        ds.attrs["cache_key"] = key
+        written = write_dataset(ds, path)
+        entry = summary_entry(read_result(written))
+        entry["file"] = written.name
+        if written == path or not summary.get(str(c), {}).get("converged"):
+            summary[str(c)] = entry
+        e = entry
+        flag = "converged" if e["converged"] else "NOT CONVERGED"
+        say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s, E_total = {e['E_total']:.4g} J, "
+            f"T_total = {e['T_total']:.3g} s -> {written}")
+        write_json(summary, summary_path)
+    write_json(summary, summary_path)
+    return {k: summary[str(k)] for k in numbers if str(k) in summary}

@@ -1,0 +1,176 @@
+"""Result files: one xarray Dataset per configuration and a summary. The only module that writes.
+
+A dataset holds every collocation point (knots and midpoints, in time order) of the final
+stage, the design, the verification figures and the provenance. Writes are atomic (a temporary
+file renamed into place) and a failed solve never replaces a converged result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .leg import JOINTS
+from .pipeline import PipelineResult
+from .system import ActuatedSystem
+
+__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit"]
+
+
+def git_commit() -> str:
+    """The checkout's commit, or "unknown" outside a git work tree."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _jsonable(obj: object) -> object:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dataset:
+    """The final stage of a pipeline as a Dataset (names as in the reproduce command's docs)."""
+    from . import __version__
+
+    problem, sol = result.problem, result.final.solution
+    sys_ = problem.system
+    if not isinstance(sys_, ActuatedSystem):
+        raise ValueError("a result holds an actuated stage")
+    pts = problem.points(sol)
+    n = pts["t"].size
+    gamma = np.zeros(0) if sol.gamma is None else sol.gamma
+    names = [a.name for a in sys_.actuators]
+    k, nn = sys_.full_design(gamma)
+    tau = np.array(sys_.torques.map(n)(pts["s"], gamma)).reshape(3, n, len(names), order="F")
+    power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
+    x_zmp = np.array(sys_.zmp.map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
+    com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
+    stages = [{"stage": s.stage, "status": s.status, "converged": s.success, "iterations": s.iterations,
+               "wall_s": s.wall_s, "objective": s.objective, "inf_pr": s.infeasibility,
+               "inf_du": s.dual_infeasibility} for s in result.stages]
+    ds = xr.Dataset(
+        {
+            "q": (("time", "joint"), pts["s"][:3].T, {"units": "rad", "long_name": "joint angle"}),
+            "qd": (("time", "joint"), pts["v"][:3].T, {"units": "rad/s", "long_name": "joint rate"}),
+            "p": (("time", "actuator"), pts["s"][3:].T, {"units": "rad (SEA) or m (MA)", "long_name": "pretension"}),
+            "pd": (("time", "actuator"), pts["v"][3:].T, {"units": "rad/s (SEA) or m/s (MA)"}),
+            "u": (("time", "actuator"), pts["u"].T, {"units": "N m", "long_name": "motor torque"}),
+            "power": (("time", "actuator"), power.T, {"units": "W", "long_name": "electrical power, eq. (32)"}),
+            "tau": (("time", "actuator", "joint"), np.transpose(tau, (1, 2, 0)),
+                    {"units": "N m", "long_name": "joint torque of each actuator, eq. (12)"}),
+            "x_zmp": ("time", x_zmp, {"units": "m", "long_name": "zero-moment point"}),
+            "x_com": ("time", com[0], {"units": "m", "long_name": "centre of mass x"}),
+            "y_com": ("time", com[1], {"units": "m", "long_name": "centre of mass y"}),
+            "task": ("time", pts["task"].astype(np.int32)),
+            "knot": ("time", pts["knot"].astype(np.int8)),
+            "k": ("actuator", k, {"units": "N m/rad (SEA) or N/m (MA)"}),
+            "n": ("actuator", nn, {"units": "- (SEA) or rad/m (MA)"}),
+            "r": (("actuator", "joint"), np.array([a.r for a in sys_.actuators]), {"units": "m (MA), - (SEA)"}),
+            "T_task": ("task_index", sol.T, {"units": "s"}),
+        },
+        coords={"time": ("time", pts["t"], {"units": "s"}), "joint": list(JOINTS), "actuator": names,
+                "task_index": np.arange(sol.T.size)},
+    )
+    status = result.final.status
+    ds.attrs.update({
+        "configuration": result.config,
+        "configuration_name": problem.config.name,
+        "converged": int(result.converged),
+        "status": status,
+        "stages": json.dumps(_jsonable(stages)),
+        "verification": json.dumps(_jsonable(verification)),
+        "weights": json.dumps(_jsonable(meta.get("weights", {}))),
+        "settings": json.dumps(_jsonable(meta.get("settings", {}))),
+        "tasks": json.dumps(_jsonable(meta.get("tasks", {}))),
+        "options": json.dumps(_jsonable(meta.get("options", {}))),
+        "starts": json.dumps(_jsonable(meta.get("starts", []))),
+        "wall_s": result.wall_s,
+        "package_version": __version__,
+        "git_commit": git_commit(),
+    })
+    return ds
+
+
+def _atomic(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write atomically; an unconverged result never replaces a converged one.
+
+    Returns the path actually written: ``config-N.nc``, or ``config-N.unconverged.nc`` when the
+    new result did not converge and a converged one is already in place.
+    """
+    path = Path(path)
+    if not ds.attrs.get("converged") and path.exists():
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as old:
+                good = bool(old.attrs.get("converged"))
+        except (OSError, ValueError):
+            good = False
+        if good:
+            path = path.with_suffix(".unconverged.nc")
+    _atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    return path
+
+
+def read_result(path: str | Path) -> xr.Dataset:
+    """A result file, loaded into memory, with its JSON attributes decoded under ``.attrs``."""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        ds = ds.load()
+    for key in ("stages", "verification", "weights", "settings", "tasks", "options", "starts"):
+        if isinstance(ds.attrs.get(key), str):
+            ds.attrs[key] = json.loads(ds.attrs[key])
+    return ds
+
+
+def write_json(obj: object, path: str | Path) -> None:
+    """Atomic JSON write."""
+    text = json.dumps(_jsonable(obj), indent=2)
+    _atomic(Path(path), lambda tmp: Path(tmp).write_text(text))
+
+
+def summary_entry(ds: xr.Dataset) -> dict:
+    """The per-configuration record of summary.json."""
+    ver = ds.attrs["verification"] if isinstance(ds.attrs["verification"], dict) else json.loads(ds.attrs["verification"])
+    stages = ds.attrs["stages"] if isinstance(ds.attrs["stages"], list) else json.loads(ds.attrs["stages"])
+    e = ver.get("energies", {})
+    ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
+    return {
+        "converged": bool(ds.attrs["converged"]),
+        "status": ds.attrs["status"],
+        "iterations": int(sum(s["iterations"] for s in stages)),
+        "wall_s": float(ds.attrs["wall_s"]),
+        "stages": stages,
+        "T_total": e.get("T_total"),
+        **{key: e.get(key) for key in ("E_SEA", "E_MA", "E_total", "P_mean_SEA", "P_mean_MA", "P_mean_total")},
+        "E_per_actuator": e.get("E_per_actuator"),
+        "k": {str(a): float(ds.k.sel(actuator=a)) for a in ma},
+        "n": {str(a): float(ds.n.sel(actuator=a)) for a in ma},
+        "verification": {key: val for key, val in ver.items() if key != "energies"},
+    }

@@ -1,0 +1,214 @@
+"""Checks of a solved trajectory that do not trust the optimiser.
+
+- re-simulation with scipy of every segment, and of every task open-loop;
+- every constraint on a grid eight times finer than the collocation;
+- energy bookkeeping on the complete (energy-conserving) model;
+- the energies of Table IV with the exact positive part of the power (eq. 31 unsmoothed).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .problem import Guess, StageProblem
+from .system import ActuatedSystem, get_system
+
+__all__ = ["fine_grid", "energies", "verify", "resimulate"]
+
+SUB = 8  # fine-grid intervals per segment
+
+
+def _quadratic(u0: np.ndarray, uc: np.ndarray, u1: np.ndarray, sigma: np.ndarray | float) -> np.ndarray:
+    """Inputs between collocation points: the quadratic through knot, midpoint and knot."""
+    l0, lc, l1 = 2 * (sigma - 0.5) * (sigma - 1), -4 * sigma * (sigma - 1), 2 * sigma * (sigma - 0.5)
+    return l0 * u0 + lc * uc + l1 * u1
+
+
+def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np.ndarray]:
+    """The collocation interpolant sampled ``sub`` times per segment (knots included)."""
+    sys_, K = problem.system, problem.K
+    gamma = np.zeros(0) if sol.gamma is None else sol.gamma
+    pts = problem.points(sol)
+    a, t_knot, h = pts["a"], problem.time_grid(sol.T), pts["h"]
+    A0, AC, A1 = a[:, 0:-1:2], a[:, 1::2], a[:, 2::2]
+    S0, S1, V0, V1 = sol.S[:, :-1], sol.S[:, 1:], sol.V[:, :-1], sol.V[:, 1:]
+    t_all, s_all, v_all, a_all, u_all = [], [], [], [], []
+    for j in range(sub):
+        sigma = j / sub
+        s, v, acc = problem.method.dense(h, S0, V0, A0, S1, V1, A1, AC, sigma)
+        t_all.append(t_knot[:-1] + sigma * h)
+        s_all.append(s)
+        v_all.append(v)
+        a_all.append(acc)
+        u_all.append(_quadratic(sol.U[:, :-1], sol.UC, sol.U[:, 1:], sigma))
+    order = lambda xs: np.stack(xs, axis=-1).reshape(xs[0].shape[:-1] + (K * sub,))  # noqa: E731
+    t = np.concatenate([np.stack(t_all, axis=-1).ravel(), t_knot[-1:]])
+    s = np.concatenate([order(s_all), sol.S[:, -1:]], axis=1)
+    v = np.concatenate([order(v_all), sol.V[:, -1:]], axis=1)
+    acc = np.concatenate([order(a_all), a[:, -1:]], axis=1)
+    u = np.concatenate([order(u_all), sol.U[:, -1:]], axis=1)
+    n = t.size
+    f = np.array(sys_.acceleration.map(n)(s, v, u, gamma))
+    return {"t": t, "s": s, "v": v, "a": acc, "u": u, "a_dynamics": f, "gamma": gamma}
+
+
+def _simpson(t: np.ndarray, y: np.ndarray) -> float:
+    """Composite Simpson on pairs of equal sub-intervals (the fine grid is uniform per segment)."""
+    t0, tm, t1 = t[0:-1:2], t[1::2], t[2::2]
+    y0, ym, y1 = y[..., 0:-1:2], y[..., 1::2], y[..., 2::2]
+    del tm
+    return float(np.sum((t1 - t0) / 6 * (y0 + 4 * ym + y1)))
+
+
+def energies(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dict[str, float]:
+    """E_SEA, E_MA, E_total [J] and the mean powers [W] of Table IV, exact positive part."""
+    sys_ = problem.system
+    if not isinstance(sys_, ActuatedSystem):
+        raise ValueError("energies need an actuated stage")
+    grid = grid or fine_grid(problem, sol)
+    n = grid["t"].size
+    P = np.array(sys_.power.map(n)(grid["s"], grid["v"], grid["u"], grid["gamma"]))
+    P_plus = np.maximum(P, 0.0)
+    kinds = np.array([a.kind for a in sys_.actuators])
+    per = np.array([_simpson(grid["t"], P_plus[i]) for i in range(P.shape[0])])
+    T_total = float(np.sum(sol.T))
+    e_sea, e_ma = float(per[kinds == "SEA"].sum()), float(per[kinds == "MA"].sum())
+    out = {"E_SEA": e_sea, "E_MA": e_ma, "E_total": e_sea + e_ma, "T_total": T_total}
+    for key in ("SEA", "MA", "total"):
+        out[f"P_mean_{key}"] = out[f"E_{key}"] / T_total
+    out["E_per_actuator"] = {a.name: float(e) for a, e in zip(sys_.actuators, per, strict=True)}
+    return out
+
+
+def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dict[str, float]:
+    sys_, lp, st = problem.system, problem.leg_params, problem.settings
+    s, v, acc = grid["s"], grid["v"], grid["a"]
+    q = s[:3]
+    q_lo = np.array([lp.q_min[0], min(lp.q_min[1], st.theta2_min), lp.q_min[2]])[:, None]
+    viol = {"joint_limits_rad": float(np.max(np.maximum(q_lo - q, 0) + np.maximum(q - np.array(lp.q_max)[:, None], 0)))}
+    n = grid["t"].size
+    zmp = np.array(sys_.zmp.map(n)(s, v, acc, grid["gamma"])).ravel()
+    lo, hi = st.zmp_bounds_rigid if problem.stage == "rigid" else st.zmp_bounds
+    viol["zmp_m"] = float(np.max(np.maximum(lo - zmp, 0) + np.maximum(zmp - hi, 0)))
+    if isinstance(sys_, ActuatedSystem):
+        delta = np.array(sys_.elongation.map(n)(s))
+        ma = [i for i, a in enumerate(sys_.actuators) if a.kind == "MA"]
+        viol["delta_ma_m"] = float(np.max(np.maximum(-delta[ma], 0), initial=0.0))
+    viol["T_total_s"] = float(max(np.sum(sol.T) - st.T_max, 0.0))
+    viol["T_task_s"] = float(max(np.max(st.T_task_min - sol.T), 0.0))
+    way = problem.tasks.as_array()
+    at = sol.S[:2, ::problem.N]
+    viol["waypoints_rad"] = float(np.max(np.abs(at - way.T)))
+    viol["boundary"] = float(max(np.abs(sol.S[:, [0, -1]]).max(), np.abs(sol.V[:, [0, -1]]).max()))
+    # dynamics between collocation points: interpolated acceleration against eq. (1)/(4)
+    scale = problem.scales.get("a", 10 * problem.scales["v"])[:, None]
+    viol["dynamics_fine_grid_scaled"] = float(np.max(np.abs(grid["a"] - grid["a_dynamics"]) / scale))
+    return viol
+
+
+def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
+               drift_deg: float = 1.0) -> dict[str, object]:
+    """Integrate each segment from its collocated start under the optimal inputs.
+
+    Returns the largest end-of-segment state errors (joint angle [rad], all coordinates scaled)
+    and, per task, how long an open-loop simulation from the task's first knot stays within
+    ``drift_deg`` degrees of the collocated joint angles.
+    """
+    sys_ = problem.system if model is None else get_system(
+        None if problem.stage == "rigid" else problem.config.number, problem.leg_params, model)
+    n_s, K, N = sys_.n_s, problem.K, problem.N
+    gamma = np.zeros(0) if sol.gamma is None else sol.gamma
+    t_knot = problem.time_grid(sol.T)
+    acc = sys_.acceleration
+
+    def rhs_for(k0: int):
+        def rhs(t: float, x: np.ndarray) -> np.ndarray:
+            k = min(int(np.searchsorted(t_knot, t, side="right")) - 1, K - 1)
+            k = max(k, k0)
+            sigma = (t - t_knot[k]) / (t_knot[k + 1] - t_knot[k])
+            u = _quadratic(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
+            a = np.asarray(acc(x[:n_s], x[n_s:], u, gamma)).ravel()
+            return np.concatenate([x[n_s:], a])
+        return rhs
+
+    q_err, s_err = 0.0, 0.0
+    scale = np.concatenate([problem.scales["s"], problem.scales["v"]])
+    for k in range(K):
+        x0 = np.concatenate([sol.S[:, k], sol.V[:, k]])
+        r = solve_ivp(rhs_for(k), (t_knot[k], t_knot[k + 1]), x0, method="LSODA", rtol=1e-9, atol=1e-10)
+        x1 = r.y[:, -1]
+        ref = np.concatenate([sol.S[:, k + 1], sol.V[:, k + 1]])
+        q_err = max(q_err, float(np.max(np.abs(x1[:3] - ref[:3]))))
+        s_err = max(s_err, float(np.max(np.abs(x1 - ref) / scale)))
+    grid = fine_grid(problem, sol, 4)
+    stay = []
+    for i in range(problem.tasks.n_tasks):
+        k0 = i * N
+        t0, t1 = t_knot[k0], t_knot[k0 + N]
+        mask = (grid["t"] >= t0) & (grid["t"] <= t1)
+        x0 = np.concatenate([sol.S[:, k0], sol.V[:, k0]])
+        r = solve_ivp(rhs_for(k0), (t0, t1), x0, method="LSODA", rtol=1e-9, atol=1e-10, t_eval=grid["t"][mask])
+        dev = np.abs(r.y[:3] - grid["s"][:3, mask][:, : r.y.shape[1]]).max(axis=0)
+        bad = np.nonzero(dev > np.deg2rad(drift_deg))[0]
+        stay.append(float((r.t[bad[0]] if bad.size else t1) - t0))
+    return {"segment_max_q_error_rad": q_err, "segment_max_state_error_scaled": s_err,
+            "open_loop_within_1deg_s": stay, "model": sys_.model}
+
+
+def _balance_terms(sys_: ActuatedSystem, s, v, u, g) -> tuple[np.ndarray, ...]:
+    n = s.shape[1]
+    shaft = np.array(sys_.shaft_power.map(n)(s, v, u, g)).sum(axis=0)
+    friction = np.array(sys_.friction_power.map(n)(v, g)).ravel()
+    total = sum(np.array(x).ravel() for x in sys_.energy.map(n)(s, v, g))
+    if sys_.model == "paper":
+        source = np.einsum("ij,ij->j", v[:3], np.array(sys_.leg.coriolis.map(n)(s[:3], v[:3])))
+    else:
+        source = np.zeros(n)
+    return shaft, friction, source, total
+
+
+def energy_balance(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dict[str, float]:
+    """Motor work - friction = change of kinetic, potential and spring energy (complete model).
+
+    Power terms are integrated twice: with the scheme's own quadrature over the collocation
+    points, where the dynamics hold exactly (the check), and on the fine grid of the
+    interpolant (a diagnostic of how well the interpolant between points obeys the dynamics).
+    The trajectory satisfies the chosen leg model; for the paper model (no Coriolis terms) the
+    balance closes only after adding the power qd . C(q, qd) qd that the paper model does not
+    conserve, which is reported as ``paper_model_source_J``.
+    """
+    sys_ = problem.system
+    if not isinstance(sys_, ActuatedSystem):
+        raise ValueError("the energy balance needs an actuated stage")
+    g = np.zeros(0) if sol.gamma is None else sol.gamma
+    pts = problem.points(sol)
+    shaft, friction, source, total = _balance_terms(sys_, pts["s"], pts["v"], pts["u"], g)
+    h = pts["h"]
+
+    def quad(y: np.ndarray) -> float:
+        return float(np.sum(problem.method.quadrature(h, y[0:-1:2], y[2::2], y[1::2])))
+
+    w_motor, w_fric, w_src = quad(shaft), quad(friction), quad(source)
+    d_e = float(total[-1] - total[0])
+    residual = w_motor - w_fric + w_src - d_e
+    scale = max(quad(np.abs(shaft)), 1e-9)
+    out = {"motor_work_J": w_motor, "friction_J": w_fric, "paper_model_source_J": w_src, "delta_energy_J": d_e,
+           "residual_J": residual, "relative_residual": abs(residual) / scale, "tolerance": 1e-2}
+    grid = grid or fine_grid(problem, sol)
+    shaft, friction, source, total = _balance_terms(sys_, grid["s"], grid["v"], grid["u"], grid["gamma"])
+    fine = _simpson(grid["t"], shaft) - _simpson(grid["t"], friction) + _simpson(grid["t"], source) - d_e
+    out["fine_grid_residual_J"] = fine
+    out["fine_grid_relative_residual"] = abs(fine) / max(_simpson(grid["t"], np.abs(shaft)), 1e-9)
+    return out
+
+
+def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
+    """All checks of a solution, as plain numbers for the result file."""
+    grid = fine_grid(problem, sol)
+    out: dict[str, object] = {"constraints": _constraint_violations(problem, sol, grid)}
+    out["resimulation"] = resimulate(problem, sol)
+    if isinstance(problem.system, ActuatedSystem):
+        out["energy_balance"] = energy_balance(problem, sol, grid)
+        out["energies"] = energies(problem, sol, grid)
+    return out
