@@ -174,11 +174,12 @@ class StageProblem:
         if midpoint_control not in ("free", "mean"):
             raise SolveError(f"unknown midpoint_control {midpoint_control!r}; choose free or mean")
         self.midpoint_control = midpoint_control
-        self.expand = False  # True: expand the whole NLP to SX (slower to build, a little faster to run)
+        self.mu_strategy = "adaptive"
+        self.expand = True  # the whole NLP as SX: slower to build (~15 s at 10 x 50), 4x faster Hessians
         st = self.settings
         if st.T_max < tasks.n_tasks * st.T_task_min:
             raise SolveError(
-                f"T_max = {st.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
+                f"infeasible request: T_max = {st.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
                 f"{st.T_task_min:g} s each (T_max >= {tasks.n_tasks * st.T_task_min:g} s needed)"
             )
         self.system: RigidSystem | ActuatedSystem = get_system(None if stage == "rigid" else self.config.number,
@@ -224,7 +225,9 @@ class StageProblem:
         for k in (0, K):  # x(0) = x(T_total) = 0: upright, at rest, no stored energy
             s_lb[:, k] = s_ub[:, k] = 0.0
             v_lb[:, k] = v_ub[:, k] = 0.0
-        lay.add("T", (nt, 1), 1.0, st.T_task_min, st.T_max)  # eq. (41)
+        # one step length per segment, equal within a task (a dense T column would couple the
+        # whole task in the KKT matrix; the chain h_k = h_k+1 keeps it banded)
+        lay.add("h", (1, K), 0.05, st.T_task_min / N, st.T_max / N)  # eq. (41)
         lay.add("S", (n_s, K + 1), s_scale, s_lb, s_ub)  # eq. (43) at the knots
         lay.add("V", (n_s, K + 1), v_scale, v_lb, v_ub)
         lay.add("W", (n_u, K + 1), u_scale)
@@ -261,8 +264,8 @@ class StageProblem:
         self._gamma_expr = gamma
 
         # ---- transcription over the whole task sequence
-        T, S, V, W = var["T"], var["S"], var["V"], var["W"]
-        H = ca.horzcat(*[ca.repmat(T[i] / N, 1, N) for i in range(nt)])
+        S, V, W, H = var["S"], var["V"], var["W"], var["h"]
+        T = ca.vertcat(*[N * H[i * N] for i in range(nt)])  # task durations
         g_parts, lbg, ubg = [], [], []
 
         def constrain(expr: ca.MX, lo: float | np.ndarray, hi: float | np.ndarray) -> None:
@@ -326,6 +329,9 @@ class StageProblem:
             if hs:
                 constrain(Cc, np.tile(c_lo, K), np.tile(c_hi, K))  # ... and at midpoints
                 constrain(Qc, np.tile(q_lo, K), np.tile(lp.q_max, K))  # eq. (43) at midpoints
+        same = [k for k in range(K - 1) if (k + 1) % N]
+        if same:
+            constrain(H[same] - H[[k + 1 for k in same]], 0.0, 0.0)  # equal steps within a task
         constrain(ca.sum1(T), 0.0, st.T_max)  # eq. (42)
 
         integral = ca.sum2(self.method.quadrature(H, Lk[:, :-1], Lk[:, 1:], Lc_all if hs else None))
@@ -420,7 +426,7 @@ class StageProblem:
     def pack(self, guess: Guess) -> np.ndarray:
         """Decision vector from a physical-unit guess (motor torques become output efforts)."""
         n = self._n_of(guess.gamma)[:, None]
-        values = {"T": guess.T[:, None], "S": guess.S, "V": guess.V, "W": guess.U * n}
+        values = {"h": np.repeat(guess.T / self.N, self.N)[None, :], "S": guess.S, "V": guess.V, "W": guess.U * n}
         if "WC" in self.layout.blocks:
             values["WC"] = guess.UC * n
         if self.stage == "codesign":
@@ -446,7 +452,7 @@ class StageProblem:
             UC = val["WC"] / n
         else:
             UC = 0.5 * (U[:, :-1] + U[:, 1:])
-        return Guess(val["T"].ravel(), val["S"], val["V"], U, UC, gamma)
+        return Guess(val["h"].ravel()[::self.N] * self.N, val["S"], val["V"], U, UC, gamma)
 
     # ---- solve --------------------------------------------------------------------------
     def solve(self, guess: Guess, log_file: str | Path | None = None, warm: bool = False,
@@ -468,7 +474,7 @@ class StageProblem:
             "print_level": 0,
             "sb": "yes",
             "nlp_scaling_method": "none",
-            "mu_strategy": "adaptive",
+            "mu_strategy": self.mu_strategy,
             "acceptable_iter": 0,
         }
         if warm:

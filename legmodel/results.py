@@ -58,7 +58,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     gamma = np.zeros(0) if sol.gamma is None else sol.gamma
     names = [a.name for a in sys_.actuators]
     k, nn = sys_.full_design(gamma)
-    tau = np.array(sys_.torques.map(n)(pts["s"], gamma)).reshape(3, n, len(names), order="F")
+    tau = np.array(sys_.torques.map(n)(pts["s"], gamma)).reshape(3, n, len(names))  # columns: point-major
     power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
     x_zmp = np.array(sys_.zmp.map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
     com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
@@ -165,7 +165,7 @@ def summary_entry(ds: xr.Dataset) -> dict:
         "converged": bool(ds.attrs["converged"]),
         "status": ds.attrs["status"],
         "iterations": int(sum(s["iterations"] for s in stages)),
-        "wall_s": float(ds.attrs["wall_s"]),
+        "wall_s": float(sum(s["wall_s"] for s in stages)),
         "stages": stages,
         "T_total": e.get("T_total"),
         **{key: e.get(key) for key in ("E_SEA", "E_MA", "E_total", "P_mean_SEA", "P_mean_MA", "P_mean_total")},

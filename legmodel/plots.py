@@ -1,0 +1,271 @@
+"""Figures: they take parameters or result datasets and draw; they never solve or write files.
+
+Colours follow the paper's Fig. 3: orange mono-articular MAs, blue GAS, green RF, red HAM,
+grey SEAs, a dotted line for totals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+
+from .actuators import MUSCLES, SEA_COLOUR
+from .configurations import Configuration, configuration
+from .leg import JOINTS, get_leg
+from .params import LegParams
+from .tasks import TaskSequence, holding_hip_angle
+
+__all__ = [
+    "colour",
+    "draw_leg",
+    "draw_configuration",
+    "plot_configurations",
+    "plot_tasks",
+    "plot_power",
+    "plot_trajectories",
+    "plot_torques",
+    "plot_gas_transfer",
+    "filmstrip",
+    "plot_convergence",
+]
+
+TOTAL_STYLE = {"color": "black", "linestyle": ":", "linewidth": 1.5}
+
+
+def colour(name: str) -> str:
+    """The paper's colour for an actuator name."""
+    return SEA_COLOUR if name.startswith("SEA") else MUSCLES[name]["colour"]
+
+
+def draw_leg(ax: plt.Axes, q: np.ndarray, params: LegParams | None = None, alpha: float = 1.0,
+             colour_: str = "black", com: bool = True) -> None:
+    """The leg as a stick figure: foot, shank, thigh, trunk, load; the CoM as a cross."""
+    params = params or LegParams()
+    leg = get_leg(params)
+    pts = np.array(leg.points(q))
+    ax.plot([params.x_heel, params.x_toe], [0, 0], color="saddlebrown", lw=4, alpha=alpha, solid_capstyle="butt")
+    ax.plot(pts[0], pts[1], "-o", color=colour_, lw=2.5, ms=4, alpha=alpha)
+    ax.plot(pts[0, -1], pts[1, -1], "s", color=colour_, ms=9, alpha=alpha)
+    if com:
+        c = np.array(leg.com(q)).ravel()
+        ax.plot(c[0], c[1], "x", color="crimson", ms=7, mew=2, alpha=alpha)
+    ax.set_aspect("equal")
+
+
+def draw_configuration(ax: plt.Axes, config: Configuration | int, q: np.ndarray | None = None,
+                       params: LegParams | None = None) -> None:
+    """Fig. 3: the leg with each actuator drawn across the joints it spans, on the side it pulls."""
+    cfg = config if isinstance(config, Configuration) else configuration(config)
+    params = params or LegParams()
+    q = np.array([-0.35, 0.8, -0.55]) if q is None else np.asarray(q)
+    draw_leg(ax, q, params, com=False)
+    leg = get_leg(params)
+    pts = np.array(leg.points(q))  # ankle, knee, hip, top
+    phi = np.cumsum(q)
+    dirs = np.array([[-np.sin(a), np.cos(a)] for a in phi])  # link directions
+    normals = np.array([[-d[1], d[0]] for d in dirs])  # left of each link
+    for a in cfg.actuators:
+        joints = a.joints
+        lo, hi = joints[0], joints[-1]
+        # attach on the link below the lowest joint (the foot for the ankle) and above the highest
+        if lo == 0:
+            start = np.array([0.06 if a.r[0] < 0 else -0.06, 0.02])
+        else:
+            start = pts[:, lo] - 0.35 * params.lengths[lo - 1] * dirs[lo - 1]
+        end = pts[:, hi] + 0.4 * params.lengths[hi] * dirs[hi]
+        if a.kind == "SEA":
+            ax.plot(*pts[:, lo], "o", ms=13, mfc="none", mec=SEA_COLOUR, mew=2.5)
+            continue
+        side = -np.sign(sum(a.r))  # which side of the leg the cable runs
+        offset = 0.05 * side * normals[min(hi, 2)]
+        path = [start]
+        for j in joints:
+            path.append(pts[:, j] + offset)
+        path.append(end + offset)
+        path = np.array(path)
+        ax.plot(path[:, 0], path[:, 1], "-", color=a.colour, lw=3, alpha=0.85, label=a.name)
+    ax.set_title(f"Config {cfg.number}: {cfg.title}", fontsize=9)
+    ax.set_xlim(-0.55, 0.65)
+    ax.set_ylim(-0.1, 1.35)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if cfg.muscles:
+        ax.legend(loc="upper right", fontsize=7, frameon=False)
+
+
+def plot_configurations(params: LegParams | None = None) -> plt.Figure:
+    """All five configurations side by side (the paper's Fig. 3)."""
+    fig, axes = plt.subplots(1, 5, figsize=(13, 3.6))
+    for i, ax in enumerate(axes):
+        draw_configuration(ax, i, params=params)
+    fig.suptitle("Grey rings: SEAs on every joint; lines: muscle-like actuators and the joints they span", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_tasks(tasks: TaskSequence, params: LegParams | None = None) -> plt.Figure:
+    """Fig. 6: waypoints of theta1 and theta2 per task, theta3 free within its limits."""
+    params = params or LegParams()
+    way = tasks.as_array()
+    idx = np.arange(way.shape[0])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), gridspec_kw={"width_ratios": [1.3, 1]})
+    ax = axes[0]
+    for j, (name, c) in enumerate((("theta1 (ankle)", "#1f77b4"), ("theta2 (knee)", "#d62728"))):
+        ax.plot(idx, way[:, j], "--", color=c, lw=1)
+        ax.plot(idx, way[:, j], "o", color="black", ms=5)
+        ax.plot([], [], "--o", color=c, label=name)
+    ax.fill_between(idx, params.q_min[2], params.q_max[2], color="green", alpha=0.08, label="theta3 free (limits)")
+    ax.set_xlabel("task boundary (0 = start)")
+    ax.set_ylabel("angle [rad]")
+    ax.set_xticks(idx)
+    ax.legend(fontsize=8, loc="lower left")
+    ax.set_title(f"Task sequence '{tasks.name}': waypoints", fontsize=10)
+    ax = axes[1]
+    for i, w in enumerate(way):
+        th3 = holding_hip_angle(w[0], w[1], params)[0] if 0 < i < len(way) - 1 else 0.0
+        draw_leg(ax, np.array([w[0], w[1], th3]), params, alpha=0.25 + 0.75 * i / len(way), com=False)
+    ax.set_title("waypoint poses (theta3 holding the CoM over the foot)", fontsize=10)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    fig.tight_layout()
+    return fig
+
+
+def _task_boundaries(ax: plt.Axes, ds: xr.Dataset) -> None:
+    for t in np.cumsum(ds.T_task.values)[:-1]:
+        ax.axvline(t, color="0.85", lw=0.7, zorder=0)
+
+
+def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:
+    """Fig. 7: electrical power of the SEAs (top) and of each MA (bottom) per configuration."""
+    cols = sorted(results)
+    fig, axes = plt.subplots(2, len(cols), figsize=(3.2 * len(cols), 5), squeeze=False, sharey="row")
+    for j, c in enumerate(cols):
+        ds = results[c]
+        t = ds.time.values
+        sea = [a for a in ds.actuator.values if str(a).startswith("SEA")]
+        ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
+        top, bottom = axes[0, j], axes[1, j]
+        for a in sea:
+            top.plot(t, ds.power.sel(actuator=a), color=colour(str(a)), lw=0.8, alpha=0.6)
+        top.plot(t, ds.power.sel(actuator=sea).sum("actuator"), **TOTAL_STYLE, label="SEA total")
+        for a in ma:
+            bottom.plot(t, ds.power.sel(actuator=a), color=colour(str(a)), lw=1.2, label=str(a))
+        if ma:
+            bottom.plot(t, ds.power.sel(actuator=ma).sum("actuator"), **TOTAL_STYLE, label="MA total")
+            bottom.legend(fontsize=7)
+        top.set_title(f"config {c}", fontsize=10)
+        for ax in (top, bottom):
+            _task_boundaries(ax, ds)
+        bottom.set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("SEA power [W]")
+    axes[1, 0].set_ylabel("MA power [W]")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_trajectories(results: Mapping[int, xr.Dataset]) -> plt.Figure:
+    """Fig. 8: joint angles per configuration, with the waypoints reached at task ends."""
+    cols = sorted(results)
+    fig, axes = plt.subplots(1, len(cols), figsize=(3.2 * len(cols), 3.2), squeeze=False, sharey=True)
+    styles = {"ankle": "#1f77b4", "knee": "#d62728", "hip": "#2ca02c"}
+    for j, c in enumerate(cols):
+        ds, ax = results[c], axes[0, j]
+        for jn in JOINTS:
+            ax.plot(ds.time, ds.q.sel(joint=jn), color=styles[jn], label=jn)
+        ends = np.concatenate([[0.0], np.cumsum(ds.T_task.values)])
+        knots = ds.sel(time=ds.time[ds.knot.values.astype(bool)])
+        at = knots.sel(time=ends, method="nearest")
+        ax.plot(at.time, at.q.sel(joint="ankle"), "o", color="red", ms=4)
+        ax.plot(at.time, at.q.sel(joint="knee"), "o", color="red", ms=4)
+        ax.plot(at.time, at.q.sel(joint="hip"), "o", color="black", ms=3)
+        ax.set_title(f"config {c}", fontsize=10)
+        ax.set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("joint angle [rad]")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_torques(results: Mapping[int, xr.Dataset]) -> plt.Figure:
+    """Fig. 9: torque of each actuator on each joint, and the total (dotted)."""
+    cols = sorted(results)
+    fig, axes = plt.subplots(3, len(cols), figsize=(3.2 * len(cols), 7), squeeze=False, sharex="col")
+    for j, c in enumerate(cols):
+        ds = results[c]
+        for i, jn in enumerate(JOINTS):
+            ax = axes[i, j]
+            for a in ds.actuator.values:
+                tau = ds.tau.sel(actuator=a, joint=jn)
+                if np.abs(tau).max() > 0:
+                    ax.plot(ds.time, tau, color=colour(str(a)), lw=1.1, label=str(a))
+            ax.plot(ds.time, ds.tau.sel(joint=jn).sum("actuator"), **TOTAL_STYLE, label="total")
+            _task_boundaries(ax, ds)
+            if j == 0:
+                ax.set_ylabel(f"{jn} torque [N m]")
+            if i == 0:
+                ax.set_title(f"config {c}", fontsize=10)
+            if i == 2:
+                ax.set_xlabel("time [s]")
+            ax.legend(fontsize=6, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def plot_gas_transfer(ds: xr.Dataset) -> plt.Figure:
+    """The energy GAS exchanges with the knee and the ankle: power tau_j qd_j and its integral.
+
+    Positive: GAS does work on that joint. Knee power negative while ankle power is positive
+    is energy taken from the knee and delivered to the ankle.
+    """
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    t = ds.time.values
+    for jn, c in (("ankle", "#1f77b4"), ("knee", "#d62728")):
+        p = (ds.tau.sel(actuator="GAS", joint=jn) * ds.qd.sel(joint=jn)).values
+        axes[0].plot(t, p, color=c, label=f"to the {jn}")
+        e = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))])
+        axes[1].plot(t, e, color=c, label=f"to the {jn}")
+    axes[0].set_ylabel("GAS power to joint [W]")
+    axes[1].set_ylabel("cumulative energy [J]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        _task_boundaries(ax, ds)
+        ax.axhline(0, color="0.5", lw=0.6)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def filmstrip(ds: xr.Dataset, params: LegParams | None = None, frames: int = 12) -> plt.Figure:
+    """Snapshots of the leg at evenly spaced times, ZMP marked on the floor."""
+    fig, axes = plt.subplots(1, frames, figsize=(1.3 * frames, 2.6))
+    times = np.linspace(ds.time.values[0], ds.time.values[-1], frames)
+    for ax, t in zip(axes, times, strict=True):
+        snap = ds.sel(time=t, method="nearest")
+        draw_leg(ax, snap.q.values, params)
+        ax.plot(float(snap.x_zmp), 0, "^", color="purple", ms=6)
+        ax.set_xlim(-0.45, 0.6)
+        ax.set_ylim(-0.05, 1.3)
+        ax.set_axis_off()
+        ax.set_title(f"{float(snap.time):.1f} s", fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_convergence(h: np.ndarray, errors: Mapping[str, np.ndarray]) -> plt.Figure:
+    """Error against step size on log axes, with reference slopes 2 and 4."""
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for name, err in errors.items():
+        ax.loglog(h, err, "o-", label=name)
+    ref = np.asarray(errors[next(iter(errors))])
+    for order, style in ((2, "--"), (4, ":")):
+        ax.loglog(h, ref[-1] * (h / h[-1]) ** order, style, color="0.5", label=f"slope {order}")
+    ax.set_xlabel("segment length h [s]")
+    ax.set_ylabel("error at the final time")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig

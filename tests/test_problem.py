@@ -1,0 +1,92 @@
+"""The transcription against known answers, and the stage problems on small cases."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from legmodel.collocation import HermiteSimpson, Trapezoidal
+from legmodel.params import ProblemSettings
+from legmodel.problem import SolveError, StageProblem
+from legmodel.tasks import TaskError, load_tasks, short_tasks
+
+
+@pytest.mark.parametrize("method", [HermiteSimpson, Trapezoidal])
+def test_double_integrator_minimum_effort(method):
+    """min int u^2, q: 0 -> 1 at rest in 1 s; the optimum u = 6 - 12 t, q = 3t^2 - 2t^3, cost 12."""
+    N, h = 5, 0.2
+    S, V, U = ca.MX.sym("S", 1, N + 1), ca.MX.sym("V", 1, N + 1), ca.MX.sym("U", 1, N + 1)
+    UC = ca.MX.sym("UC", 1, N)
+    A = U  # s'' = u
+    g, cost = [], 0
+    for k in range(N):
+        args = (h, S[k], V[k], A[k], S[k + 1], V[k + 1], A[k + 1])
+        ds, dv = method.defects(*args, UC[k])
+        g += [ds, dv]
+        cost += method.quadrature(h, U[k] ** 2, U[k + 1] ** 2, UC[k] ** 2)
+    g += [S[0], V[0], S[N] - 1, V[N]]
+    x = ca.veccat(S, V, U, UC)
+    solver = ca.nlpsol("di", "ipopt", {"x": x, "f": cost, "g": ca.vertcat(*g)},
+                       {"ipopt": {"print_level": 0, "sb": "yes"}, "print_time": False})
+    sol = solver(x0=0, lbg=0, ubg=0)
+    assert solver.stats()["return_status"] == "Solve_Succeeded"
+    u = np.array(sol["x"][2 * (N + 1): 3 * (N + 1)]).ravel()
+    t = np.linspace(0, 1, N + 1)
+    if method is HermiteSimpson:  # exact: the optimum is cubic in time
+        np.testing.assert_allclose(u, 6 - 12 * t, atol=1e-6)
+        assert float(sol["f"]) == pytest.approx(12.0, rel=1e-8)
+    else:  # second order: near, not exact (13.89 at five segments)
+        assert 12.5 < float(sol["f"]) < 14.5
+
+
+def test_unknown_configuration_refused_before_solve():
+    with pytest.raises(ValueError, match="valid configurations"):
+        StageProblem("fixed", 9, short_tasks())
+
+
+def test_small_t_max_refused():
+    with pytest.raises(SolveError, match="infeasible request: T_max"):
+        StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(T_max=0.2))
+
+
+def test_fixed_stage_needs_design():
+    with pytest.raises(SolveError, match="needs 4 design values"):
+        StageProblem("fixed", 2, short_tasks())
+
+
+def test_codesign_of_config_0_refused():
+    with pytest.raises(SolveError, match="nothing to co-design"):
+        StageProblem("codesign", 0, short_tasks())
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "words"),
+    [
+        ([[-1.5, 0.5], [0, 0]], ["waypoint 1", "theta1", "joint limits"]),
+        ([[-0.3, 3.5], [0, 0]], ["waypoint 1", "theta2"]),
+        ([[-0.3, 0.6], [0.1, 0.1]], ["last waypoint", "upright"]),
+        ([[-1.0, 0.0], [0, 0]], ["waypoint 1", "cannot be held statically"]),
+    ],
+)
+def test_invalid_task_sequences_name_waypoint_and_limit(waypoints, words):
+    with pytest.raises(TaskError) as err:
+        load_tasks(waypoints)
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_packaged_sequences():
+    paper = load_tasks("paper")
+    assert paper.n_tasks == 10
+    assert paper.waypoints[-1] == (0.0, 0.0)
+    assert load_tasks("short").n_tasks == 3
+
+
+def test_pack_unpack_roundtrip():
+    from legmodel.pipeline import rigid_guess
+
+    p = StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
+    g = rigid_guess(p)
+    back = p.unpack(p.pack(g))
+    np.testing.assert_allclose(back.S, g.S, atol=1e-12)
+    np.testing.assert_allclose(back.U, g.U, atol=1e-12)
+    np.testing.assert_allclose(back.T, g.T)
