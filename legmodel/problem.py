@@ -442,8 +442,11 @@ class StageProblem:
     def unpack(self, x: np.ndarray) -> Guess:
         """Physical-unit trajectory from a decision vector."""
         val = self.layout.unpack(np.asarray(x).ravel())
-        if self.stage == "codesign":
-            gamma = 10 ** val["log_gamma"].ravel()
+        if self.stage == "codesign":  # projected onto eq. (46): IPOPT relaxes bounds by ~1e-8
+            b = self.layout.blocks["log_gamma"]
+            gamma = np.clip(10 ** val["log_gamma"], 10**b.lb, 10**b.ub).ravel()
+            ap, m = self.config.params, self.system.n_gamma // 2
+            gamma = np.clip(gamma, [ap.k_min] * m + [ap.n_min] * m, [ap.k_max] * m + [ap.n_max] * m)
         else:
             gamma = None if self.gamma_fixed is None else self.gamma_fixed.copy()
         n = self._n_of(gamma)[:, None]
