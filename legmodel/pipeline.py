@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ import numpy as np
 from .configurations import configuration
 from .leg import Model, get_leg
 from .params import LegParams, ProblemSettings, Weights
+from .mesh import resample
 from .problem import Guess, StageProblem, StageResult
 from .tasks import TaskSequence, holding_hip_angle
 
@@ -129,16 +130,25 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  design0: dict[str, tuple[float, float]] | None = None,
                  log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
-                 rigid: tuple[StageProblem, StageResult] | None = None, **problem_options) -> PipelineResult:
-    """Stages (a)-(d) of Fig. 5 for one configuration; ``rigid`` reuses a solved stage (a)."""
+                 rigid: tuple[StageProblem, StageResult] | None = None, mesh: Sequence[int] | None = None,
+                 **problem_options) -> PipelineResult:
+    """Stages (a)-(d) of Fig. 5 for one configuration.
+
+    ``rigid`` reuses a solved stage (a) on the first mesh. ``mesh`` (e.g. ``(10, 25, 50)``)
+    runs stages (a)-(d) on its first size and then re-solves the last stage, warm-started
+    from the interpolated solution, on each further size; without it every stage runs on
+    ``settings.segments``.
+    """
     t0 = time.perf_counter()
-    common = dict(weights=weights, settings=settings, leg_params=leg_params, scheme=scheme, model=model,
-                  **problem_options)
+    settings = settings or ProblemSettings()
+    sizes = list(mesh) if mesh else [settings.segments]
+    first = dataclasses.replace(settings, segments=sizes[0])
+    common = dict(weights=weights, leg_params=leg_params, scheme=scheme, model=model, **problem_options)
     log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{config}-{name}.log")
     stages: list[StageResult] = []
-    if rigid is None:
-        p_rigid = StageProblem("rigid", config, tasks, **common)
-        r_rigid = p_rigid.solve(rigid_guess(p_rigid), log("rigid"), progress=progress)
+    if rigid is None or rigid[0].N != sizes[0]:
+        p_rigid = StageProblem("rigid", config, tasks, settings=first, **common)
+        r_rigid = p_rigid.solve(rigid_guess(p_rigid), log(f"rigid-{sizes[0]}"), progress=progress)
     else:
         p_rigid, r_rigid = rigid
     stages.append(r_rigid)
@@ -147,19 +157,24 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     design0 = design0 if design0 is not None else estimated_design(config)
     gamma0 = None
     if cfg.codesigned:
-        k0 = {m: design0[m][0] for m in cfg.muscles}
-        n0 = {m: design0[m][1] for m in cfg.muscles}
-        gamma0 = np.array([k0[m] for m in cfg.muscles] + [n0[m] for m in cfg.muscles], float)
-    p_fixed = StageProblem("fixed", config, tasks, gamma_fixed=gamma0, **common)
+        gamma0 = np.array([design0[m][0] for m in cfg.muscles] + [design0[m][1] for m in cfg.muscles], float)
+    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    r_fixed = p_fixed.solve(guess, log("fixed"), progress=progress)
-    stages.append(r_fixed)
+    r_last = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
+    stages.append(r_last)
     problem = p_fixed
     if cfg.codesigned:
-        p_cd = StageProblem("codesign", config, tasks, **common)
-        start = r_fixed.solution.copy()
+        p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
+        start = r_last.solution.copy()
         start.gamma = gamma0
-        r_cd = p_cd.solve(start, log("codesign"), warm=True, progress=progress)
-        stages.append(r_cd)
+        r_last = p_cd.solve(start, log(f"codesign-{sizes[0]}"), warm=True, progress=progress)
+        stages.append(r_last)
         problem = p_cd
+    for n_seg in sizes[1:]:  # mesh continuation of the last stage
+        finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
+                             gamma_fixed=problem.gamma_fixed, **common)
+        start = resample(problem, r_last.solution, n_seg)
+        r_last = finer.solve(start, log(f"{problem.stage}-{n_seg}"), warm=True, progress=progress)
+        stages.append(r_last)
+        problem = finer
     return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0)

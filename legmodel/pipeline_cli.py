@@ -20,8 +20,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
+    mesh = tuple(int(m) for m in _configs(args.mesh)) if args.mesh else None
     options = Options(scheme=args.scheme, formulation=args.formulation, model=args.model,
-                      midpoint_control=args.midpoint_control)
+                      midpoint_control=args.midpoint_control, mesh=mesh)
     summary = reproduce(_configs(args.configs), args.tasks, weights, settings, options=options, out=args.out,
                         use_cache=not args.no_cache)
     failed = [c for c, e in summary.items() if not e["converged"]]
@@ -49,5 +50,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
     p.add_argument("--model", default="paper", choices=["paper", "complete"])
     p.add_argument("--midpoint-control", default="mean", choices=["mean", "free"])
+    p.add_argument("--mesh", default=None,
+                   help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
     p.set_defaults(run=_reproduce)

@@ -140,9 +140,12 @@ class StageResult:
     solution: Guess
     t_function_s: float = 0.0
     log_file: str | None = None
+    segments: int = 0
+    build_s: float = 0.0
 
     def line(self) -> str:
-        return (f"[{self.stage:8s}] {self.status:22s} iter {self.iterations:5d}  obj {self.objective:11.5g}  "
+        return (f"[{self.stage:8s} N={self.segments:3d}] {self.status:22s} iter {self.iterations:5d}  "
+                f"obj {self.objective:11.5g}  "
                 f"inf_pr {self.infeasibility:8.2e}  inf_du {self.dual_infeasibility:8.2e}  {self.wall_s:7.1f} s")
 
 
@@ -487,9 +490,11 @@ class StageProblem:
             ipopt.update({"output_file": str(log_file), "file_print_level": 5})
         ipopt.update(options or {})
         nlp = {"x": self.x, "f": self.objective * scale, "g": self.g}
+        t_build = time.perf_counter()
         solver = ca.nlpsol(f"{self.stage}_{self.config.number}", "ipopt", nlp,
                            {"ipopt": ipopt, "print_time": False, "expand": self.expand})
         t0 = time.perf_counter()
+        t_build = t0 - t_build
         sol = solver(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         wall = time.perf_counter() - t0
         stats = solver.stats()
@@ -504,7 +509,7 @@ class StageProblem:
             iterations=int(stats["iter_count"]), wall_s=wall,
             objective=float(self._functions["f"](x_opt)), infeasibility=inf_pr,
             dual_infeasibility=inf_du, solution=self.unpack(x_opt), t_function_s=t_fun,
-            log_file=None if log_file is None else str(log_file),
+            log_file=None if log_file is None else str(log_file), segments=self.N, build_s=t_build,
         )
         if progress is not None:
             progress(result.line())

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from .configurations import configuration
 from .params import LegParams, ParameterError, ProblemSettings, Weights
-from .pipeline import run_pipeline
+from .pipeline import rigid_guess, run_pipeline
 from .problem import StageProblem
 from .results import read_result, summary_entry, to_dataset, write_dataset, write_json
 from .tasks import TaskSequence, load_tasks
@@ -35,6 +35,15 @@ class Options:
     formulation: str = "separated"
     model: str = "paper"
     midpoint_control: str = "mean"
+    mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
+
+    def mesh_for(self, segments: int) -> tuple[int, ...]:
+        """The mesh sequence used for ``segments``: by default 10 -> 25 -> segments when above 25."""
+        if self.mesh:
+            if self.mesh[-1] != segments:
+                raise ParameterError(f"the mesh sequence {self.mesh} must end at segments = {segments}")
+            return tuple(self.mesh)
+        return (10, 25, segments) if segments > 25 else (segments,)
 
 
 def cache_key(config: int, tasks: TaskSequence, weights: Weights, settings: ProblemSettings,
@@ -81,7 +90,9 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
             "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}
     summary_path = out / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    opts = dataclasses.asdict(options)
+    mesh = options.mesh_for(settings.segments)
+    opts = {k: v for k, v in dataclasses.asdict(options).items() if k != "mesh"}
+    first = dataclasses.replace(settings, segments=mesh[0])
     rigid = None
     for c in numbers:
         path = out / f"config-{c}.nc"
@@ -93,14 +104,12 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         say(f"config {c}: {configuration(c).title}, {tasks.n_tasks} tasks x {settings.segments} segments")
         t0 = time.perf_counter()
         if rigid is None:
-            p_rigid = StageProblem("rigid", c, tasks, weights, settings, leg, options.scheme, options.model,
+            p_rigid = StageProblem("rigid", c, tasks, weights, first, leg, options.scheme, options.model,
                                    formulation=options.formulation, midpoint_control=options.midpoint_control)
-            from .pipeline import rigid_guess
-
-            rigid = (p_rigid, p_rigid.solve(rigid_guess(p_rigid), out / "logs" / "rigid.log",
+            rigid = (p_rigid, p_rigid.solve(rigid_guess(p_rigid), out / "logs" / f"rigid-{mesh[0]}.log",
                                             progress=lambda line: say(f"  {line}")))
         result = run_pipeline(c, tasks, weights, settings, leg, log_dir=out / "logs",
-                              progress=lambda line: say(f"  {line}"), rigid=rigid, **opts)
+                              progress=lambda line: say(f"  {line}"), rigid=rigid, mesh=mesh, **opts)
         for st in result.stages:
             if st.status in INFEASIBLE:
                 say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "

@@ -62,7 +62,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
     x_zmp = np.array(sys_.zmp.map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
     com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
-    stages = [{"stage": s.stage, "status": s.status, "converged": s.success, "iterations": s.iterations,
+    stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status, "converged": s.success, "iterations": s.iterations,
                "wall_s": s.wall_s, "objective": s.objective, "inf_pr": s.infeasibility,
                "inf_du": s.dual_infeasibility} for s in result.stages]
     ds = xr.Dataset(
