@@ -28,16 +28,17 @@ def resample(problem: StageProblem, sol: Guess, segments: int) -> Guess:
     A0, AC, A1 = a[:, 0:-1:2], a[:, 1::2], a[:, 2::2]
     h_old = np.repeat(sol.T / N1, N1)
 
-    def at(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def at(x: np.ndarray) -> tuple[np.ndarray, ...]:
         k = np.minimum(np.floor(x * N1 + 1e-12).astype(int), nt * N1 - 1)
         sigma = x * N1 - k
-        s, v, _ = problem.method.dense(h_old[k], sol.S[:, k], sol.V[:, k], A0[:, k], sol.S[:, k + 1],
-                                       sol.V[:, k + 1], A1[:, k], AC[:, k], sigma)
-        return s, v, _quadratic(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
+        s, v, acc = problem.method.dense(h_old[k], sol.S[:, k], sol.V[:, k], A0[:, k], sol.S[:, k + 1],
+                                         sol.V[:, k + 1], A1[:, k], AC[:, k], sigma)
+        return s, v, acc, _quadratic(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
 
     knots = np.concatenate([np.arange(nt * segments) / segments, [float(nt)]])
     mids = (np.arange(nt * segments) + 0.5) / segments
-    S, V, U = at(knots)
-    _, _, UC = at(mids)
+    S, V, A, U = at(knots)
+    SC, VC, ACm, UC = at(mids)
     S[:, -1], V[:, -1], U[:, -1] = sol.S[:, -1], sol.V[:, -1], sol.U[:, -1]
-    return Guess(sol.T.copy(), S, V, U, UC, None if sol.gamma is None else sol.gamma.copy())
+    A[:, -1] = A1[:, -1]
+    return Guess(sol.T.copy(), S, V, U, UC, None if sol.gamma is None else sol.gamma.copy(), A, (SC, VC, ACm))

@@ -49,7 +49,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheme", default="hermite-simpson", choices=["hermite-simpson", "trapezoidal"])
     p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
     p.add_argument("--model", default="paper", choices=["paper", "complete"])
-    p.add_argument("--midpoint-control", default="mean", choices=["mean", "free"])
+    p.add_argument("--midpoint-control", default="mixed", choices=["mixed", "free", "mean"])
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")

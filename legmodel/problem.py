@@ -55,9 +55,16 @@ class Guess:
     U: np.ndarray
     UC: np.ndarray
     gamma: np.ndarray | None = None
+    #: optional accelerations at the knots and midpoint (s, v, a); the separated formulation
+    #: takes them as they are instead of recomputing them from the dynamics, which for the
+    #: stiff actuator coordinates turns small interpolation errors into huge accelerations
+    A: np.ndarray | None = None
+    mid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def copy(self) -> Guess:
-        return Guess(*(None if x is None else np.array(x, float) for x in dataclasses.astuple(self)))
+        c = lambda x: None if x is None else np.array(x, float)  # noqa: E731
+        mid = None if self.mid is None else tuple(c(m) for m in self.mid)
+        return Guess(c(self.T), c(self.S), c(self.V), c(self.U), c(self.UC), c(self.gamma), c(self.A), mid)
 
 
 class _Block:
@@ -174,8 +181,8 @@ class StageProblem:
         if formulation not in ("separated", "compressed"):
             raise SolveError(f"unknown formulation {formulation!r}; choose separated or compressed")
         self.formulation = formulation
-        if midpoint_control not in ("free", "mean"):
-            raise SolveError(f"unknown midpoint_control {midpoint_control!r}; choose free or mean")
+        if midpoint_control not in ("free", "mean", "mixed"):
+            raise SolveError(f"unknown midpoint_control {midpoint_control!r}; choose free, mean or mixed")
         self.midpoint_control = midpoint_control
         self.mu_strategy = "adaptive"
         self.expand = True  # the whole NLP as SX: slower to build (~15 s at 10 x 50), 4x faster Hessians
@@ -234,9 +241,9 @@ class StageProblem:
         lay.add("S", (n_s, K + 1), s_scale, s_lb, s_ub)  # eq. (43) at the knots
         lay.add("V", (n_s, K + 1), v_scale, v_lb, v_ub)
         lay.add("W", (n_u, K + 1), u_scale)
-        free_mid = hs and self.midpoint_control == "free"
-        if free_mid:
-            lay.add("WC", (n_u, K), u_scale)
+        free_rows = self._free_midpoint_rows() if hs else []
+        if free_rows:
+            lay.add("WC", (len(free_rows), K), u_scale[free_rows])
         if self.formulation == "separated":
             a_scale = 10.0 * v_scale
             self.scales["a"] = a_scale
@@ -255,8 +262,11 @@ class StageProblem:
             lay.add("log_gamma", (2 * m, 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
         self.layout = lay
         x, var = lay.symbols()
-        if hs and not free_mid:
-            var["WC"] = 0.5 * (var["W"][:, :-1] + var["W"][:, 1:])
+        if hs and len(free_rows) < n_u:  # tied midpoint controls: the mean of the two knots
+            mean = 0.5 * (var["W"][:, :-1] + var["W"][:, 1:])
+            free = {r: i for i, r in enumerate(free_rows)}
+            rows = [var["WC"][free[r], :] if r in free else mean[r, :] for r in range(n_u)]
+            var["WC"] = ca.vertcat(*rows)
 
         if self.stage == "codesign":
             gamma = 10 ** var["log_gamma"]
@@ -383,6 +393,20 @@ class StageProblem:
         res_scale = np.concatenate([np.full(3, 50.0), self.scales["a"][3:]])
         return res / res_scale, L, c
 
+    def _free_midpoint_rows(self) -> list[int]:
+        """Inputs whose midpoint value is a free variable (the others are the mean of the knots).
+
+        "mixed" ties the muscle-like actuators only: their rotor has I_m / d_m = 0.4 ms, a mode far
+        faster than any segment, and a free midpoint torque lets it oscillate between knots and
+        midpoints (Hermite-Simpson does not damp infinitely stiff modes).
+        """
+        n_u = self.system.n_u
+        if self.midpoint_control == "free" or self.stage == "rigid":
+            return list(range(n_u))
+        if self.midpoint_control == "mean":
+            return []
+        return [i for i, a in enumerate(self.system.actuators) if a.kind == "SEA"]
+
     def _kn(self, g: ca.MX) -> tuple[ca.MX, ca.MX]:
         sys_ = self.system
         m = sys_.n_gamma // 2
@@ -431,14 +455,19 @@ class StageProblem:
         n = self._n_of(guess.gamma)[:, None]
         values = {"h": np.repeat(guess.T / self.N, self.N)[None, :], "S": guess.S, "V": guess.V, "W": guess.U * n}
         if "WC" in self.layout.blocks:
-            values["WC"] = guess.UC * n
+            values["WC"] = (guess.UC * n)[self._free_midpoint_rows()]
         if self.stage == "codesign":
             values["log_gamma"] = np.log10(guess.gamma)[:, None]
         if self.formulation == "separated":
-            pts = self.points(guess)
-            values["A"] = pts["a"][:, 0::2]
-            if self.method.has_midpoint:
-                values.update(SC=pts["s"][:, 1::2], VC=pts["v"][:, 1::2], AC=pts["a"][:, 1::2])
+            if guess.A is not None and guess.mid is not None:
+                values["A"] = guess.A
+                if self.method.has_midpoint:
+                    values.update(SC=guess.mid[0], VC=guess.mid[1], AC=guess.mid[2])
+            else:
+                pts = self.points(guess)
+                values["A"] = pts["a"][:, 0::2]
+                if self.method.has_midpoint:
+                    values.update(SC=pts["s"][:, 1::2], VC=pts["v"][:, 1::2], AC=pts["a"][:, 1::2])
         x = self.layout.pack(values)
         return np.clip(x, self.lbx, self.ubx)
 
@@ -454,11 +483,12 @@ class StageProblem:
             gamma = None if self.gamma_fixed is None else self.gamma_fixed.copy()
         n = self._n_of(gamma)[:, None]
         U = val["W"] / n
+        UC = 0.5 * (U[:, :-1] + U[:, 1:])
         if "WC" in val:
-            UC = val["WC"] / n
-        else:
-            UC = 0.5 * (U[:, :-1] + U[:, 1:])
-        return Guess(val["h"].ravel()[::self.N] * self.N, val["S"], val["V"], U, UC, gamma)
+            UC[self._free_midpoint_rows()] = val["WC"] / n[self._free_midpoint_rows()]
+        A = val.get("A")
+        mid = (val["SC"], val["VC"], val["AC"]) if "SC" in val else None
+        return Guess(val["h"].ravel()[::self.N] * self.N, val["S"], val["V"], U, UC, gamma, A, mid)
 
     # ---- solve --------------------------------------------------------------------------
     def solve(self, guess: Guess, log_file: str | Path | None = None, warm: bool = False,

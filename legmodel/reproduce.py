@@ -34,7 +34,7 @@ class Options:
     scheme: str = "hermite-simpson"
     formulation: str = "separated"
     model: str = "paper"
-    midpoint_control: str = "mean"
+    midpoint_control: str = "mixed"
     mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
 
     def mesh_for(self, segments: int) -> tuple[int, ...]:
