@@ -18,6 +18,11 @@ __all__ = ["fine_grid", "energies", "verify", "resimulate"]
 
 SUB = 8  # fine-grid intervals per segment
 
+#: What each constraint check on the fine grid may miss by. Between collocation points the
+#: interpolant is not constrained, so these are looser than IPOPT's tolerance at the points.
+TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
+              "waypoints_rad": 1e-6, "boundary": 1e-6}
+
 
 def _quadratic(u0: np.ndarray, uc: np.ndarray, u1: np.ndarray, sigma: np.ndarray | float) -> np.ndarray:
     """Inputs between collocation points: the quadratic through knot, midpoint and knot."""
@@ -206,9 +211,15 @@ def energy_balance(problem: StageProblem, sol: Guess, grid: dict | None = None) 
 def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     """All checks of a solution, as plain numbers for the result file."""
     grid = fine_grid(problem, sol)
-    out: dict[str, object] = {"constraints": _constraint_violations(problem, sol, grid)}
+    viol = _constraint_violations(problem, sol, grid)
+    out: dict[str, object] = {"constraints": viol, "tolerances": TOLERANCES}
+    failed = [k for k, tol in TOLERANCES.items() if viol.get(k, 0.0) > tol]
     out["resimulation"] = resimulate(problem, sol)
     if isinstance(problem.system, ActuatedSystem):
-        out["energy_balance"] = energy_balance(problem, sol, grid)
+        out["energy_balance"] = eb = energy_balance(problem, sol, grid)
         out["energies"] = energies(problem, sol, grid)
+        if eb["relative_residual"] > eb["tolerance"]:
+            failed.append("energy_balance")
+    out["failed_checks"] = failed
+    out["passed"] = not failed
     return out

@@ -51,9 +51,9 @@ def test_verification_within_tolerance(small_run):
     _, summary, _ = small_run
     for c in (0, 2):
         v = summary[c]["verification"]
-        for name, value in v["constraints"].items():
-            if name != "dynamics_fine_grid_scaled":
-                assert value < 1e-5, name
+        assert v["passed"], v["failed_checks"]
+        for name, tol in v["tolerances"].items():
+            assert v["constraints"][name] <= tol, name
         assert v["resimulation"]["segment_max_q_error_rad"] < 1e-2
         assert v["energy_balance"]["relative_residual"] < v["energy_balance"]["tolerance"]
         assert all(s > 0 for s in v["resimulation"]["open_loop_within_1deg_s"])
