@@ -6,12 +6,14 @@ STAMP := $(VENV)/.installed
 QUICK ?=
 PYTEST_ARGS ?=
 
+NODE_STAMP := node_modules/.installed
+
 .PHONY: venv test lint book bench reproduce clean
 
 venv: $(STAMP)
 
 # Rebuilt when missing or older than the requirements (or the package metadata).
-$(STAMP): environment.txt pyproject.toml
+$(STAMP): environment.txt
 	@echo ">> creating $(VENV) from environment.txt"
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +29,14 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
+# JavaScript the book serves itself (MathJax, require.js, the widgets manager), pinned by the lock file.
+$(NODE_STAMP): package.json package-lock.json
+	npm ci --no-audit --no-fund --loglevel=error
+	touch $(NODE_STAMP)
+
+book: $(STAMP) $(NODE_STAMP)
+	$(PY) -m legmodel book $(if $(QUICK),--quick)
+
 reproduce: $(STAMP)
 	$(PY) -m legmodel reproduce --out results
 
@@ -34,4 +44,4 @@ bench: $(STAMP)
 	$(PY) benchmarks/run.py
 
 clean:
-	rm -rf _build .pytest_cache .ruff_cache
+	rm -rf _build .pytest_cache .ruff_cache book/generated book/_vendor

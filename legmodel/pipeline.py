@@ -18,20 +18,11 @@ from .configurations import configuration
 from .leg import Model, get_leg
 from .params import LegParams, ProblemSettings, Weights
 from .mesh import resample
+from .paper import TABLE_III
 from .problem import Guess, StageProblem, StageResult
 from .tasks import TaskSequence, holding_hip_angle
 
 __all__ = ["PipelineResult", "run_pipeline", "rigid_guess", "actuator_guess", "estimated_design", "TABLE_III"]
-
-#: The paper's Table III: co-designed (k [N/m], n [rad/m]) per configuration and muscle.
-#: None stands for n_max.
-TABLE_III: dict[int, dict[str, tuple[float, float | None]]] = {
-    1: {"SOL": (3610, 12860), "VAS": (4623, None)},
-    2: {"GAS": (21570, 8940), "VAS": (5670, None)},
-    3: {"GAS": (22400, 19700), "RF": (6470, 16200), "GMAX": (4050, None)},
-    4: {"GAS": (30660, 5830), "RF": (6160, 12220), "HAM": (958, 2640)},
-}
-
 
 def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
     """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it."""

@@ -22,9 +22,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
     mesh = tuple(int(m) for m in _configs(args.mesh)) if args.mesh else None
     options = Options(scheme=args.scheme, formulation=args.formulation, model=args.model,
-                      midpoint_control=args.midpoint_control, mesh=mesh)
+                      midpoint_control=args.midpoint_control, mesh=mesh, zmp=args.zmp)
     summary = reproduce(_configs(args.configs), args.tasks, weights, settings, options=options, out=args.out,
-                        use_cache=not args.no_cache)
+                        use_cache=not args.no_cache, jobs=args.jobs)
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
         print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
@@ -50,7 +50,46 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
     p.add_argument("--model", default="paper", choices=["paper", "complete"])
     p.add_argument("--midpoint-control", default="mixed", choices=["mixed", "free", "mean"])
+    p.add_argument("--zmp", default="cart-table", choices=["cart-table", "multibody"], help="ZMP formula")
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
+    p.add_argument("--jobs", type=int, default=1, help="configurations solved in parallel processes")
     p.set_defaults(run=_reproduce)
+
+    b = sub.add_parser("book", help="compute what is not cached, execute the notebooks, build the HTML book")
+    b.add_argument("--quick", action="store_true", help="small sizes (3 tasks x 10 segments)")
+    b.add_argument("--jobs", type=int, default=2)
+    b.add_argument("--no-html", action="store_true", help="stop after executing the notebooks")
+    b.set_defaults(run=_book)
+
+    n = sub.add_parser("notebook", help="rerun one notebook with other parameters (papermill)")
+    n.add_argument("name", help="modelling, trajectory_optimisation, results, explore or reproduction_notes")
+    n.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                   help="a parameter, its value as Python literal (e.g. -p configs \"[0, 2]\" -p w_time 2.0)")
+    n.add_argument("--quick", action="store_true", help="start from the quick defaults")
+    n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated)")
+    n.set_defaults(run=_notebook)
+
+
+def _book(args: argparse.Namespace) -> int:
+    from .book import build
+
+    return build(quick=args.quick, jobs=args.jobs, html=not args.no_html)
+
+
+def _notebook(args: argparse.Namespace) -> int:
+    import ast
+    from pathlib import Path
+
+    from .book import GENERATED, execute
+
+    params = {}
+    for name, value in args.parameter:
+        try:
+            params[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            params[name] = value  # a plain string, such as a task file
+    out = execute(args.name, params, Path(args.out) if args.out else GENERATED, quick=args.quick)
+    print(f"executed {args.name} -> {out}")
+    return 0

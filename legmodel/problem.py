@@ -169,7 +169,7 @@ class StageProblem:
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  gamma_fixed: np.ndarray | None = None, formulation: str = "separated",
-                 midpoint_control: str = "free") -> None:
+                 midpoint_control: str = "mixed", zmp: str = "cart-table") -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -185,6 +185,9 @@ class StageProblem:
             raise SolveError(f"unknown midpoint_control {midpoint_control!r}; choose free, mean or mixed")
         self.midpoint_control = midpoint_control
         self.mu_strategy = "adaptive"
+        if zmp not in ("cart-table", "multibody"):
+            raise SolveError(f"unknown ZMP formula {zmp!r}; choose cart-table or multibody")
+        self.zmp_model = zmp
         self.expand = True  # the whole NLP as SX: slower to build (~15 s at 10 x 50), 4x faster Hessians
         st = self.settings
         if st.T_max < tasks.n_tasks * st.T_task_min:
@@ -370,7 +373,7 @@ class StageProblem:
         if self.stage == "rigid":
             tau = eff
             acc = sys_.acceleration(s, v, tau, g) if a is None else a
-            x_zmp = sys_.zmp(s, v, acc, g)
+            x_zmp = self._zmp_fn()(s, v, acc, g)
             sea = self.config.params
             c_tau = sea.sea_motor.loss_coefficient / sea.sea_n**2  # SEA Joule loss per (N m)^2 at the joint
             L = c_tau * ca.sumsqr(tau) + w.w_zmp * self._zmp_cost(x_zmp)
@@ -379,7 +382,7 @@ class StageProblem:
         k, n = self._kn(g)
         tau_m = eff / n  # motor torque from output effort
         acc = sys_.acceleration(s, v, tau_m, g) if a is None else a
-        x_zmp = sys_.zmp(s, v, acc, g)
+        x_zmp = self._zmp_fn()(s, v, acc, g)
         P = sys_.power(s, v, tau_m, g)  # eqs. (32)-(34)
         P_plus = 0.5 * P * (1 + ca.tanh(P / w.eps_power))  # smoothed positive part of eq. (31)
         rate = sys_.elongation_rate(v)
@@ -392,6 +395,10 @@ class StageProblem:
         res = sys_.residual(s, v, a, tau_m, g)
         res_scale = np.concatenate([np.full(3, 50.0), self.scales["a"][3:]])
         return res / res_scale, L, c
+
+    def _zmp_fn(self) -> ca.Function:
+        """The ZMP of eq. (37) as corrected (cart-table with vertical acceleration) or exact."""
+        return self.system.zmp if self.zmp_model == "cart-table" else self.system.zmp_multibody
 
     def _free_midpoint_rows(self) -> list[int]:
         """Inputs whose midpoint value is a free variable (the others are the mean of the knots).

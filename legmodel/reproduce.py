@@ -12,6 +12,7 @@ import hashlib
 import json
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .configurations import configuration
@@ -35,6 +36,7 @@ class Options:
     formulation: str = "separated"
     model: str = "paper"
     midpoint_control: str = "mixed"
+    zmp: str = "cart-table"
     mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
 
     def mesh_for(self, segments: int) -> tuple[int, ...]:
@@ -70,10 +72,12 @@ def _cached(path: Path, key: str) -> bool:
 def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path | list | TaskSequence = "paper",
               weights: Weights | None = None, settings: ProblemSettings | None = None,
               leg: LegParams | None = None, options: Options | None = None, out: str | Path = "results",
-              progress: Callable[[str], None] | None = print, use_cache: bool = True) -> dict:
+              progress: Callable[[str], None] | None = print, use_cache: bool = True, jobs: int = 1,
+              _write_summary: bool = True) -> dict:
     """Solve the pipeline of Fig. 5 for each configuration, verify, write results; returns the summary.
 
     All input is checked before the first solve; a bad value raises ``ValueError`` naming it.
+    ``jobs`` > 1 solves configurations in parallel processes (each then solves its own rigid stage).
     """
     weights, settings = weights or Weights(), settings or ProblemSettings()
     leg, options = leg or LegParams(), options or Options()
@@ -85,12 +89,25 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
                              f"{settings.T_task_min:g} s each")
     out = Path(out)
+    mesh = options.mesh_for(settings.segments)
+    if jobs > 1 and len(numbers) > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(reproduce, [c], tasks, weights, settings, leg, options, out,
+                                   print if progress else None, use_cache, 1, False) for c in numbers]
+            for f in futures:
+                f.result()
+        summary_path = out / "summary.json"
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+        for c in numbers:
+            best = out / f"config-{c}.nc"
+            summary[str(c)] = {**summary_entry(read_result(best)), "file": best.name}
+        write_json(summary, summary_path)
+        return {c: summary[str(c)] for c in numbers}
     say = progress or (lambda _: None)
     meta = {"weights": dataclasses.asdict(weights), "settings": dataclasses.asdict(settings),
             "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}
     summary_path = out / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    mesh = options.mesh_for(settings.segments)
     opts = {k: v for k, v in dataclasses.asdict(options).items() if k != "mesh"}
     first = dataclasses.replace(settings, segments=mesh[0])
     rigid = None
@@ -105,7 +122,8 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         t0 = time.perf_counter()
         if rigid is None:
             p_rigid = StageProblem("rigid", c, tasks, weights, first, leg, options.scheme, options.model,
-                                   formulation=options.formulation, midpoint_control=options.midpoint_control)
+                                   formulation=options.formulation, midpoint_control=options.midpoint_control,
+                                   zmp=options.zmp)
             rigid = (p_rigid, p_rigid.solve(rigid_guess(p_rigid), out / "logs" / f"rigid-{mesh[0]}.log",
                                             progress=lambda line: say(f"  {line}")))
         result = run_pipeline(c, tasks, weights, settings, leg, log_dir=out / "logs",
@@ -126,6 +144,8 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         flag = "converged" if e["converged"] else "NOT CONVERGED"
         say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s, E_total = {e['E_total']:.4g} J, "
             f"T_total = {e['T_total']:.3g} s -> {written}")
+        if _write_summary:
+            write_json(summary, summary_path)
+    if _write_summary:
         write_json(summary, summary_path)
-    write_json(summary, summary_path)
     return {k: summary[str(k)] for k in numbers if str(k) in summary}

@@ -20,7 +20,7 @@ from .leg import JOINTS
 from .pipeline import PipelineResult
 from .system import ActuatedSystem
 
-__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit"]
+__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit", "guess_from_dataset"]
 
 
 def git_commit() -> str:
@@ -60,7 +60,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     k, nn = sys_.full_design(gamma)
     tau = np.array(sys_.torques.map(n)(pts["s"], gamma)).reshape(3, n, len(names))  # columns: point-major
     power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
-    x_zmp = np.array(sys_.zmp.map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
+    x_zmp = np.array(problem._zmp_fn().map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
     com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
     stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status, "converged": s.success, "iterations": s.iterations,
                "wall_s": s.wall_s, "objective": s.objective, "inf_pr": s.infeasibility,
@@ -174,3 +174,18 @@ def summary_entry(ds: xr.Dataset) -> dict:
         "n": {str(a): float(ds.n.sel(actuator=a)) for a in ma},
         "verification": {key: val for key, val in ver.items() if key != "energies"},
     }
+
+
+def guess_from_dataset(ds: xr.Dataset):
+    """The solution stored in a result file, as a warm start for another solve."""
+    from .problem import Guess
+
+    knot = ds.knot.values.astype(bool)
+    k, m = ds.sel(time=ds.time[knot]), ds.sel(time=ds.time[~knot])
+    S = np.vstack([k.q.values.T, k.p.values.T])
+    V = np.vstack([k.qd.values.T, k.pd.values.T])
+    ma = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+    gamma = None
+    if ma:
+        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values])
+    return Guess(ds.T_task.values.copy(), S, V, k.u.values.T.copy(), m.u.values.T.copy(), gamma)

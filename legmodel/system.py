@@ -45,6 +45,7 @@ class RigidSystem:
         a, a_in = leg.dynamics(model)(s, v, u), ca.SX.sym("a", 3)
         self.acceleration = ca.Function("acc", [s, v, u, gamma], [a], ["s", "v", "u", "gamma"], ["a"])
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(s, v, a_in)])
+        self.zmp_multibody = ca.Function("zmp_mb", [s, v, a_in, gamma], [leg.zmp_multibody(s, v, a_in)])
         # implicit form of eq. (1): M(q) qdd - (tau + G - D qd [- C qd]) = 0, in N m
         res = leg.mass_matrix(s) @ a_in - (u + leg.bias[model](s, v))
         self.residual = ca.Function("residual", [s, v, a_in, u, gamma], [res], ["s", "v", "a", "u", "gamma"], ["r"])
@@ -105,6 +106,7 @@ class ActuatedSystem:
         self.torques = ca.Function("torques", [s, gamma], [tau_each], ["s", "gamma"], ["tau"])
         a_in = ca.SX.sym("a", 3 + na)
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(q, qd, a_in[:3])])
+        self.zmp_multibody = ca.Function("zmp_mb", [s, v, a_in, gamma], [leg.zmp_multibody(q, qd, a_in[:3])])
         self.zmp_of_state = ca.Function("zmp_state", args, [x_zmp], names, ["x_zmp"])
         # implicit leg rows (N m) and explicit actuator rows (m/s^2 or rad/s^2): eqs. (1), (4)
         res = ca.vertcat(leg.mass_matrix(q) @ a_in[:3] - (tau + leg.bias[model](q, qd)), a_in[3:] - pdd)

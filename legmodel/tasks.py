@@ -110,13 +110,13 @@ def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | Non
                theta2_min: float = 0.0) -> TaskSequence:
     """A validated task sequence from a JSON file, a list of waypoints or a sequence.
 
-    ``"paper"`` and ``"short"`` name the packaged sequences.
+    ``"paper"``, ``"short"``, ``"alt"`` and ``"short-alt"`` name the packaged sequences.
     """
     if isinstance(source, TaskSequence):
         tasks = source
     elif isinstance(source, list | tuple):
         tasks = _from_dict({"waypoints": source}, "custom")
-    elif str(source) in ("paper", "short"):
+    elif resources.files("legmodel").joinpath(f"data/tasks-{source}.json").is_file():
         text = resources.files("legmodel").joinpath(f"data/tasks-{source}.json").read_text()
         tasks = _from_dict(json.loads(text), str(source))
     else:

@@ -93,7 +93,7 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     q_lo = np.array([lp.q_min[0], min(lp.q_min[1], st.theta2_min), lp.q_min[2]])[:, None]
     viol = {"joint_limits_rad": float(np.max(np.maximum(q_lo - q, 0) + np.maximum(q - np.array(lp.q_max)[:, None], 0)))}
     n = grid["t"].size
-    zmp = np.array(sys_.zmp.map(n)(s, v, acc, grid["gamma"])).ravel()
+    zmp = np.array(problem._zmp_fn().map(n)(s, v, acc, grid["gamma"])).ravel()
     lo, hi = st.zmp_bounds_rigid if problem.stage == "rigid" else st.zmp_bounds
     viol["zmp_m"] = float(np.max(np.maximum(lo - zmp, 0) + np.maximum(zmp - hi, 0)))
     if isinstance(sys_, ActuatedSystem):

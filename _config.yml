@@ -1,0 +1,34 @@
+title: "Co-designed compliance for a multi-articular leg"
+author: "the legmodel authors"
+copyright: "2026"
+logo: ""
+only_build_toc_files: true
+exclude_patterns: [".venv/*", "node_modules/*", "cache/*", "results/*", "notebooks/*", "_build/*", "README.md", ".pytest_cache/*", ".ruff_cache/*", "**/.ipynb_checkpoints", "benchmarks/*", "tests/*"]
+
+execute:
+  execute_notebooks: "off"   # papermill has run them (make book); the build only renders
+
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false
+  extra_footer: "Every number on these pages is computed by the legmodel package when the book is built."
+
+sphinx:
+  local_extensions:
+    offline: book/_ext
+  config:
+    html_favicon: "book/favicon.png"
+    html_context: {"default_mode": "light"}
+    html_extra_path: ["book/_vendor"]
+    mathjax_path: "../mathjax/tex-chtml.js"
+    html_js_files: ["../plotly.min.js"]
+    nb_ipywidgets_js:
+      "../require.js": {}
+      "../require-config.js": {}
+      "../html-manager/embed-amd.js": {"data-jupyter-widgets-cdn-only": "false"}
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    html_theme_options:
+      use_download_button: false
+      use_fullscreen_button: false
+      search_bar_text: "Search this book..."

@@ -1,0 +1,10 @@
+format: jb-book
+root: book/intro
+chapters:
+  - file: book/generated/modelling
+  - file: book/generated/trajectory_optimisation
+  - file: book/generated/results
+  - file: book/generated/explore
+  - file: book/generated/reproduction_notes
+  - file: book/how_to_rerun
+  - file: book/references

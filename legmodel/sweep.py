@@ -1,0 +1,149 @@
+"""The weight sweep behind the book's sliders: one weight varied at a time, others at the paper's.
+
+Each point re-solves a configuration's last stage warm-started from its base result, so a
+sweep is a map of independent jobs: over local processes by default, or over a Dask cluster
+given its scheduler address (for sweeps larger than one machine).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from .params import LegParams, ProblemSettings, Weights
+from .problem import StageProblem
+from .results import guess_from_dataset, read_result, write_json
+from .verify import energies
+
+__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "run_sweep", "solve_point"]
+
+#: The weights on the sliders and the factors applied to their paper values.
+SWEPT = ("w_time", "w_zmp", "w_delta_ma")
+FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+def solve_point(job: dict) -> dict:
+    """One sweep point: the base result's last stage with one weight changed, warm-started."""
+    ds = read_result(job["base"])
+    settings = ProblemSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in ds.attrs["settings"].items()})
+    options = ds.attrs["options"]
+    weights = Weights(**{**ds.attrs["weights"], job["weight"]: job["value"]})
+    from .tasks import load_tasks
+
+    tasks = load_tasks(ds.attrs["tasks"]["waypoints"])
+    config = int(ds.attrs["configuration"])
+    stage = ds.attrs["stages"][-1]["stage"]
+    guess = guess_from_dataset(ds)
+    problem = StageProblem(stage, config, tasks, weights, settings, LegParams(), options["scheme"], options["model"],
+                           gamma_fixed=None if stage == "codesign" else guess.gamma,
+                           formulation=options["formulation"], midpoint_control=options["midpoint_control"],
+                           zmp=options.get("zmp", "cart-table"))
+    result = problem.solve(guess, warm=True)
+    sol = result.solution
+    e = energies(problem, sol)
+    knots = problem.time_grid(sol.T)
+    out = {key: job[key] for key in ("config", "weight", "value", "factor")}
+    out.update(converged=result.success, status=result.status, iterations=result.iterations, wall_s=result.wall_s,
+               E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
+               t=knots.tolist(), q=sol.S[:3].T.tolist())
+    if sol.gamma is not None and stage == "codesign":
+        m = sol.gamma.size // 2
+        names = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+        out["k"] = dict(zip(names, sol.gamma[:m].tolist(), strict=True))
+        out["n"] = dict(zip(names, sol.gamma[m:].tolist(), strict=True))
+    return out
+
+
+def _base_point(path: Path, weight: str, value: float) -> dict:
+    ds = read_result(path)
+    e = ds.attrs["verification"]["energies"]
+    knots = ds.sel(time=ds.time[ds.knot.values.astype(bool)])
+    return {"config": int(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": 1.0,
+            "converged": bool(ds.attrs["converged"]), "status": ds.attrs["status"], "iterations": 0, "wall_s": 0.0,
+            "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
+            "t": knots.time.values.tolist(), "q": knots.q.values.tolist()}
+
+
+def sweep_jobs(results: str | Path, configs: Sequence[int], swept: Sequence[str] = SWEPT,
+               factors: Sequence[float] = FACTORS) -> list[dict]:
+    """The jobs of a sweep (the factor 1 points are the base results themselves)."""
+    base = Weights()
+    jobs = []
+    for c in configs:
+        for w in swept:
+            for f in factors:
+                if f != 1.0:
+                    jobs.append({"base": str(Path(results) / f"config-{c}.nc"), "config": c, "weight": w,
+                                 "value": getattr(base, w) * f, "factor": f})
+    return jobs
+
+
+def _key(results: Path, configs: Sequence[int], swept: Sequence[str], factors: Sequence[float]) -> str:
+    keys = [read_result(results / f"config-{c}.nc").attrs.get("cache_key") for c in configs]
+    payload = json.dumps([keys, list(swept), list(factors)])
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out: str | Path | None = None,
+              swept: Sequence[str] = SWEPT, factors: Sequence[float] = FACTORS, workers: int = 2,
+              scheduler: str | None = None, progress: Callable[[str], None] | None = print,
+              use_cache: bool = True) -> dict:
+    """Run (or load) the sweep; writes ``sweep.json`` beside the results and returns it."""
+    results = Path(results)
+    out = Path(out) if out is not None else results / "sweep.json"
+    key = _key(results, configs, swept, factors)
+    if use_cache and out.exists():
+        cached = json.loads(out.read_text())
+        if cached.get("key") == key:
+            if progress:
+                progress(f"sweep: cached {out} (key {key})")
+            return cached
+    jobs = sweep_jobs(results, configs, swept, factors)
+    if progress:
+        where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"
+        progress(f"sweep: {len(jobs)} warm-started solves on {where}")
+    if scheduler:
+        from distributed import Client
+
+        with Client(scheduler) as client:
+            points = client.gather(client.map(solve_point, jobs, pure=False))
+    elif workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            points = []
+            for p in pool.map(solve_point, jobs):
+                points.append(p)
+                if progress:
+                    progress(f"  config {p['config']} {p['weight']} = {p['value']:g}: {p['status']}, "
+                             f"E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
+    else:
+        points = [solve_point(j) for j in jobs]
+    base = Weights()
+    for c in configs:
+        for w in swept:
+            points.append(_base_point(results / f"config-{c}.nc", w, getattr(base, w)))
+    points.sort(key=lambda p: (p["config"], p["weight"], p["value"]))
+    data = {"key": key, "configs": list(configs), "swept": list(swept), "factors": list(factors),
+            "base_weights": dataclasses.asdict(base), "points": points,
+            "converged": all(p["converged"] for p in points)}
+    write_json(data, out)
+    return data
+
+
+def table(data: dict) -> dict[tuple[int, str], list[tuple[float, float, bool]]]:
+    """{(config, weight): [(value, E_total, converged), ...]} from a sweep."""
+    out: dict[tuple[int, str], list] = {}
+    for p in data["points"]:
+        out.setdefault((p["config"], p["weight"]), []).append((p["value"], p["E_total"], p["converged"]))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def energies_at(data: dict, weight: str, value: float) -> dict[int, float]:
+    """E_total per configuration at one slider value."""
+    return {p["config"]: p["E_total"] for p in data["points"]
+            if p["weight"] == weight and np.isclose(p["value"], value)}

@@ -1,0 +1,118 @@
+"""The built book in a real browser: every page loads offline, tables and math show, sliders move.
+
+Needs the book built (``make test`` builds it with QUICK=1 first) and Debian's Chromium.
+Screenshots are kept in ``_build/screenshots``.
+"""
+
+import functools
+import http.server
+import re
+import socketserver
+import threading
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+HTML = ROOT / "_build" / "html"
+SHOTS = ROOT / "_build" / "screenshots"
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+pytestmark = pytest.mark.browser
+
+
+def pages() -> list[Path]:
+    return sorted(p for p in HTML.rglob("*.html") if "_static" not in p.parts and p.name not in ("genindex.html",))
+
+
+def test_book_is_built():
+    assert (HTML / "book" / "generated" / "results.html").exists(), "build the book first: make book QUICK=1"
+
+
+def test_no_page_references_the_internet():
+    pattern = re.compile(r'<(?:script|link)[^>]+(?:src|href)="(?:https?:)?//[^"]+"')
+    offenders = [str(p.relative_to(HTML)) for p in pages() if pattern.search(p.read_text())]
+    assert not offenders, offenders
+
+
+@pytest.fixture(scope="module")
+def server():
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(HTML))
+    handler.log_message = lambda *a: None
+    with socketserver.TCPServer(("127.0.0.1", 0), handler) as httpd:
+        thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+        thread.start()
+        yield f"http://127.0.0.1:{httpd.server_address[1]}"
+        httpd.shutdown()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    assert CHROMIUM.exists(), "Debian's chromium is missing (make test installs it)"
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)  # a fresh profile per launch
+        yield b
+        b.close()
+
+
+def open_page(browser, url):
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors, failed = [], []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("requestfailed", lambda r: failed.append(r.url))
+    page.on("response", lambda r: failed.append(f"{r.status} {r.url}") if r.status >= 400 else None)
+    page.goto(url, wait_until="networkidle")
+    return page, errors, failed
+
+
+def test_every_page_loads_cleanly(server, browser):
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    assert pages()
+    for p in pages():
+        rel = p.relative_to(HTML).as_posix()
+        page, errors, failed = open_page(browser, f"{server}/{rel}")
+        page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + ".png")), full_page=True)
+        page.close()
+        assert not errors, (rel, errors)
+        assert not failed, (rel, failed)
+
+
+def test_results_page_shows_tables_and_math(server, browser):
+    page, _, _ = open_page(browser, f"{server}/book/generated/results.html")
+    text = page.inner_text("main")
+    assert "Table III" in text
+    assert "Table IV" in text
+    assert "E_total" in text
+    assert page.locator("table").count() >= 3
+    page.close()
+    page, _, _ = open_page(browser, f"{server}/book/generated/trajectory_optimisation.html")
+    page.wait_for_selector("mjx-container", timeout=20000)
+    assert page.locator("mjx-container").count() > 0
+    page.close()
+
+
+def test_each_slider_changes_the_energies(server, browser):
+    page, errors, _ = open_page(browser, f"{server}/book/generated/explore.html")
+    page.wait_for_selector(".js-plotly-plot", timeout=20000)
+    plots = page.locator(".js-plotly-plot")
+    assert plots.count() == 3
+    for i in range(3):
+        plot = plots.nth(i)
+        texts = "el => Array.from(el.querySelectorAll('.bartext')).map(t => t.textContent)"
+        before = plot.evaluate(texts)
+        steps = plot.locator(".slider-rail-touch-rect")
+        plot.scroll_into_view_if_needed()
+        box = steps.first.bounding_box()
+        page.mouse.click(box["x"] + 3, box["y"] + box["height"] / 2)  # the first (smallest) value
+        page.wait_for_timeout(600)
+        after = plot.evaluate(texts)
+        assert before and after
+        assert before != after, f"slider {i} did not change the energies: {before}"
+    page.screenshot(path=str(SHOTS / "explore-after-sliders.png"), full_page=True)
+    assert not errors
+    page.close()
