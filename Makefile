@@ -8,7 +8,7 @@ PYTEST_ARGS ?=
 
 NODE_STAMP := node_modules/.installed
 
-.PHONY: venv test lint book bench reproduce clean
+.PHONY: venv test test-fast chromium lint book bench reproduce clean
 
 venv: $(STAMP)
 
@@ -22,9 +22,21 @@ $(STAMP): environment.txt
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-test: $(STAMP)
+# make test = lint + the quick book (its solves are cached) + every test, the browser test included.
+test: $(STAMP) $(NODE_STAMP) chromium
 	$(PY) -m ruff check .
+	$(PY) -m legmodel book --quick
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+# the unit tests alone, without the book and the browser (a fast inner loop)
+test-fast: $(STAMP)
+	$(PY) -m pytest -m "not browser" $(PYTEST_ARGS)
+
+# Debian's Chromium and its driver for the browser test (Playwright never downloads a browser here)
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo ">> installing Debian's chromium for the browser test"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; }
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

@@ -20,7 +20,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["HermiteSimpson", "Trapezoidal", "scheme", "step", "integrate"]
+__all__ = ["HermiteSimpson", "Trapezoidal", "scheme", "step", "integrate", "convergence_study"]
 
 
 class HermiteSimpson:
@@ -143,3 +143,30 @@ def integrate(method: Any, acceleration: ca.Function, s0: np.ndarray, v0: np.nda
         t0 = k * h
         s, v = step(method, acceleration, h, s, v, inputs(t0), inputs(t0 + h / 2), inputs(t0 + h), gamma)
     return s, v
+
+
+def convergence_study(segments: tuple[int, ...] = (5, 10, 20, 40, 80), duration: float = 2.0) -> dict:
+    """Both schemes used as integrators on a damped, driven pendulum against a tight reference.
+
+    Returns the step sizes h, the final-state errors per scheme and the order measured on the
+    two finest meshes.
+    """
+    from scipy.integrate import solve_ivp
+
+    s, v, u, g = ca.SX.sym("s"), ca.SX.sym("v"), ca.SX.sym("u"), ca.SX.sym("g", 0)
+    acc = ca.Function("pendulum", [s, v, u, g], [-9.81 * ca.sin(s) - 0.1 * v + u])
+
+    def drive(t: float) -> np.ndarray:
+        return np.array([0.5 * np.sin(2 * t)])
+
+    ref = solve_ivp(lambda t, x: [x[1], float(acc(x[0], x[1], drive(t), []))], (0, duration), [1.0, 0.0],
+                    method="DOP853", rtol=1e-13, atol=1e-13).y[:, -1]
+    errors, orders = {}, {}
+    for method in (HermiteSimpson, Trapezoidal):
+        err = []
+        for n in segments:
+            sf, vf = integrate(method, acc, np.array([1.0]), np.array([0.0]), drive, duration, n)
+            err.append(float(np.hypot(sf[0] - ref[0], vf[0] - ref[1])))
+        errors[method.name] = np.array(err)
+        orders[method.name] = float(np.log2(err[-2] / err[-1]))
+    return {"h": duration / np.array(segments), "errors": errors, "orders": orders}

@@ -16,9 +16,9 @@ import numpy as np
 
 from .configurations import configuration
 from .leg import Model, get_leg
-from .params import LegParams, ProblemSettings, Weights
 from .mesh import resample
 from .paper import TABLE_III
+from .params import LegParams, ProblemSettings, Weights
 from .problem import Guess, StageProblem, StageResult
 from .tasks import TaskSequence, holding_hip_angle
 

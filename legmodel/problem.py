@@ -199,9 +199,9 @@ class StageProblem:
                                                                self.leg_params, model)
         if stage == "codesign" and self.system.n_gamma == 0:
             raise SolveError(f"configuration {self.config.number} has nothing to co-design")
-        if stage == "fixed" and self.system.n_gamma:
-            if gamma_fixed is None or len(gamma_fixed) != self.system.n_gamma:
-                raise SolveError(f"the fixed stage needs {self.system.n_gamma} design values")
+        needs_design = stage == "fixed" and self.system.n_gamma
+        if needs_design and (gamma_fixed is None or len(gamma_fixed) != self.system.n_gamma):
+            raise SolveError(f"the fixed stage needs {self.system.n_gamma} design values")
         self.gamma_fixed = None if gamma_fixed is None else np.asarray(gamma_fixed, float)
         self.N = st.segments
         self.K = tasks.n_tasks * self.N

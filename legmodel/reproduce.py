@@ -86,7 +86,8 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         raise ParameterError("no configuration requested")
     tasks = load_tasks(tasks, leg, settings.theta2_min)
     if settings.T_max < tasks.n_tasks * settings.T_task_min:
-        raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
+        raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for "
+                             f"{tasks.n_tasks} tasks of at least "
                              f"{settings.T_task_min:g} s each")
     out = Path(out)
     mesh = options.mesh_for(settings.segments)

@@ -20,7 +20,8 @@ from .leg import JOINTS
 from .pipeline import PipelineResult
 from .system import ActuatedSystem
 
-__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit", "guess_from_dataset"]
+__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit",
+           "guess_from_dataset"]
 
 
 def git_commit() -> str:
@@ -62,7 +63,8 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
     x_zmp = np.array(problem._zmp_fn().map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
     com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
-    stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status, "converged": s.success, "iterations": s.iterations,
+    stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status,
+               "converged": s.success, "iterations": s.iterations,
                "wall_s": s.wall_s, "objective": s.objective, "inf_pr": s.infeasibility,
                "inf_du": s.dual_infeasibility} for s in result.stages]
     ds = xr.Dataset(
@@ -157,7 +159,8 @@ def write_json(obj: object, path: str | Path) -> None:
 
 def summary_entry(ds: xr.Dataset) -> dict:
     """The per-configuration record of summary.json."""
-    ver = ds.attrs["verification"] if isinstance(ds.attrs["verification"], dict) else json.loads(ds.attrs["verification"])
+    ver = ds.attrs["verification"]
+    ver = ver if isinstance(ver, dict) else json.loads(ver)
     stages = ds.attrs["stages"] if isinstance(ds.attrs["stages"], list) else json.loads(ds.attrs["stages"])
     e = ver.get("energies", {})
     ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]

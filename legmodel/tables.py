@@ -7,7 +7,8 @@ import pandas as pd
 from .configurations import configuration
 from .paper import TABLE_III, TABLE_IV
 
-__all__ = ["table_iii", "table_iv", "reductions"]
+__all__ = ["table_iii", "table_iv", "reductions", "stage_table", "verification_table", "muscle_table",
+           "sensitivity_table"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
           "T_total": "s"}
@@ -69,3 +70,71 @@ def reductions(summary: dict[int, dict]) -> pd.DataFrame:
             row[(f"config {c}", "paper")] = _diff(TABLE_IV[key][c], TABLE_IV[key][0])
         rows[f"{key} vs config 0 [%]"] = row
     return pd.DataFrame(rows).T
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def stage_table(results: dict) -> str:
+    """Every solver stage of every result (Fig. 5 pipeline), as a Markdown table."""
+    rows = []
+    for c, ds in sorted(results.items()):
+        for st in ds.attrs["stages"]:
+            rows.append([str(c), st["stage"], str(st["segments"]), st["status"], str(st["iterations"]),
+                         f"{st['wall_s']:.1f}", f"{st['build_s']:.1f}"])
+    return _markdown(["config", "stage", "segments", "status", "iterations", "solve [s]", "build [s]"], rows)
+
+
+def verification_table(summary: dict[int, dict]) -> str:
+    """The verification figures of every configuration, with the tolerances, as Markdown."""
+    cs = sorted(summary)
+    ver = {c: summary[c]["verification"] for c in cs}
+
+    def row(label: str, tol: str, get) -> list[str]:
+        return [label, tol] + [get(ver[c]) for c in cs]
+
+    rows = [row(name, f"{tol:g}", lambda v, n=name: f"{v['constraints'][n]:.2g}")
+            for name, tol in ver[cs[0]]["tolerances"].items()]
+    rows += [
+        row("dynamics between points (scaled)", "-", lambda v: f"{v['constraints']['dynamics_fine_grid_scaled']:.2g}"),
+        row("segment re-simulation, max joint error [rad]", "-",
+            lambda v: f"{v['resimulation']['segment_max_q_error_rad']:.2g}"),
+        row("open loop within 1 deg, shortest task [s]", "-",
+            lambda v: f"{min(v['resimulation']['open_loop_within_1deg_s']):.2g}"),
+        row("energy balance residual (relative)", "0.01", lambda v: f"{v['energy_balance']['relative_residual']:.2g}"),
+        row("energy balance on the fine grid (relative)", "-",
+            lambda v: f"{v['energy_balance']['fine_grid_relative_residual']:.2g}"),
+        row("passed", "", lambda v: "yes" if v["passed"] else "**no**"),
+    ]
+    return _markdown(["check", "tolerance"] + [f"config {c}" for c in cs], rows)
+
+
+def muscle_table() -> str:
+    """The six muscle-like actuators: radii, what a pull does, where they are used."""
+    from .actuators import MUSCLES, muscle
+    from .configurations import CONFIGURATIONS
+
+    rows = []
+    for m in MUSCLES:
+        a = muscle(m)
+        used = ", ".join(str(c.number) for c in CONFIGURATIONS if m in c.muscles)
+        rows.append([m, MUSCLES[m]["long"], str(a.r), a.role, used])
+    return _markdown(["muscle", "name", "r = (ankle, knee, hip) [m]", "what a pull does", "configurations"], rows)
+
+
+def sensitivity_table(runs: dict[str, dict], configs: list[int]) -> str:
+    """E_total of each variant against the first one (the reference), as Markdown."""
+    names = list(runs)
+    ref = runs[names[0]]
+    rows = []
+    for name in names:
+        cells = []
+        for c in configs:
+            e, e0 = runs[name][c]["E_total"], ref[c]["E_total"]
+            cells.append(f"{e:.4g} ({100 * (e - e0) / e0:+.1f} %)")
+        ok = all(runs[name][c]["converged"] for c in configs)
+        rows.append([name, *cells, "yes" if ok else "**no**"])
+    return _markdown(["variant", *[f"E_total config {c} [J]" for c in configs], "converged"], rows)
