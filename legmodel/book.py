@@ -59,6 +59,7 @@ def vendor(dest: Path = VENDOR) -> Path:
             shutil.copytree(src, dst, ignore=shutil.ignore_patterns("*.map"))
     shutil.copy2(nm / "requirejs" / "require.js", dest / "require.js")
     shutil.copy2(Path(plotly.__file__).parent / "package_data" / "plotly.min.js", dest / "plotly.min.js")
+    shutil.copy2(ROOT / "book" / "favicon.png", dest / "favicon.ico")  # pages without a link (the redirect) ask for it
     # the html manager asks require.js for its own modules: point them at the local copy; and it
     # typesets labels with the MathJax 2 API (MathJax.Hub.Queue), which MathJax 3 lacks: map it
     (dest / "require-config.js").write_text(

@@ -116,6 +116,16 @@ class PipelineResult:
         return all(s.success for s in self.stages)
 
 
+def _scale_from(previous: StageResult) -> float:
+    """Objective scale of a warm-started stage: the previous stage's converged objective.
+
+    The objective at an interpolated or re-designed start can be orders of magnitude above the
+    optimum; scaling by it would shrink the objective (the trap issue 4 describes for IPOPT's
+    own gradient scaling).
+    """
+    return 1.0 / max(1.0, abs(previous.objective))
+
+
 def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
@@ -158,14 +168,16 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
         p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
         start = r_last.solution.copy()
         start.gamma = gamma0
-        r_last = p_cd.solve(start, log(f"codesign-{sizes[0]}"), warm=True, progress=progress)
+        r_last = p_cd.solve(start, log(f"codesign-{sizes[0]}"), warm=True, progress=progress,
+                            objective_scale=_scale_from(r_last))
         stages.append(r_last)
         problem = p_cd
     for n_seg in sizes[1:]:  # mesh continuation of the last stage
         finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
                              gamma_fixed=problem.gamma_fixed, **common)
         start = resample(problem, r_last.solution, n_seg)
-        r_last = finer.solve(start, log(f"{problem.stage}-{n_seg}"), warm=True, progress=progress)
+        r_last = finer.solve(start, log(f"{problem.stage}-{n_seg}"), warm=True, progress=progress,
+                             objective_scale=_scale_from(r_last))
         stages.append(r_last)
         problem = finer
     return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0)
