@@ -20,7 +20,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["HermiteSimpson", "Trapezoidal", "scheme", "step", "integrate", "convergence_study"]
+__all__ = ["HermiteSimpson", "Trapezoidal", "scheme", "step", "integrate", "convergence_study", "quadratic_inputs"]
 
 
 class HermiteSimpson:
@@ -106,6 +106,12 @@ def scheme(name: str) -> type[HermiteSimpson] | type[Trapezoidal]:
         return SCHEMES[name]
     except KeyError:
         raise ValueError(f"unknown collocation scheme {name!r}; choose from {', '.join(SCHEMES)}") from None
+
+
+def quadratic_inputs(u0: Any, uc: Any, u1: Any, sigma: Any) -> Any:
+    """Inputs between collocation points: the quadratic through knot, midpoint and knot (sigma in [0, 1])."""
+    l0, lc, l1 = 2 * (sigma - 0.5) * (sigma - 1), -4 * sigma * (sigma - 1), 2 * sigma * (sigma - 0.5)
+    return l0 * u0 + lc * uc + l1 * u1
 
 
 def step(method: Any, acceleration: ca.Function, h: float, s0: np.ndarray, v0: np.ndarray,

@@ -7,14 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem
 
 __all__ = ["resample"]
-
-
-def _quadratic(u0: np.ndarray, uc: np.ndarray, u1: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-    l0, lc, l1 = 2 * (sigma - 0.5) * (sigma - 1), -4 * sigma * (sigma - 1), 2 * sigma * (sigma - 0.5)
-    return l0 * u0 + lc * uc + l1 * u1
 
 
 def resample(problem: StageProblem, sol: Guess, segments: int) -> Guess:
@@ -33,7 +29,7 @@ def resample(problem: StageProblem, sol: Guess, segments: int) -> Guess:
         sigma = x * N1 - k
         s, v, acc = problem.method.dense(h_old[k], sol.S[:, k], sol.V[:, k], A0[:, k], sol.S[:, k + 1],
                                          sol.V[:, k + 1], A1[:, k], AC[:, k], sigma)
-        return s, v, acc, _quadratic(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
+        return s, v, acc, quadratic_inputs(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
 
     knots = np.concatenate([np.arange(nt * segments) / segments, [float(nt)]])
     mids = (np.arange(nt * segments) + 0.5) / segments

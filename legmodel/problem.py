@@ -379,7 +379,7 @@ class StageProblem:
             L = c_tau * ca.sumsqr(tau) + w.w_zmp * self._zmp_cost(x_zmp)
             first = acc if a is None else sys_.residual(s, v, a, tau, g) / 50.0
             return first, L, x_zmp
-        k, n = self._kn(g)
+        k, n = sys_.design(g)
         tau_m = eff / n  # motor torque from output effort
         acc = sys_.acceleration(s, v, tau_m, g) if a is None else a
         x_zmp = self._zmp_fn()(s, v, acc, g)
@@ -413,20 +413,6 @@ class StageProblem:
         if self.midpoint_control == "mean":
             return []
         return [i for i, a in enumerate(self.system.actuators) if a.kind == "SEA"]
-
-    def _kn(self, g: ca.MX) -> tuple[ca.MX, ca.MX]:
-        sys_ = self.system
-        m = sys_.n_gamma // 2
-        ks, ns = [], []
-        for i, act in enumerate(sys_.actuators):
-            if act.codesigned:
-                j = sys_.codesigned.index(i)
-                ks.append(g[j])
-                ns.append(g[m + j])
-            else:
-                ks.append(act.k)
-                ns.append(act.n)
-        return ca.vertcat(*ks), ca.vertcat(*ns)
 
     def _zmp_cost(self, x_zmp: ca.MX) -> ca.MX:
         """J_ZMP = exp(beta (x_heel - x_zmp)) + exp(beta (x_zmp - x_toe)), eq. (36).

@@ -74,7 +74,7 @@ class ActuatedSystem:
         s, v = ca.SX.sym("s", 3 + na), ca.SX.sym("v", 3 + na)
         u, gamma = ca.SX.sym("u", na), ca.SX.sym("gamma", 2 * m)
         q, p, qd, pd = s[:3], s[3:], v[:3], v[3:]
-        k, n = self._design(gamma)
+        k, n = self.design(gamma)
 
         delta = ca.vertcat(*[elongation(p[i], q, a.r) for i, a in enumerate(acts)])  # eq. (5)
         delta_rate = ca.vertcat(*[elongation(pd[i], qd, a.r) for i, a in enumerate(acts)])
@@ -120,8 +120,8 @@ class ActuatedSystem:
         self.k_fixed = np.array([a.k if a.k is not None else np.nan for a in acts])
         self.n_fixed = np.array([a.n if a.n is not None else np.nan for a in acts])
 
-    def _design(self, gamma: ca.SX) -> tuple[list, list]:
-        """k and n per actuator: fixed for SEAs, from gamma for co-designed ones."""
+    def design(self, gamma: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
+        """k and n per actuator: fixed for SEAs, from gamma for co-designed ones (any CasADi type)."""
         m = len(self.codesigned)
         k, n = [], []
         for i, a in enumerate(self.actuators):

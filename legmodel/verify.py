@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem
 from .system import ActuatedSystem, get_system
 
@@ -22,12 +23,6 @@ SUB = 8  # fine-grid intervals per segment
 #: interpolant is not constrained, so these are looser than IPOPT's tolerance at the points.
 TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
               "waypoints_rad": 1e-6, "boundary": 1e-6}
-
-
-def _quadratic(u0: np.ndarray, uc: np.ndarray, u1: np.ndarray, sigma: np.ndarray | float) -> np.ndarray:
-    """Inputs between collocation points: the quadratic through knot, midpoint and knot."""
-    l0, lc, l1 = 2 * (sigma - 0.5) * (sigma - 1), -4 * sigma * (sigma - 1), 2 * sigma * (sigma - 0.5)
-    return l0 * u0 + lc * uc + l1 * u1
 
 
 def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np.ndarray]:
@@ -46,7 +41,7 @@ def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np
         s_all.append(s)
         v_all.append(v)
         a_all.append(acc)
-        u_all.append(_quadratic(sol.U[:, :-1], sol.UC, sol.U[:, 1:], sigma))
+        u_all.append(quadratic_inputs(sol.U[:, :-1], sol.UC, sol.U[:, 1:], sigma))
     order = lambda xs: np.stack(xs, axis=-1).reshape(xs[0].shape[:-1] + (K * sub,))  # noqa: E731
     t = np.concatenate([np.stack(t_all, axis=-1).ravel(), t_knot[-1:]])
     s = np.concatenate([order(s_all), sol.S[:, -1:]], axis=1)
@@ -132,7 +127,7 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
             k = min(int(np.searchsorted(t_knot, t, side="right")) - 1, K - 1)
             k = max(k, k0)
             sigma = (t - t_knot[k]) / (t_knot[k + 1] - t_knot[k])
-            u = _quadratic(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
+            u = quadratic_inputs(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
             a = np.asarray(acc(x[:n_s], x[n_s:], u, gamma)).ravel()
             return np.concatenate([x[n_s:], a])
         return rhs
