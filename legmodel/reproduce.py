@@ -133,9 +133,13 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
             if st.status in INFEASIBLE:
                 say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "
                     f"check T_max = {settings.T_max:g} s, the waypoints and the ZMP bounds")
+        t_verify = time.perf_counter()
         ver = verify(result.problem, result.final.solution)
+        t_verify = time.perf_counter() - t_verify
         ds = to_dataset(result, ver, meta)
         ds.attrs["cache_key"] = key
+        ds.attrs["verify_s"] = t_verify
+        ds.attrs["total_s"] = time.perf_counter() - t0
         written = write_dataset(ds, path)
         entry = summary_entry(read_result(written))
         entry["file"] = written.name
@@ -143,8 +147,10 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
             summary[str(c)] = entry
         e = entry
         flag = "converged" if e["converged"] else "NOT CONVERGED"
-        say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s, E_total = {e['E_total']:.4g} J, "
-            f"T_total = {e['T_total']:.3g} s -> {written}")
+        stages = e["stages"]
+        say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s (IPOPT {sum(x['wall_s'] for x in stages):.1f} s, "
+            f"building {sum(x['build_s'] for x in stages):.1f} s, verification {t_verify:.1f} s), "
+            f"E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s -> {written}")
         if _write_summary:
             write_json(summary, summary_path)
     if _write_summary:
