@@ -31,6 +31,22 @@ def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[fl
     return {m: (k, n if n is not None else n_at_bound * n_max) for m, (k, n) in TABLE_III.get(config, {}).items()}
 
 
+#: Factors on (k, n) of every muscle for the starting designs of a multi-start, Table III first.
+START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (0.25, 0.25), (4.0, 4.0),
+                 (0.25, 4.0), (4.0, 0.25))
+
+
+def starting_designs(config: int, count: int) -> list[dict[str, tuple[float, float]]]:
+    """``count`` starting designs around the estimate of stage (b), clipped to the bounds (eq. 46)."""
+    ap = configuration(config).params
+    base = estimated_design(config)
+    out = []
+    for fk, fn in START_FACTORS[:count]:
+        out.append({m: (float(np.clip(k * fk, ap.k_min, ap.k_max)), float(np.clip(n * fn, ap.n_min, ap.n_max)))
+                    for m, (k, n) in base.items()})
+    return out
+
+
 def _smoothstep(sigma: np.ndarray) -> np.ndarray:
     return 0.5 * (1 - np.cos(np.pi * sigma))
 
@@ -106,6 +122,7 @@ class PipelineResult:
     problem: StageProblem
     gamma0: np.ndarray | None
     wall_s: float
+    starts: list[dict] = dataclasses.field(default_factory=list)
 
     @property
     def final(self) -> StageResult:
@@ -132,13 +149,14 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
                  design0: dict[str, tuple[float, float]] | None = None,
                  log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
                  rigid: tuple[StageProblem, StageResult] | None = None, mesh: Sequence[int] | None = None,
-                 **problem_options) -> PipelineResult:
+                 starts: int = 1, **problem_options) -> PipelineResult:
     """Stages (a)-(d) of Fig. 5 for one configuration.
 
     ``rigid`` reuses a solved stage (a) on the first mesh. ``mesh`` (e.g. ``(10, 25, 50)``)
     runs stages (a)-(d) on its first size and then re-solves the last stage, warm-started
     from the interpolated solution, on each further size; without it every stage runs on
-    ``settings.segments``.
+    ``settings.segments``. ``starts`` > 1 runs stages (b)-(d) from that many starting designs
+    on the first mesh and refines only the best converged one (all are recorded).
     """
     t0 = time.perf_counter()
     settings = settings or ProblemSettings()
@@ -155,23 +173,38 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     stages.append(r_rigid)
 
     cfg = configuration(config)
-    design0 = design0 if design0 is not None else estimated_design(config)
-    gamma0 = None
-    if cfg.codesigned:
-        gamma0 = np.array([design0[m][0] for m in cfg.muscles] + [design0[m][1] for m in cfg.muscles], float)
-    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
-    guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    r_last = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
-    stages.append(r_last)
-    problem = p_fixed
-    if cfg.codesigned:
-        p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
-        start = r_last.solution.copy()
-        start.gamma = gamma0
-        r_last = p_cd.solve(start, log(f"codesign-{sizes[0]}"), warm=True, progress=progress,
-                            objective_scale=_scale_from(r_last))
-        stages.append(r_last)
-        problem = p_cd
+    designs = [design0 if design0 is not None else estimated_design(config)]
+    if cfg.codesigned and starts > 1:
+        designs = starting_designs(config, starts)
+    tried = []
+    for i, design in enumerate(designs):  # stages (b)-(d) on the first mesh, once per starting design
+        gamma0 = None
+        if cfg.codesigned:
+            gamma0 = np.array([design[m][0] for m in cfg.muscles] + [design[m][1] for m in cfg.muscles], float)
+        tag = "" if len(designs) == 1 else f"-start{i}"
+        p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
+        guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
+        r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}{tag}"), progress=progress)
+        run = {"design0": design, "stages": [r_fixed], "problem": p_fixed, "gamma0": gamma0}
+        if cfg.codesigned:
+            p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
+            start = r_fixed.solution.copy()
+            start.gamma = gamma0
+            r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), warm=True, progress=progress,
+                              objective_scale=_scale_from(r_fixed))
+            run["stages"].append(r_cd)
+            run["problem"] = p_cd
+        tried.append(run)
+    ok = [r for r in tried if all(s.success for s in r["stages"])] or tried
+    best = min(ok, key=lambda r: r["stages"][-1].objective)
+    if len(tried) > 1 and progress is not None:
+        progress(f"  {len(tried)} starts on {sizes[0]} segments: objectives "
+                 + ", ".join(f"{r['stages'][-1].objective:.4g}" for r in tried)
+                 + f"; refining start {tried.index(best)}")
+    stages.extend(best["stages"])
+    r_last, problem, gamma0 = best["stages"][-1], best["problem"], best["gamma0"]
+    start_log = [{"design0": r["design0"], "objective": r["stages"][-1].objective, "status": r["stages"][-1].status,
+                  "chosen": r is best, "wall_s": sum(s.wall_s + s.build_s for s in r["stages"])} for r in tried]
     for n_seg in sizes[1:]:  # mesh continuation of the last stage
         finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
                              gamma_fixed=problem.gamma_fixed, **common)
@@ -180,4 +213,4 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
                              objective_scale=_scale_from(r_last))
         stages.append(r_last)
         problem = finer
-    return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0)
+    return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0, start_log)

@@ -22,7 +22,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
     mesh = tuple(int(m) for m in _configs(args.mesh)) if args.mesh else None
     options = Options(scheme=args.scheme, formulation=args.formulation, model=args.model,
-                      midpoint_control=args.midpoint_control, mesh=mesh, zmp=args.zmp)
+                      midpoint_control=args.midpoint_control, mesh=mesh, zmp=args.zmp, starts=args.starts)
     summary = reproduce(_configs(args.configs), args.tasks, weights, settings, options=options, out=args.out,
                         use_cache=not args.no_cache, jobs=args.jobs)
     failed = [c for c, e in summary.items() if not e["converged"]]
@@ -53,6 +53,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--zmp", default="cart-table", choices=["cart-table", "multibody"], help="ZMP formula")
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
+    p.add_argument("--starts", type=int, default=1, help="starting designs tried on the coarse mesh (multi-start)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
     p.add_argument("--jobs", type=int, default=1, help="configurations solved in parallel processes")
     p.set_defaults(run=_reproduce)

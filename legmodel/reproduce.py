@@ -38,6 +38,7 @@ class Options:
     midpoint_control: str = "mixed"
     zmp: str = "cart-table"
     mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
+    starts: int = 1  # starting designs tried on the first mesh (multi-start)
 
     def mesh_for(self, segments: int) -> tuple[int, ...]:
         """The mesh sequence used for ``segments``: by default 10 -> 25 -> segments when above 25."""
@@ -109,7 +110,7 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
             "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}
     summary_path = out / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    opts = {k: v for k, v in dataclasses.asdict(options).items() if k != "mesh"}
+    opts = {k: v for k, v in dataclasses.asdict(options).items() if k != "mesh"}  # starts passes through
     first = dataclasses.replace(settings, segments=mesh[0])
     rigid = None
     for c in numbers:

@@ -102,7 +102,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
         "settings": json.dumps(_jsonable(meta.get("settings", {}))),
         "tasks": json.dumps(_jsonable(meta.get("tasks", {}))),
         "options": json.dumps(_jsonable(meta.get("options", {}))),
-        "starts": json.dumps(_jsonable(meta.get("starts", []))),
+        "starts": json.dumps(_jsonable(result.starts)),
         "wall_s": result.wall_s,
         "package_version": __version__,
         "git_commit": git_commit(),

@@ -1,0 +1,30 @@
+"""The Fig. 5 pipeline: starting designs, multi-start, mesh continuation."""
+
+import pytest
+
+from legmodel.params import ActuatorParams, ProblemSettings
+from legmodel.pipeline import estimated_design, run_pipeline, starting_designs
+from legmodel.tasks import short_tasks
+
+
+def test_starting_designs_start_from_table_iii_and_respect_bounds():
+    designs = starting_designs(2, 5)
+    assert designs[0] == estimated_design(2)
+    b = ActuatorParams()
+    for d in designs:
+        for k, n in d.values():
+            assert b.k_min <= k <= b.k_max
+            assert b.n_min <= n <= b.n_max
+    assert len({tuple(sorted(d.items())) for d in designs}) == 5
+
+
+@pytest.mark.slow
+def test_multistart_keeps_the_best_and_records_every_start():
+    r = run_pipeline(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=None,
+                     mesh=(6, 12), starts=2)
+    assert len(r.starts) == 2
+    chosen = [s for s in r.starts if s["chosen"]]
+    assert len(chosen) == 1
+    assert chosen[0]["objective"] == min(s["objective"] for s in r.starts if s["status"] == "Solve_Succeeded")
+    assert [s.segments for s in r.stages] == [6, 6, 6, 12]  # rigid, fixed, codesign, then refined
+    assert r.converged
