@@ -262,7 +262,9 @@ class StageProblem:
             ap = self.config.params
             lo = [np.log10(ap.k_min)] * m + [np.log10(ap.n_min)] * m
             hi = [np.log10(ap.k_max)] * m + [np.log10(ap.n_max)] * m
-            lay.add("log_gamma", (2 * m, 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
+            # one copy of the design per knot, chained equal below: the design enters every point,
+            # and a single shared column would make the KKT matrix dense (as a shared T did)
+            lay.add("log_gamma", (2 * m, K + 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
         self.layout = lay
         x, var = lay.symbols()
         if hs and len(free_rows) < n_u:  # tied midpoint controls: the mean of the two knots
@@ -272,12 +274,12 @@ class StageProblem:
             var["WC"] = ca.vertcat(*rows)
 
         if self.stage == "codesign":
-            gamma = 10 ** var["log_gamma"]
+            gamma = 10 ** var["log_gamma"]  # (2m, K + 1): knots; segment k uses copy k
+            gamma_c = gamma[:, :-1]
         elif self.stage == "fixed" and m:
-            gamma = ca.DM(self.gamma_fixed)
+            gamma = gamma_c = ca.DM(self.gamma_fixed)
         else:
-            gamma = ca.DM.zeros(0, 1)
-        self._gamma_expr = gamma
+            gamma = gamma_c = ca.DM.zeros(0, 1)
 
         # ---- transcription over the whole task sequence
         S, V, W, H = var["S"], var["V"], var["W"], var["h"]
@@ -307,7 +309,7 @@ class StageProblem:
                                                       for i, x_ in enumerate(args)])
                 constrain((SC - sc) / s_scale, 0.0, 0.0)  # midpoint of the interpolant
                 constrain((VC - vc) / v_scale, 0.0, 0.0)
-                Rc, Lc_all, Cc = point.map(K)(SC, VC, AC, var["WC"], gamma)
+                Rc, Lc_all, Cc = point.map(K)(SC, VC, AC, var["WC"], gamma_c)
                 constrain(Rc, 0.0, 0.0)  # ... and at the midpoints
                 ds, dv = self.method.defects(ca.repmat(H, n_s, 1), *args[1:], AC)
             else:
@@ -336,9 +338,9 @@ class StageProblem:
             A, Lk, Ck, _ = point.map(K + 1)(S, V, W, gamma)
             args = [H, S[:, :-1], V[:, :-1], A[:, :-1], S[:, 1:], V[:, 1:], A[:, 1:]]
             if hs:
-                DS, DV, Lc_all, Cc, Qc = seg.map(K)(*args, var["WC"], gamma)
+                DS, DV, Lc_all, Cc, Qc = seg.map(K)(*args, var["WC"], gamma_c)
             else:
-                DS, DV = seg.map(K)(*args, gamma)
+                DS, DV = seg.map(K)(*args, gamma_c)
             constrain(DS, 0.0, 0.0)  # eq. (20), collocated
             constrain(DV, 0.0, 0.0)
             constrain(Ck, np.tile(c_lo, K + 1), np.tile(c_hi, K + 1))  # eqs. (44), (45) at knots
@@ -349,6 +351,8 @@ class StageProblem:
         if same:
             constrain(H[same] - H[[k + 1 for k in same]], 0.0, 0.0)  # equal steps within a task
         constrain(ca.sum1(T), 0.0, st.T_max)  # eq. (42)
+        if self.stage == "codesign":  # eq. (25): one design for all tasks and times
+            constrain(var["log_gamma"][:, 1:] - var["log_gamma"][:, :-1], 0.0, 0.0)
 
         integral = ca.sum2(self.method.quadrature(H, Lk[:, :-1], Lk[:, 1:], Lc_all if hs else None))
         objective = integral + w.w_time * ca.sum1(T)  # eqs. (23)-(25), (39), (40)
@@ -450,7 +454,7 @@ class StageProblem:
         if "WC" in self.layout.blocks:
             values["WC"] = (guess.UC * n)[self._free_midpoint_rows()]
         if self.stage == "codesign":
-            values["log_gamma"] = np.log10(guess.gamma)[:, None]
+            values["log_gamma"] = np.repeat(np.log10(guess.gamma)[:, None], self.K + 1, axis=1)
         if self.formulation == "separated":
             if guess.A is not None and guess.mid is not None:
                 values["A"] = guess.A
@@ -469,7 +473,7 @@ class StageProblem:
         val = self.layout.unpack(np.asarray(x).ravel())
         if self.stage == "codesign":  # projected onto eq. (46): IPOPT relaxes bounds by ~1e-8
             b = self.layout.blocks["log_gamma"]
-            gamma = np.clip(10 ** val["log_gamma"], 10**b.lb, 10**b.ub).ravel()
+            gamma = np.clip(10 ** val["log_gamma"][:, 0], 10 ** b.lb[:, 0], 10 ** b.ub[:, 0])
             ap, m = self.config.params, self.system.n_gamma // 2
             gamma = np.clip(gamma, [ap.k_min] * m + [ap.n_min] * m, [ap.k_max] * m + [ap.n_max] * m)
         else:
