@@ -21,7 +21,7 @@ from .problem import StageProblem
 from .results import guess_from_dataset, read_result, write_json
 from .verify import energies
 
-__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "run_sweep", "solve_point"]
+__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "run_sweep", "solve_point", "energies_at"]
 
 #: The weights on the sliders and the factors applied to their paper values.
 SWEPT = ("w_time", "w_zmp", "w_delta_ma")
@@ -133,14 +133,6 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
             "converged": all(p["converged"] for p in points)}
     write_json(data, out)
     return data
-
-
-def table(data: dict) -> dict[tuple[int, str], list[tuple[float, float, bool]]]:
-    """{(config, weight): [(value, E_total, converged), ...]} from a sweep."""
-    out: dict[tuple[int, str], list] = {}
-    for p in data["points"]:
-        out.setdefault((p["config"], p["weight"]), []).append((p["value"], p["E_total"], p["converged"]))
-    return {k: sorted(v) for k, v in out.items()}
 
 
 def energies_at(data: dict, weight: str, value: float) -> dict[int, float]:
