@@ -362,10 +362,7 @@ class StageProblem:
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
         self.lbx, self.ubx = lay.bounds()
         self.objective = objective
-        self._functions = {
-            "f": ca.Function("f", [x], [objective]),
-            "g": ca.Function("g", [x], [self.g]),
-        }
+        self._functions = {"f": ca.Function("f", [x], [objective])}
 
     def _point(self, s: ca.MX, v: ca.MX, eff: ca.MX, g: ca.MX, a: ca.MX | None = None) -> tuple:
         """Dynamics, path cost J_path (eq. 39) and path-constraint values at one point.
@@ -541,13 +538,6 @@ class StageProblem:
         if progress is not None:
             progress(result.line())
         return result
-
-    def evaluate(self, guess: Guess) -> tuple[float, float]:
-        """(objective, largest constraint violation) of a guess, without solving."""
-        x = self.pack(guess)
-        gv = np.array(self._functions["g"](x)).ravel()
-        viol = np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0)
-        return float(self._functions["f"](x)), float(viol.max(initial=0.0))
 
     def points(self, sol: Guess) -> dict[str, np.ndarray]:
         """Every collocation point (knots and midpoints, in time order) of a solution.

@@ -142,7 +142,7 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
         ds.attrs["verify_s"] = t_verify
         ds.attrs["total_s"] = time.perf_counter() - t0
         written = write_dataset(ds, path)
-        entry = summary_entry(read_result(written))
+        entry = summary_entry(ds)  # the dataset in hand, not a re-read of the file
         entry["file"] = written.name
         if written == path or not summary.get(str(c), {}).get("converged"):
             summary[str(c)] = entry

@@ -88,7 +88,6 @@ class ActuatedSystem:
         a_ = ca.vertcat(qdd, pdd)
         power = ca.vertcat(*[electrical_power(u[i], pd[i], n[i], a.motor) for i, a in enumerate(acts)])
         loss = ca.vertcat(*[copper_loss(u[i], a.motor) for i, a in enumerate(acts)])
-        x_zmp = leg.zmp(q, qd, qdd)
 
         # energy bookkeeping terms (used by verify.py on the complete model)
         spring = 0.5 * ca.sum1(k * delta**2)
@@ -107,7 +106,6 @@ class ActuatedSystem:
         a_in = ca.SX.sym("a", 3 + na)
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(q, qd, a_in[:3])])
         self.zmp_multibody = ca.Function("zmp_mb", [s, v, a_in, gamma], [leg.zmp_multibody(q, qd, a_in[:3])])
-        self.zmp_of_state = ca.Function("zmp_state", args, [x_zmp], names, ["x_zmp"])
         # implicit leg rows (N m) and explicit actuator rows (m/s^2 or rad/s^2): eqs. (1), (4)
         res = ca.vertcat(leg.mass_matrix(q) @ a_in[:3] - (tau + leg.bias[model](q, qd)), a_in[3:] - pdd)
         self.residual = ca.Function("residual", [s, v, a_in, u, gamma], [res], ["s", "v", "a", "u", "gamma"], ["r"])

@@ -19,7 +19,7 @@ import numpy as np
 from .leg import get_leg
 from .params import LegParams
 
-__all__ = ["TaskSequence", "TaskError", "load_tasks", "paper_tasks", "short_tasks", "holding_hip_angle"]
+__all__ = ["TaskSequence", "TaskError", "load_tasks", "short_tasks", "holding_hip_angle"]
 
 
 class TaskError(ValueError):
@@ -126,11 +126,6 @@ def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | Non
         tasks = _from_dict(json.loads(path.read_text()), path.stem)
     validate(tasks, params, theta2_min)
     return tasks
-
-
-def paper_tasks() -> TaskSequence:
-    """The reconstructed 10-task sequence of Fig. 6."""
-    return load_tasks("paper")
 
 
 def short_tasks() -> TaskSequence:

@@ -108,7 +108,7 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
 
 
 def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
-               drift_deg: float = 1.0) -> dict[str, object]:
+               drift_deg: float = 1.0, grid: dict | None = None) -> dict[str, object]:
     """Integrate each segment from its collocated start under the optimal inputs.
 
     Returns the largest end-of-segment state errors (joint angle [rad], all coordinates scaled)
@@ -141,7 +141,7 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
         ref = np.concatenate([sol.S[:, k + 1], sol.V[:, k + 1]])
         q_err = max(q_err, float(np.max(np.abs(x1[:3] - ref[:3]))))
         s_err = max(s_err, float(np.max(np.abs(x1 - ref) / scale)))
-    grid = fine_grid(problem, sol, 4)
+    grid = grid or fine_grid(problem, sol)
     stay = []
     for i in range(problem.tasks.n_tasks):
         k0 = i * N
@@ -209,7 +209,7 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     viol = _constraint_violations(problem, sol, grid)
     out: dict[str, object] = {"constraints": viol, "tolerances": TOLERANCES}
     failed = [k for k, tol in TOLERANCES.items() if viol.get(k, 0.0) > tol]
-    out["resimulation"] = resimulate(problem, sol)
+    out["resimulation"] = resimulate(problem, sol, grid=grid)
     if isinstance(problem.system, ActuatedSystem):
         out["energy_balance"] = eb = energy_balance(problem, sol, grid)
         out["energies"] = energies(problem, sol, grid)
