@@ -1,7 +1,8 @@
 """Speed of the chosen transcription against the textbook one, side by side (``make bench``).
 
 Each measurement runs the pipeline of Fig. 5 in a fresh process (so that peak memory is the
-solve's own), directly on the target mesh, from the same start. Reported: medians of several
+solve's own), with the reproduction's mesh continuation (10 -> 25 -> 50 at paper size), from the
+same start; one starting design, so that both formulations solve the same sequence of problems. Reported: medians of several
 runs of wall time per stage and in total, iterations, status, peak resident memory, and the
 ratio textbook / chosen. A solve still running at the cap is reported as such.
 
@@ -21,7 +22,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mixed"},
+FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mean"},
                 "textbook": {"formulation": "compressed", "midpoint_control": "free"}}
 
 
@@ -43,7 +44,10 @@ def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> d
 
     problem.StageProblem.solve = capped
     t0 = time.perf_counter()
-    result = run_pipeline(config, seq, settings=settings, progress=None, **FORMULATIONS[variant])
+    from legmodel.reproduce import Options
+
+    mesh = Options().mesh_for(segments)  # the reproduction's mesh continuation (direct below 26 segments)
+    result = run_pipeline(config, seq, settings=settings, progress=None, mesh=mesh, **FORMULATIONS[variant])
     total = time.perf_counter() - t0
     return {
         "config": config, "tasks": tasks, "segments": segments, "variant": variant, "total_s": total,

@@ -83,14 +83,15 @@ def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None 
     """Solve what is not cached for a parameter set: the reproduction, then the slider sweep."""
     from .params import ProblemSettings, Weights
     from .reproduce import reproduce
-    from .sweep import run_sweep
+    from .sweep import run_sweep, sweep_segments
 
     weights = {k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")}
     out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"], **weights)
     settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
     reproduce(params["configs"], params["tasks"], Weights(**weights), settings, out=out, progress=progress,
               jobs=jobs)
-    run_sweep(out, params["configs"], workers=jobs, progress=progress)
+    mesh = params.get("sweep_segments") or sweep_segments(params["segments"])
+    run_sweep(out, params["configs"], workers=jobs, progress=progress, segments=mesh)
     return out
 
 

@@ -28,7 +28,8 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
     configs = sorted({p["config"] for p in points})
     by = {(p["config"], p["value"]): p for p in points}
     fig = make_subplots(rows=1, cols=2, column_widths=[0.35, 0.65],
-                        subplot_titles=("E_total [J]", "knee angle [rad]"))
+                        subplot_titles=(f"E_total [J] ({data.get('segments', '?')} segments per task)",
+                                        "knee angle [rad]"))
 
     def bar_text(v: float) -> list[str]:
         return [f"{by[(c, v)]['E_total']:.4g} J" + ("" if by[(c, v)]["converged"] else " (not converged)")

@@ -22,7 +22,7 @@ from .params import LegParams, ProblemSettings, Weights
 from .problem import Guess, StageProblem, StageResult
 from .tasks import TaskSequence, holding_hip_angle
 
-__all__ = ["PipelineResult", "run_pipeline", "rigid_guess", "actuator_guess", "estimated_design", "TABLE_III"]
+__all__ = ["PipelineResult", "run_pipeline", "refine", "rigid_guess", "actuator_guess", "estimated_design", "TABLE_III"]
 
 def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
     """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it."""
@@ -143,6 +143,45 @@ def _scale_from(previous: StageResult) -> float:
     return 1.0 / max(1.0, abs(previous.objective))
 
 
+#: Iterations of each attempt of a refinement: the inertia-checked approach, the polish.
+APPROACH_ITER, POLISH_ITER = 300, 60
+#: The polish: IPOPT's inertia-free curvature test, a fixed small barrier parameter.
+POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
+
+
+def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
+           progress: Callable[[str], None] | None = None) -> StageResult:
+    """One mesh-refinement solve, warm-started from an interpolated solution.
+
+    IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
+    gets close and then creeps (inf_du ~ 1e-5 for 1500 iterations at 50 segments). The
+    inertia-free curvature test with a small fixed barrier parameter (the polish) converges in
+    about 30 iterations from close by and diverges from an interpolated start. So attempts
+    alternate: ``APPROACH_ITER`` iterations with the inertia check (each continuing from the
+    previous one's end), then at most ``POLISH_ITER`` of polish from there, until one ends in
+    Solve_Succeeded or the stage's iteration cap is spent. The returned ``wall_s`` and
+    ``iterations`` count every attempt.
+    """
+    budget = problem.settings.max_iter
+    spent, iters, base, result, k = 0.0, 0, start, None, 0
+    while iters < budget:
+        polish = k % 2 == 1
+        cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
+        opts = {"max_iter": cap, **(POLISH if polish else {})}
+        result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
+                               objective_scale=objective_scale, progress=progress, curvature_test=polish)
+        spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
+        if result.success:
+            break
+        if not polish:
+            base = result.solution  # every attempt starts where the last inertia-checked one ended
+        if progress is not None and iters < budget:
+            now, then = ("polish", "approach") if polish else ("approach", "polish")
+            progress(f"  {result.status} ({now}); {then} next")
+    result.wall_s, result.iterations = spent - result.build_s, iters
+    return result
+
+
 def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
@@ -155,8 +194,9 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     ``rigid`` reuses a solved stage (a) on the first mesh. ``mesh`` (e.g. ``(10, 25, 50)``)
     runs stages (a)-(d) on its first size and then re-solves the last stage, warm-started
     from the interpolated solution, on each further size; without it every stage runs on
-    ``settings.segments``. ``starts`` > 1 runs stages (b)-(d) from that many starting designs
-    on the first mesh and refines only the best converged one (all are recorded).
+    ``settings.segments``. ``starts`` > 1 runs stage (d) on the first mesh from that many
+    starting designs (each from the trajectory of stage (c)) and refines only the best converged
+    one; every start is recorded with its objective, status and time.
     """
     t0 = time.perf_counter()
     settings = settings or ProblemSettings()
@@ -177,24 +217,28 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     if cfg.codesigned and starts > 1:
         designs = starting_designs(config, starts)
     tried = []
-    for i, design in enumerate(designs):  # stages (b)-(d) on the first mesh, once per starting design
-        gamma0 = None
-        if cfg.codesigned:
-            gamma0 = np.array([design[m][0] for m in cfg.muscles] + [design[m][1] for m in cfg.muscles], float)
-        tag = "" if len(designs) == 1 else f"-start{i}"
-        p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
-        guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-        r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}{tag}"), progress=progress)
-        run = {"design0": design, "stages": [r_fixed], "problem": p_fixed, "gamma0": gamma0}
-        if cfg.codesigned:
-            p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
+
+    def gamma_of(design: dict) -> np.ndarray | None:
+        if not cfg.codesigned:
+            return None
+        return np.array([design[m][0] for m in cfg.muscles] + [design[m][1] for m in cfg.muscles], float)
+
+    # stages (b) and (c) once, at the first starting design (the estimate of Table III) ...
+    gamma0 = gamma_of(designs[0])
+    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
+    guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
+    r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
+    if not cfg.codesigned:
+        tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
+    else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced
+        p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
+        for i, design in enumerate(designs):
             start = r_fixed.solution.copy()
-            start.gamma = gamma0
+            start.gamma = gamma_of(design)
+            tag = "" if len(designs) == 1 else f"-start{i}"
             r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), warm=True, progress=progress,
                               objective_scale=_scale_from(r_fixed))
-            run["stages"].append(r_cd)
-            run["problem"] = p_cd
-        tried.append(run)
+            tried.append({"design0": design, "stages": [r_fixed, r_cd], "problem": p_cd, "gamma0": start.gamma})
     ok = [r for r in tried if all(s.success for s in r["stages"])] or tried
     best = min(ok, key=lambda r: r["stages"][-1].objective)
     if len(tried) > 1 and progress is not None:
@@ -204,13 +248,13 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     stages.extend(best["stages"])
     r_last, problem, gamma0 = best["stages"][-1], best["problem"], best["gamma0"]
     start_log = [{"design0": r["design0"], "objective": r["stages"][-1].objective, "status": r["stages"][-1].status,
-                  "chosen": r is best, "wall_s": sum(s.wall_s + s.build_s for s in r["stages"])} for r in tried]
+                  "chosen": r is best, "wall_s": r["stages"][-1].wall_s + r["stages"][-1].build_s} for r in tried]
     for n_seg in sizes[1:]:  # mesh continuation of the last stage
         finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
                              gamma_fixed=problem.gamma_fixed, **common)
         start = resample(problem, r_last.solution, n_seg)
-        r_last = finer.solve(start, log(f"{problem.stage}-{n_seg}"), warm=True, progress=progress,
-                             objective_scale=_scale_from(r_last))
+        name = f"{problem.stage}-{n_seg}"
+        r_last = refine(finer, start, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
         stages.append(r_last)
         problem = finer
     return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0, start_log)

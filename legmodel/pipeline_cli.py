@@ -49,11 +49,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheme", default="hermite-simpson", choices=["hermite-simpson", "trapezoidal"])
     p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
     p.add_argument("--model", default="paper", choices=["paper", "complete"])
-    p.add_argument("--midpoint-control", default="mixed", choices=["mixed", "free", "mean"])
+    p.add_argument("--midpoint-control", default="mean", choices=["mean", "mixed", "free"],
+                   help="midpoint controls: the knot mean (piecewise-linear inputs), free, or free for SEAs only")
     p.add_argument("--zmp", default="cart-table", choices=["cart-table", "multibody"], help="ZMP formula")
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
-    p.add_argument("--starts", type=int, default=1, help="starting designs tried on the coarse mesh (multi-start)")
+    p.add_argument("--starts", type=int, default=3, help="starting designs tried on the coarse mesh (multi-start)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
     p.add_argument("--jobs", type=int, default=1, help="configurations solved in parallel processes")
     p.set_defaults(run=_reproduce)

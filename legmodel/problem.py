@@ -157,6 +157,10 @@ class StageResult:
 
 
 # --------------------------------------------------------------------------- the problem
+#: IPOPT's ``neg_curv_test_tol``: positive switches from the inertia check to the curvature test.
+NEG_CURV_TEST_TOL = 1e-8
+
+
 class StageProblem:
     """One stage of Fig. 5 as an NLP, eqs. (19)-(46).
 
@@ -169,7 +173,7 @@ class StageProblem:
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  gamma_fixed: np.ndarray | None = None, formulation: str = "separated",
-                 midpoint_control: str = "mixed", zmp: str = "cart-table") -> None:
+                 midpoint_control: str = "mean", zmp: str = "cart-table") -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -363,6 +367,8 @@ class StageProblem:
         self.lbx, self.ubx = lay.bounds()
         self.objective = objective
         self._functions = {"f": ca.Function("f", [x], [objective])}
+        self._scale_sym = ca.MX.sym("objective_scale")
+        self._derivatives: dict[str, ca.Function] = {}
 
     def _point(self, s: ca.MX, v: ca.MX, eff: ca.MX, g: ca.MX, a: ca.MX | None = None) -> tuple:
         """Dynamics, path cost J_path (eq. 39) and path-constraint values at one point.
@@ -394,7 +400,10 @@ class StageProblem:
         if a is None:
             return acc, L, c
         res = sys_.residual(s, v, a, tau_m, g)
-        res_scale = np.concatenate([np.full(3, 50.0), self.scales["a"][3:]])
+        # actuator rows divided by effort scale + damping force at unit velocity: O(1) coefficients
+        # from n = 1 (massless rotor, the row is W = k Delta) to n_max (damping dominates)
+        d_m = self.config.params.d_m
+        res_scale = ca.vertcat(ca.DM.ones(3) * 50.0, self.scales["u"] + n**2 * d_m * self.scales["v"][3:])
         return res / res_scale, L, c
 
     def _zmp_fn(self) -> ca.Function:
@@ -404,9 +413,11 @@ class StageProblem:
     def _free_midpoint_rows(self) -> list[int]:
         """Inputs whose midpoint value is a free variable (the others are the mean of the knots).
 
-        "mixed" ties the muscle-like actuators only: their rotor has I_m / d_m = 0.4 ms, a mode far
-        faster than any segment, and a free midpoint torque lets it oscillate between knots and
-        midpoints (Hermite-Simpson does not damp infinitely stiff modes).
+        "mean" (the default) ties every actuator: piecewise-linear motor torques. A free midpoint
+        torque excites modes the mesh does not resolve: the MA rotor (I_m / d_m = 0.4 ms) and, once
+        the segments grow past ~1/70 s, the SEA rotor on its spring (72 rad/s). At 10 x 50 the
+        optimiser used them: free SEA midpoints gave -94 % that failed re-simulation by 0.76 rad.
+        "mixed" ties the muscle-like actuators only.
         """
         n_u = self.system.n_u
         if self.midpoint_control == "free" or self.stage == "rigid":
@@ -487,7 +498,7 @@ class StageProblem:
     # ---- solve --------------------------------------------------------------------------
     def solve(self, guess: Guess, log_file: str | Path | None = None, warm: bool = False,
               options: dict | None = None, objective_scale: float | None = None,
-              progress: Callable[[str], None] | None = None) -> StageResult:
+              progress: Callable[[str], None] | None = None, curvature_test: bool = False) -> StageResult:
         """Solve with IPOPT from ``guess``; only Solve_Succeeded counts as converged.
 
         The objective is divided by a constant chosen here (by default the magnitude of the
@@ -509,17 +520,29 @@ class StageProblem:
         }
         if warm:
             ipopt.update({"mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6})
+        if curvature_test:
+            # the inertia-free curvature test (Chiang and Zavala 2016) instead of IPOPT's inertia
+            # check. Near a solution (mesh refinement) the check forced a Hessian shift of 0.1-0.4
+            # in every iteration and 50-segment stages crept at inf_du ~ 1e-5 for 1500 iterations;
+            # with the test the same stage converged in 157. Far from one (a cold start, or the
+            # design just released) the test diverged: measured, see the reproduction notes.
+            ipopt["neg_curv_test_tol"] = NEG_CURV_TEST_TOL
         if log_file is not None:
             Path(log_file).parent.mkdir(parents=True, exist_ok=True)
             ipopt.update({"output_file": str(log_file), "file_print_level": 5})
         ipopt.update(options or {})
-        nlp = {"x": self.x, "f": self.objective * scale, "g": self.g}
+        # the objective scale is an NLP parameter, so that the derivatives generated for the first
+        # solve (~20 s at 10 x 50) serve every later solve of this problem with other options
+        nlp = {"x": self.x, "p": self._scale_sym, "f": self.objective * self._scale_sym, "g": self.g}
         t_build = time.perf_counter()
         solver = ca.nlpsol(f"{self.stage}_{self.config.number}", "ipopt", nlp,
-                           {"ipopt": ipopt, "print_time": False, "expand": self.expand})
+                           {"ipopt": ipopt, "print_time": False, "expand": self.expand, **self._derivatives})
+        if not self._derivatives:
+            self._derivatives = {key: solver.get_function(name) for key, name in
+                                 (("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))}
         t0 = time.perf_counter()
         t_build = t0 - t_build
-        sol = solver(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        sol = solver(x0=x0, p=scale, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         wall = time.perf_counter() - t0
         stats = solver.stats()
         it = stats.get("iterations", {})

@@ -35,10 +35,10 @@ class Options:
     scheme: str = "hermite-simpson"
     formulation: str = "separated"
     model: str = "paper"
-    midpoint_control: str = "mixed"
+    midpoint_control: str = "mean"
     zmp: str = "cart-table"
     mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
-    starts: int = 1  # starting designs tried on the first mesh (multi-start)
+    starts: int = 3  # starting designs tried on the first mesh (multi-start), the estimate first
 
     def mesh_for(self, segments: int) -> tuple[int, ...]:
         """The mesh sequence used for ``segments``: by default 10 -> 25 -> segments when above 25."""

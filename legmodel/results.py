@@ -182,11 +182,26 @@ def summary_entry(ds: xr.Dataset) -> dict:
     }
 
 
-def guess_from_dataset(ds: xr.Dataset):
-    """The solution stored in a result file, as a warm start for another solve."""
+def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
+    """The solution stored in a result file, as a warm start for another solve.
+
+    ``segments`` (a divisor of the stored segments per task) takes every r-th segment: the
+    coarse knots and midpoints are points of the stored grid, so nothing is interpolated.
+    """
     from .problem import Guess
 
     knot = ds.knot.values.astype(bool)
+    N = int(ds.attrs["settings"]["segments"])
+    if segments is not None and segments != N:
+        if segments <= 0 or N % segments:
+            raise ValueError(f"segments = {segments} must divide the stored {N} segments per task")
+        r = N // segments
+        K = (knot.size - 1) // 2  # stored segments in all
+        idx = np.empty(2 * (K // r) + 1, dtype=int)
+        idx[0::2] = 2 * r * np.arange(K // r + 1)  # coarse knots
+        idx[1::2] = r * (2 * np.arange(K // r) + 1)  # coarse midpoints: fine knots when r is even
+        ds = ds.isel(time=idx)
+        knot = np.arange(idx.size) % 2 == 0
     k, m = ds.sel(time=ds.time[knot]), ds.sel(time=ds.time[~knot])
     S = np.vstack([k.q.values.T, k.p.values.T])
     V = np.vstack([k.qd.values.T, k.pd.values.T])

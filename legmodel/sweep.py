@@ -21,25 +21,36 @@ from .problem import StageProblem
 from .results import guess_from_dataset, read_result, write_json
 from .verify import energies
 
-__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "run_sweep", "solve_point", "energies_at"]
+__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at"]
 
 #: The weights on the sliders and the factors applied to their paper values.
 SWEPT = ("w_time", "w_zmp", "w_delta_ma")
 FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 
 
+def sweep_segments(segments: int, largest: int = 20) -> int:
+    """The sweep's mesh for results on ``segments`` per task: the same up to ``largest``, else its
+    largest divisor not above ``largest`` (10 for the paper's 50)."""
+    if segments <= largest:
+        return segments
+    return max((d for d in range(5, largest + 1) if segments % d == 0), default=segments)
+
+
 def solve_point(job: dict) -> dict:
     """One sweep point: the base result's last stage with one weight changed, warm-started."""
     ds = read_result(job["base"])
     settings = ProblemSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in ds.attrs["settings"].items()})
+    segments = job.get("segments") or settings.segments
+    settings = dataclasses.replace(settings, segments=segments)
     options = ds.attrs["options"]
-    weights = Weights(**{**ds.attrs["weights"], job["weight"]: job["value"]})
+    changed = {} if job["weight"] is None else {job["weight"]: job["value"]}
+    weights = Weights(**{**ds.attrs["weights"], **changed})
     from .tasks import load_tasks
 
     tasks = load_tasks(ds.attrs["tasks"]["waypoints"])
     config = int(ds.attrs["configuration"])
     stage = ds.attrs["stages"][-1]["stage"]
-    guess = guess_from_dataset(ds)
+    guess = guess_from_dataset(ds, segments)
     problem = StageProblem(stage, config, tasks, weights, settings, LegParams(), options["scheme"], options["model"],
                            gamma_fixed=None if stage == "codesign" else guess.gamma,
                            formulation=options["formulation"], midpoint_control=options["midpoint_control"],
@@ -71,40 +82,57 @@ def _base_point(path: Path, weight: str, value: float) -> dict:
 
 
 def sweep_jobs(results: str | Path, configs: Sequence[int], swept: Sequence[str] = SWEPT,
-               factors: Sequence[float] = FACTORS) -> list[dict]:
-    """The jobs of a sweep (the factor 1 points are the base results themselves)."""
+               factors: Sequence[float] = FACTORS, segments: int | None = None) -> list[dict]:
+    """The jobs of a sweep.
+
+    On the base results' own mesh the factor 1 points are the base results themselves; with
+    ``segments`` (a coarser mesh, for paper-size sweeps) the base is re-solved there once per
+    configuration, so that every point of a slider comes from the same mesh.
+    """
     base = Weights()
     jobs = []
     for c in configs:
+        path = str(Path(results) / f"config-{c}.nc")
+        if segments is not None:
+            jobs.append({"base": path, "config": c, "weight": None, "value": None, "factor": 1.0,
+                         "segments": segments})
         for w in swept:
             for f in factors:
                 if f != 1.0:
-                    jobs.append({"base": str(Path(results) / f"config-{c}.nc"), "config": c, "weight": w,
-                                 "value": getattr(base, w) * f, "factor": f})
+                    jobs.append({"base": path, "config": c, "weight": w, "value": getattr(base, w) * f, "factor": f,
+                                 "segments": segments})
     return jobs
 
 
-def _key(results: Path, configs: Sequence[int], swept: Sequence[str], factors: Sequence[float]) -> str:
+def _key(results: Path, configs: Sequence[int], swept: Sequence[str], factors: Sequence[float],
+         segments: int | None) -> str:
     keys = [read_result(results / f"config-{c}.nc").attrs.get("cache_key") for c in configs]
-    payload = json.dumps([keys, list(swept), list(factors)])
+    payload = json.dumps([keys, list(swept), list(factors)] + ([] if segments is None else [segments]))
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
 def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out: str | Path | None = None,
               swept: Sequence[str] = SWEPT, factors: Sequence[float] = FACTORS, workers: int = 2,
               scheduler: str | None = None, progress: Callable[[str], None] | None = print,
-              use_cache: bool = True) -> dict:
-    """Run (or load) the sweep; writes ``sweep.json`` beside the results and returns it."""
+              use_cache: bool = True, segments: int | None = None) -> dict:
+    """Run (or load) the sweep; writes ``sweep.json`` beside the results and returns it.
+
+    ``segments``: solve the sweep on this coarser mesh (a divisor of the results' segments)
+    instead of the results' own; the book does so at paper size, where a 50-segment solve per
+    point would not fit its time budget.
+    """
     results = Path(results)
     out = Path(out) if out is not None else results / "sweep.json"
-    key = _key(results, configs, swept, factors)
+    base_n = int(read_result(results / f"config-{configs[0]}.nc").attrs["settings"]["segments"])
+    segments = None if segments in (None, base_n) else segments
+    key = _key(results, configs, swept, factors, segments)
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
             if progress:
                 progress(f"sweep: cached {out} (key {key})")
             return cached
-    jobs = sweep_jobs(results, configs, swept, factors)
+    jobs = sweep_jobs(results, configs, swept, factors, segments)
     if progress:
         where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"
         progress(f"sweep: {len(jobs)} warm-started solves on {where}")
@@ -119,17 +147,22 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
             for p in pool.map(solve_point, jobs):
                 points.append(p)
                 if progress:
-                    progress(f"  config {p['config']} {p['weight']} = {p['value']:g}: {p['status']}, "
+                    progress(f"  config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: {p['status']}, "
                              f"E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
     else:
         points = [solve_point(j) for j in jobs]
     base = Weights()
+    resolved = {p["config"]: p for p in points if p["weight"] is None}
+    points = [p for p in points if p["weight"] is not None]
     for c in configs:
         for w in swept:
-            points.append(_base_point(results / f"config-{c}.nc", w, getattr(base, w)))
+            if c in resolved:  # the base re-solved on the sweep's mesh stands at factor 1
+                points.append({**resolved[c], "weight": w, "value": getattr(base, w)})
+            else:
+                points.append(_base_point(results / f"config-{c}.nc", w, getattr(base, w)))
     points.sort(key=lambda p: (p["config"], p["weight"], p["value"]))
     data = {"key": key, "configs": list(configs), "swept": list(swept), "factors": list(factors),
-            "base_weights": dataclasses.asdict(base), "points": points,
+            "base_weights": dataclasses.asdict(base), "points": points, "segments": segments or base_n,
             "converged": all(p["converged"] for p in points)}
     write_json(data, out)
     return data

@@ -28,3 +28,17 @@ def test_multistart_keeps_the_best_and_records_every_start():
     assert chosen[0]["objective"] == min(s["objective"] for s in r.starts if s["status"] == "Solve_Succeeded")
     assert [s.segments for s in r.stages] == [6, 6, 6, 12]  # rigid, fixed, codesign, then refined
     assert r.converged
+
+
+@pytest.mark.slow
+def test_refinement_alternates_attempts_and_counts_them_all(monkeypatch):
+    import legmodel.pipeline as pipeline
+
+    lines = []
+    monkeypatch.setattr(pipeline, "APPROACH_ITER", 4)  # force the approach to stop early
+    r = run_pipeline(0, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=lines.append,
+                     mesh=(6, 12))
+    assert r.converged
+    assert any("polish next" in line for line in lines)
+    refined = r.stages[-1]
+    assert refined.segments == 12 and refined.iterations >= 4  # the approach's iterations are counted

@@ -41,3 +41,32 @@ def test_dask_scheduler(base, tmp_path):
                          scheduler=cluster.scheduler_address, progress=None)
     assert data["converged"]
     assert {p["value"] for p in data["points"]} == {1.0, 2.0}
+
+
+def test_coarse_sweep_resolves_its_base_on_the_same_mesh(base, tmp_path):
+    data = run_sweep(base, [0], out=tmp_path / "coarse.json", swept=("w_time",), factors=(1.0, 2.0), workers=1,
+                     progress=None, segments=3)
+    assert data["segments"] == 3 and data["converged"]
+    at_base = [p for p in data["points"] if p["factor"] == 1.0]
+    assert len(at_base) == 1 and at_base[0]["iterations"] > 0  # re-solved, not read from the 6-segment file
+    assert len(at_base[0]["t"]) == 3 * 3 + 1  # knots of 3 tasks x 3 segments
+
+
+def test_coarse_guess_takes_points_of_the_stored_grid(base):
+    import numpy as np
+
+    from legmodel.results import guess_from_dataset, read_result
+
+    ds = read_result(base / "config-0.nc")
+    fine, coarse = guess_from_dataset(ds), guess_from_dataset(ds, 3)
+    assert coarse.S.shape[1] == 3 * 3 + 1
+    np.testing.assert_array_equal(coarse.S, fine.S[:, ::2])
+    np.testing.assert_array_equal(coarse.UC, fine.U[:, 1:-1:2])  # coarse midpoints are fine knots
+    with pytest.raises(ValueError, match="must divide"):
+        guess_from_dataset(ds, 4)
+
+
+def test_sweep_mesh_at_paper_size():
+    from legmodel.sweep import sweep_segments
+
+    assert sweep_segments(50) == 10 and sweep_segments(10) == 10 and sweep_segments(20) == 20
