@@ -2,9 +2,9 @@
 
 Each measurement runs the pipeline of Fig. 5 in a fresh process (so that peak memory is the
 solve's own), with the reproduction's mesh continuation (10 -> 25 -> 50 at paper size), from the
-same start; one starting design, so that both formulations solve the same sequence of problems. Reported: medians of several
-runs of wall time per stage and in total, iterations, status, peak resident memory, and the
-ratio textbook / chosen. A solve still running at the cap is reported as such.
+same start; one starting design, so that both formulations solve the same sequence of problems.
+Reported: medians of several runs of wall time per stage and in total, iterations, status,
+peak resident memory, and the ratio textbook / chosen. A solve still running at the cap is reported as such.
 
     python benchmarks/run.py                 # configs 0 and 2 at 3 x 20 and 10 x 50, 3 runs
     python benchmarks/run.py --quick         # 3 x 20 only
