@@ -149,8 +149,8 @@ APPROACH_ITER, POLISH_ITER = 300, 60
 POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
 
 
-def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
-           progress: Callable[[str], None] | None = None) -> StageResult:
+def refine(problem: StageProblem, start: Guess, objective_scale: float | None, log: Callable[[str], Path | None],
+           progress: Callable[[str], None] | None = None, cold: bool = False) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -160,7 +160,8 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     alternate: ``APPROACH_ITER`` iterations with the inertia check (each continuing from the
     previous one's end), then at most ``POLISH_ITER`` of polish from there, until one ends in
     Solve_Succeeded or the stage's iteration cap is spent. The returned ``wall_s`` and
-    ``iterations`` count every attempt.
+    ``iterations`` count every attempt. ``cold``: the first attempt starts IPOPT's barrier from
+    its default (stage (c) from the guess of stage (b)).
     """
     budget = problem.settings.max_iter
     spent, iters, base, result, k = 0.0, 0, start, None, 0
@@ -168,7 +169,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
         opts = {"max_iter": cap, **(POLISH if polish else {})}
-        result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
+        result = problem.solve(base, log(f"-{k}" if k else ""), warm=not (cold and k == 0), options=opts,
                                objective_scale=objective_scale, progress=progress, curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
@@ -227,7 +228,7 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     gamma0 = gamma_of(designs[0])
     p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
+    r_fixed = refine(p_fixed, guess, None, lambda tag: log(f"fixed-{sizes[0]}{tag}"), progress, cold=True)
     if not cfg.codesigned:
         tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
     else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced

@@ -30,7 +30,8 @@ def test_every_stage_converges(small_run):
         assert all(s["status"] == "Solve_Succeeded" for s in summary[c]["stages"])
     assert [s["stage"] for s in summary[2]["stages"]] == ["rigid", "fixed", "codesign"]
     assert [s["stage"] for s in summary[0]["stages"]] == ["rigid", "fixed"]
-    assert sum("[codesign" in line for line in lines) == 1  # one progress line per stage
+    assert sum("[codesign" in line for line in lines) == 3  # one progress line per stage and start
+    assert any("3 starts on 10 segments" in line and "refining start" in line for line in lines)
 
 
 def test_design_within_bounds(small_run):
