@@ -143,6 +143,8 @@ def _scale_from(previous: StageResult) -> float:
     return 1.0 / max(1.0, abs(previous.objective))
 
 
+#: Iteration cap of each start of a multi-start (a start that needs more is discarded).
+START_ITER = 600
 #: Iterations of each attempt of a refinement: the inertia-checked approach, the polish.
 APPROACH_ITER, POLISH_ITER = 300, 60
 #: The polish: IPOPT's inertia-free curvature test, a fixed small barrier parameter.
@@ -150,7 +152,7 @@ POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
 
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float | None, log: Callable[[str], Path | None],
-           progress: Callable[[str], None] | None = None, cold: bool = False) -> StageResult:
+           progress: Callable[[str], None] | None = None) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -160,8 +162,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float | None, l
     alternate: ``APPROACH_ITER`` iterations with the inertia check (each continuing from the
     previous one's end), then at most ``POLISH_ITER`` of polish from there, until one ends in
     Solve_Succeeded or the stage's iteration cap is spent. The returned ``wall_s`` and
-    ``iterations`` count every attempt. ``cold``: the first attempt starts IPOPT's barrier from
-    its default (stage (c) from the guess of stage (b)).
+    ``iterations`` count every attempt. Stage (c) uses it too when its cold start creeps.
     """
     budget = problem.settings.max_iter
     spent, iters, base, result, k = 0.0, 0, start, None, 0
@@ -169,7 +170,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float | None, l
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
         opts = {"max_iter": cap, **(POLISH if polish else {})}
-        result = problem.solve(base, log(f"-{k}" if k else ""), warm=not (cold and k == 0), options=opts,
+        result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
                                objective_scale=objective_scale, progress=progress, curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
@@ -228,7 +229,13 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     gamma0 = gamma_of(designs[0])
     p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    r_fixed = refine(p_fixed, guess, None, lambda tag: log(f"fixed-{sizes[0]}{tag}"), progress, cold=True)
+    r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
+    if not r_fixed.success:  # the cold start crept: continue from where it stopped
+        spent = r_fixed.wall_s + r_fixed.build_s
+        again = refine(p_fixed, r_fixed.solution, None, lambda tag: log(f"fixed-{sizes[0]}-again{tag}"), progress)
+        again.wall_s += spent
+        again.iterations += r_fixed.iterations
+        r_fixed = again
     if not cfg.codesigned:
         tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
     else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced
@@ -237,14 +244,16 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
             start = r_fixed.solution.copy()
             start.gamma = gamma_of(design)
             tag = "" if len(designs) == 1 else f"-start{i}"
+            opts = {"max_iter": min(START_ITER, settings.max_iter)} if len(designs) > 1 else {}
             r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), warm=True, progress=progress,
-                              objective_scale=_scale_from(r_fixed))
+                              objective_scale=_scale_from(r_fixed), options=opts)
             tried.append({"design0": design, "stages": [r_fixed, r_cd], "problem": p_cd, "gamma0": start.gamma})
     ok = [r for r in tried if all(s.success for s in r["stages"])] or tried
     best = min(ok, key=lambda r: r["stages"][-1].objective)
     if len(tried) > 1 and progress is not None:
-        progress(f"  {len(tried)} starts on {sizes[0]} segments: objectives "
-                 + ", ".join(f"{r['stages'][-1].objective:.4g}" for r in tried)
+        progress(f"  {len(tried)} starts on {sizes[0]} segments: "
+                 + ", ".join(f"{r['stages'][-1].objective:.4g} ({r['stages'][-1].status}, "
+                             f"{r['stages'][-1].wall_s + r['stages'][-1].build_s:.0f} s)" for r in tried)
                  + f"; refining start {tried.index(best)}")
     stages.extend(best["stages"])
     r_last, problem, gamma0 = best["stages"][-1], best["problem"], best["gamma0"]
