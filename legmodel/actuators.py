@@ -21,6 +21,7 @@ __all__ = [
     "muscle",
     "elongation",
     "actuator_torque",
+    "actuator_force_residual",
     "actuator_acceleration",
     "electrical_power",
     "mechanical_power",
@@ -108,10 +109,20 @@ def actuator_torque(r: Any, k: Any, delta: Any) -> list[Any]:
     return [-r[i] * k * delta for i in range(3)]
 
 
+def actuator_force_residual(pdd: Any, tau_m: Any, pd: Any, delta: Any, k: Any, n: Any,
+                            inertia: float, d_m: float) -> Any:
+    """n^2 I_m pdd + n^2 d_m pd + k Delta - n tau_m [N or N m], eq. (4) as a force balance.
+
+    Zero on every solution. Unlike pdd itself it stays finite as n^2 I_m -> 0 (a muscle at
+    small n), which is why the optimiser constrains this form.
+    """
+    return n**2 * inertia * pdd + n**2 * d_m * pd + k * delta - n * tau_m
+
+
 def actuator_acceleration(tau_m: Any, pd: Any, delta: Any, k: Any, n: Any,
                           inertia: float, d_m: float) -> Any:
-    """pdd from n^2 I_m pdd + n^2 d_m pd + k Delta = n tau_m, eq. (4)."""
-    return (n * tau_m - n**2 * d_m * pd - k * delta) / (n**2 * inertia)
+    """pdd [m/s^2 or rad/s^2] solving eq. (4): the force residual at pdd = 0 over n^2 I_m."""
+    return -actuator_force_residual(0.0, tau_m, pd, delta, k, n, inertia, d_m) / (n**2 * inertia)
 
 
 def mechanical_power(tau_m: Any, pd: Any, n: Any) -> Any:

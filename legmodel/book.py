@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute"]
+__all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "explore", "reproduction_notes")
@@ -83,16 +83,22 @@ def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None 
     """Solve what is not cached for a parameter set: the reproduction, then the slider sweep."""
     from .params import ProblemSettings, Weights
     from .reproduce import reproduce
-    from .sweep import run_sweep, sweep_segments
+    from .sweep import run_sweep
 
     weights = {k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")}
     out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"], **weights)
     settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
     reproduce(params["configs"], params["tasks"], Weights(**weights), settings, out=out, progress=progress,
               jobs=jobs)
-    mesh = params.get("sweep_segments") or sweep_segments(params["segments"])
-    run_sweep(out, params["configs"], workers=jobs, progress=progress, segments=mesh)
+    run_sweep(out, params["configs"], workers=jobs, progress=progress, segments=sweep_mesh(params))
     return out
+
+
+def sweep_mesh(params: dict) -> int:
+    """Segments per task of the slider sweep: ``sweep_segments`` if given, else 10 at paper size."""
+    from .sweep import sweep_segments
+
+    return params.get("sweep_segments") or sweep_segments(params["segments"])
 
 
 def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, quick: bool = False) -> Path:

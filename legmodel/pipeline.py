@@ -151,8 +151,8 @@ APPROACH_ITER, POLISH_ITER = 300, 60
 POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
 
 
-def refine(problem: StageProblem, start: Guess, objective_scale: float | None, log: Callable[[str], Path | None],
-           progress: Callable[[str], None] | None = None) -> StageResult:
+def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
+           progress: Callable[[str], None] | None = None, before: StageResult | None = None) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -162,7 +162,9 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float | None, l
     alternate: ``APPROACH_ITER`` iterations with the inertia check (each continuing from the
     previous one's end), then at most ``POLISH_ITER`` of polish from there, until one ends in
     Solve_Succeeded or the stage's iteration cap is spent. The returned ``wall_s`` and
-    ``iterations`` count every attempt. Stage (c) uses it too when its cold start creeps.
+    ``iterations`` count every attempt, and those of ``before``: an unconverged solve of this
+    problem that ended at ``start`` (stage (c) continues this way when its cold solve creeps);
+    the iteration cap applies to the attempts made here.
     """
     budget = problem.settings.max_iter
     spent, iters, base, result, k = 0.0, 0, start, None, 0
@@ -180,6 +182,8 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float | None, l
         if progress is not None and iters < budget:
             now, then = ("polish", "approach") if polish else ("approach", "polish")
             progress(f"  {result.status} ({now}); {then} next")
+    if before is not None:
+        spent, iters = spent + before.wall_s + before.build_s, iters + before.iterations
     result.wall_s, result.iterations = spent - result.build_s, iters
     return result
 
@@ -231,11 +235,9 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
     r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
     if not r_fixed.success:  # the cold start crept: continue from where it stopped
-        spent = r_fixed.wall_s + r_fixed.build_s
-        again = refine(p_fixed, r_fixed.solution, None, lambda tag: log(f"fixed-{sizes[0]}-again{tag}"), progress)
-        again.wall_s += spent
-        again.iterations += r_fixed.iterations
-        r_fixed = again
+        name = f"fixed-{sizes[0]}-again"
+        r_fixed = refine(p_fixed, r_fixed.solution, _scale_from(r_fixed), lambda tag, name=name: log(name + tag),
+                         progress, before=r_fixed)
     if not cfg.codesigned:
         tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
     else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced

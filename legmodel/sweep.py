@@ -15,6 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from .params import LegParams, ProblemSettings, Weights
 from .problem import StageProblem
@@ -71,8 +72,7 @@ def solve_point(job: dict) -> dict:
     return out
 
 
-def _base_point(path: Path, weight: str, value: float) -> dict:
-    ds = read_result(path)
+def _base_point(ds: xr.Dataset, weight: str, value: float) -> dict:
     e = ds.attrs["verification"]["energies"]
     knots = ds.sel(time=ds.time[ds.knot.values.astype(bool)])
     return {"config": int(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": 1.0,
@@ -104,9 +104,8 @@ def sweep_jobs(results: str | Path, configs: Sequence[int], swept: Sequence[str]
     return jobs
 
 
-def _key(results: Path, configs: Sequence[int], swept: Sequence[str], factors: Sequence[float],
-         segments: int | None) -> str:
-    keys = [read_result(results / f"config-{c}.nc").attrs.get("cache_key") for c in configs]
+def _key(bases: dict, swept: Sequence[str], factors: Sequence[float], segments: int | None) -> str:
+    keys = [ds.attrs.get("cache_key") for ds in bases.values()]
     payload = json.dumps([keys, list(swept), list(factors)] + ([] if segments is None else [segments]))
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
@@ -123,9 +122,10 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     """
     results = Path(results)
     out = Path(out) if out is not None else results / "sweep.json"
-    base_n = int(read_result(results / f"config-{configs[0]}.nc").attrs["settings"]["segments"])
+    bases = {c: read_result(results / f"config-{c}.nc") for c in configs}
+    base_n = int(bases[configs[0]].attrs["settings"]["segments"])
     segments = None if segments in (None, base_n) else segments
-    key = _key(results, configs, swept, factors, segments)
+    key = _key(bases, swept, factors, segments)
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
@@ -159,7 +159,7 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
             if c in resolved:  # the base re-solved on the sweep's mesh stands at factor 1
                 points.append({**resolved[c], "weight": w, "value": getattr(base, w)})
             else:
-                points.append(_base_point(results / f"config-{c}.nc", w, getattr(base, w)))
+                points.append(_base_point(bases[c], w, getattr(base, w)))
     points.sort(key=lambda p: (p["config"], p["weight"], p["value"]))
     data = {"key": key, "configs": list(configs), "swept": list(swept), "factors": list(factors),
             "base_weights": dataclasses.asdict(base), "points": points, "segments": segments or base_n,

@@ -17,6 +17,7 @@ import numpy as np
 
 from .actuators import (
     actuator_acceleration,
+    actuator_force_residual,
     actuator_torque,
     copper_loss,
     electrical_power,
@@ -106,11 +107,11 @@ class ActuatedSystem:
         a_in = ca.SX.sym("a", 3 + na)
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(q, qd, a_in[:3])])
         self.zmp_multibody = ca.Function("zmp_mb", [s, v, a_in, gamma], [leg.zmp_multibody(q, qd, a_in[:3])])
-        # implicit leg rows (N m) and actuator rows as forces (N or N m): eqs. (1), (4). The force
-        # form stays finite when the reflected inertia n^2 I_m is tiny (an MA at small n), where
-        # the explicit pdd row carries coefficients of 1 / (n^2 I_m) ~ 1e5
-        inertia = ca.vertcat(*[a.motor.inertia for a in acts])
-        force = n**2 * inertia * a_in[3:] + n**2 * self.params.d_m * pd + k * delta - n * u
+        # implicit leg rows (N m) and actuator rows as force balances (N or N m): eqs. (1), (4)
+        force = ca.vertcat(*[
+            actuator_force_residual(a_in[3 + i], u[i], pd[i], delta[i], k[i], n[i], a.motor.inertia, self.params.d_m)
+            for i, a in enumerate(acts)
+        ])
         res = ca.vertcat(leg.mass_matrix(q) @ a_in[:3] - (tau + leg.bias[model](q, qd)), force)
         self.residual = ca.Function("residual", [s, v, a_in, u, gamma], [res], ["s", "v", "a", "u", "gamma"], ["r"])
         self.energy = ca.Function(

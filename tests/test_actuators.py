@@ -97,3 +97,13 @@ def test_system_power_at_zero_speed():
     u = np.array([0.5, -1.0, 2.0])
     power = np.array(sys0.power(np.zeros(6), np.zeros(6), u, [])).ravel()
     np.testing.assert_allclose(power, SEA_MOTOR.loss_coefficient * u**2, rtol=1e-14)
+
+
+@pytest.mark.parametrize("n", [1.0, 25.0, 6.3e5])
+def test_force_residual_vanishes_at_the_explicit_acceleration(n):
+    from legmodel.actuators import actuator_acceleration, actuator_force_residual
+
+    args = (0.3, 0.02, 0.01, 5000.0, n, 4.09e-7, 1e-3)  # tau_m, pd, Delta, k, n, I_m, d_m
+    pdd = actuator_acceleration(*args)
+    assert abs(actuator_force_residual(pdd, *args)) < 1e-9 * max(1.0, n * 0.3, 5000.0 * 0.01)
+    assert actuator_force_residual(pdd + 1.0, *args) == pytest.approx(n**2 * 4.09e-7)  # slope n^2 I_m
