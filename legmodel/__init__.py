@@ -3,6 +3,7 @@
 Data flows one way: parameters -> model -> problem -> solve -> result -> tables and figures.
 """
 
+from . import _threads  # noqa: F401  (before casadi loads its linear algebra)
 from .configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
 from .leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
 from .params import (
@@ -15,7 +16,7 @@ from .params import (
 )
 from .system import ActuatedSystem, RigidSystem, get_system
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "CONFIGURATIONS",

@@ -107,10 +107,14 @@ def actuator_guess(rigid: StageProblem, sol: Guess, target: StageProblem, gamma:
     d_m = target.config.params.d_m
     nn = n[:, None]
     tau_m = (nn**2 * inertia * pdd + nn**2 * d_m * pd + k[:, None] * delta) / nn  # eq. (4)
-    S = np.vstack([q, p])[:, 0::2]
-    V = np.vstack([qd, pd])[:, 0::2]
-    V[:, 0] = V[:, -1] = 0.0
-    return Guess(sol.T.copy(), S, V, tau_m[:, 0::2], tau_m[:, 1::2], np.asarray(gamma, float))
+    s_all, v_all, a_all = np.vstack([q, p]), np.vstack([qd, pd]), np.vstack([pts["a"], pdd])
+    v_all[:, 0] = v_all[:, -1] = 0.0
+    # accelerations and midpoints as computed here, not re-derived from the explicit dynamics:
+    # there the stiff SEA spring turns the interpolation error of p into joint accelerations of
+    # ~3000 rad/s^2 at the midpoints (ZMP cost 5e6 at one point, measured on config 2)
+    mid = (s_all[:, 1::2], v_all[:, 1::2], a_all[:, 1::2])
+    return Guess(sol.T.copy(), s_all[:, 0::2], v_all[:, 0::2], tau_m[:, 0::2], tau_m[:, 1::2],
+                 np.asarray(gamma, float), a_all[:, 0::2], mid)
 
 
 @dataclasses.dataclass
@@ -146,9 +150,19 @@ def _scale_from(previous: StageResult) -> float:
 #: Iteration cap of each start of a multi-start (a start that needs more is discarded).
 START_ITER = 600
 #: Iterations of each attempt of a refinement: the inertia-checked approach, the polish.
-APPROACH_ITER, POLISH_ITER = 300, 60
+APPROACH_ITER, POLISH_ITER = 300, 100
 #: The polish: IPOPT's inertia-free curvature test, a fixed small barrier parameter.
 POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
+#: When an approach hands over to the polish: IPOPT's "acceptable" test, used here only as a
+#: signal that the approach has started to creep (never as convergence). Attempt j of the
+#: approach asks for ``APPROACH_TOL * 0.1**j``, so that a failed polish is followed by a longer approach.
+APPROACH_TOL = 1e-4
+
+
+def _approach_options(attempt: int) -> dict:
+    tol = APPROACH_TOL * 0.1**attempt
+    return {"acceptable_iter": 5, "acceptable_tol": tol, "acceptable_dual_inf_tol": tol,
+            "acceptable_constr_viol_tol": 1e-6, "acceptable_compl_inf_tol": 1e-6}
 
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
@@ -171,7 +185,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     while iters < budget:
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
-        opts = {"max_iter": cap, **(POLISH if polish else {})}
+        opts = {"max_iter": cap, **(POLISH if polish else _approach_options(k // 2))}
         result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
                                objective_scale=objective_scale, progress=progress, curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1

@@ -42,3 +42,27 @@ def test_refinement_alternates_attempts_and_counts_them_all(monkeypatch):
     assert any("polish next" in line for line in lines)
     refined = r.stages[-1]
     assert refined.segments == 12 and refined.iterations >= 4  # the approach's iterations are counted
+
+
+def test_actuator_guess_is_dynamically_consistent():
+    """Stage (b) keeps the rigid accelerations: no ZMP blow-up at the midpoints (was 5e6 J)."""
+    import numpy as np
+
+    from legmodel.pipeline import actuator_guess, rigid_guess
+    from legmodel.problem import StageProblem
+
+    settings = ProblemSettings(segments=8, T_max=9.0)
+    rigid = StageProblem("rigid", 2, short_tasks(), settings=settings)
+    r = rigid.solve(rigid_guess(rigid))
+    d = estimated_design(2)
+    gamma = np.array([d["VAS"][0], d["GAS"][0], d["VAS"][1], d["GAS"][1]])
+    fixed = StageProblem("fixed", 2, short_tasks(), settings=settings, gamma_fixed=gamma)
+    guess = actuator_guess(rigid, r.solution, fixed, gamma)
+    assert guess.A is not None and guess.mid is not None
+    sys_ = fixed.system
+    inner = (guess.S[:, 1:-1], guess.V[:, 1:-1], guess.A[:, 1:-1], guess.U[:, 1:-1])  # x(0) = x(T) = 0 aside
+    for S, V, A, U in (inner, (*guess.mid, guess.UC)):
+        res = np.array(sys_.residual.map(S.shape[1])(S, V, A, U, gamma))
+        assert np.abs(res[:3]).max() < 1e-8  # the leg rows [N m] hold: the springs give the rigid torques
+    f0 = float(fixed._functions["f"](fixed.pack(guess)))
+    assert f0 < 10 * r.objective
