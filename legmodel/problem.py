@@ -570,13 +570,18 @@ class StageProblem:
         """
         sys_, K, N = self.system, self.K, self.N
         gamma = np.zeros(0) if sol.gamma is None else sol.gamma
-        acc = sys_.acceleration.map(K + 1)
-        A = np.array(acc(sol.S, sol.V, sol.U, gamma))
         t_knot = self.time_grid(sol.T)
         h = np.diff(t_knot)
-        SC, VC = self.method.midpoint_state(h, sol.S[:, :-1], sol.V[:, :-1], A[:, :-1], sol.S[:, 1:], sol.V[:, 1:],
-                                            A[:, 1:])
-        AC = np.array(sys_.acceleration.map(K)(SC, VC, sol.UC, gamma))
+        if sol.A is not None and sol.mid is not None and sol.A.shape == sol.S.shape and sol.mid[0].shape[1] == K:
+            # the solution's own accelerations and midpoints (separated formulation). Re-derived
+            # midpoint states differ from them slightly, and the stiff SEA spring turns that into
+            # large midpoint accelerations (as in stage (b)): it is not the returned trajectory
+            A, (SC, VC, AC) = sol.A, sol.mid
+        else:
+            A = np.array(sys_.acceleration.map(K + 1)(sol.S, sol.V, sol.U, gamma))
+            SC, VC = self.method.midpoint_state(h, sol.S[:, :-1], sol.V[:, :-1], A[:, :-1], sol.S[:, 1:],
+                                                sol.V[:, 1:], A[:, 1:])
+            AC = np.array(sys_.acceleration.map(K)(SC, VC, sol.UC, gamma))
         n_pts = 2 * K + 1
         out = {name: np.zeros((arr.shape[0], n_pts)) for name, arr in (("s", sol.S), ("v", sol.V), ("a", A),
                                                                         ("u", sol.U))}

@@ -73,6 +73,8 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
             "qd": (("time", "joint"), pts["v"][:3].T, {"units": "rad/s", "long_name": "joint rate"}),
             "p": (("time", "actuator"), pts["s"][3:].T, {"units": "rad (SEA) or m (MA)", "long_name": "pretension"}),
             "pd": (("time", "actuator"), pts["v"][3:].T, {"units": "rad/s (SEA) or m/s (MA)"}),
+            "qdd": (("time", "joint"), pts["a"][:3].T, {"units": "rad/s^2", "long_name": "joint acceleration"}),
+            "pdd": (("time", "actuator"), pts["a"][3:].T, {"units": "rad/s^2 (SEA) or m/s^2 (MA)"}),
             "u": (("time", "actuator"), pts["u"].T, {"units": "N m", "long_name": "motor torque"}),
             "power": (("time", "actuator"), power.T, {"units": "W", "long_name": "electrical power, eq. (32)"}),
             "tau": (("time", "actuator", "joint"), np.transpose(tau, (1, 2, 0)),
@@ -209,4 +211,9 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     gamma = None
     if ma:
         gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values])
-    return Guess(ds.T_task.values.copy(), S, V, k.u.values.T.copy(), m.u.values.T.copy(), gamma)
+    A = mid = None
+    if "qdd" in ds:  # the solution's own accelerations: re-deriving them spoils the start (see points)
+        A = np.vstack([k.qdd.values.T, k.pdd.values.T])
+        mid = (np.vstack([m.q.values.T, m.p.values.T]), np.vstack([m.qd.values.T, m.pd.values.T]),
+               np.vstack([m.qdd.values.T, m.pdd.values.T]))
+    return Guess(ds.T_task.values.copy(), S, V, k.u.values.T.copy(), m.u.values.T.copy(), gamma, A, mid)

@@ -63,6 +63,6 @@ def test_actuator_guess_is_dynamically_consistent():
     inner = (guess.S[:, 1:-1], guess.V[:, 1:-1], guess.A[:, 1:-1], guess.U[:, 1:-1])  # x(0) = x(T) = 0 aside
     for S, V, A, U in (inner, (*guess.mid, guess.UC)):
         res = np.array(sys_.residual.map(S.shape[1])(S, V, A, U, gamma))
-        assert np.abs(res[:3]).max() < 1e-8  # the leg rows [N m] hold: the springs give the rigid torques
+        assert np.abs(res[:3]).max() < 1e-5  # the leg rows [N m] hold to the rigid solve's tolerance
     f0 = float(fixed._functions["f"](fixed.pack(guess)))
     assert f0 < 10 * r.objective

@@ -90,3 +90,21 @@ def test_pack_unpack_roundtrip():
     np.testing.assert_allclose(back.S, g.S, atol=1e-12)
     np.testing.assert_allclose(back.U, g.U, atol=1e-12)
     np.testing.assert_allclose(back.T, g.T)
+
+
+def test_points_are_the_solutions_own():
+    """A separated-form solution is reported with its own accelerations and midpoints."""
+    from legmodel.pipeline import rigid_guess
+
+    p = StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
+    sol = p.solve(rigid_guess(p)).solution
+    assert sol.A is not None and sol.mid is not None
+    own = sol.A.copy()
+    sol.A[:, 1] += 1.0  # any value: the point of the check is where points() reads it from
+    pts = p.points(sol)
+    np.testing.assert_array_equal(pts["a"][:, 0::2], sol.A)
+    np.testing.assert_array_equal(pts["s"][:, 1::2], sol.mid[0])
+    np.testing.assert_array_equal(pts["a"][:, 1::2], sol.mid[2])
+    sol.A = None  # without them (compressed form, a guess) they come from the explicit dynamics
+    explicit = p.points(sol)
+    np.testing.assert_allclose(explicit["a"][:, 2], own[:, 1], atol=1e-5)
