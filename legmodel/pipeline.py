@@ -157,6 +157,9 @@ POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
 #: signal that the approach has started to creep (never as convergence). Attempt j of the
 #: approach asks for ``APPROACH_TOL * 0.1**j``, so that a failed polish is followed by a longer approach.
 APPROACH_TOL = 1e-4
+#: Barrier parameter a continued approach starts with. The warm start's 1e-4 pushed a nearly
+#: converged point off the bounds again, and the approach spent its 300 iterations coming back.
+CONTINUE_MU = 1e-9
 
 
 def _approach_options(attempt: int) -> dict:
@@ -182,17 +185,21 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     """
     budget = problem.settings.max_iter
     spent, iters, base, result, k = 0.0, 0, start, None, 0
+    base_objective = np.inf
     while iters < budget:
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
         opts = {"max_iter": cap, **(POLISH if polish else _approach_options(k // 2))}
+        if k >= 2 and not polish:
+            opts["mu_init"] = CONTINUE_MU  # where the last attempt stopped, not pushed off again
         result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
                                objective_scale=objective_scale, progress=progress, curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
             break
-        if not polish:
-            base = result.solution  # every attempt starts where the last inertia-checked one ended
+        if not polish or (result.objective < base_objective and result.infeasibility < 1e-4):
+            base = result.solution  # the next attempt starts from the better of the two ends
+            base_objective = result.objective
         if progress is not None and iters < budget:
             now, then = ("polish", "approach") if polish else ("approach", "polish")
             progress(f"  {result.status} ({now}); {then} next")
