@@ -107,14 +107,12 @@ def actuator_guess(rigid: StageProblem, sol: Guess, target: StageProblem, gamma:
     d_m = target.config.params.d_m
     nn = n[:, None]
     tau_m = (nn**2 * inertia * pdd + nn**2 * d_m * pd + k[:, None] * delta) / nn  # eq. (4)
-    s_all, v_all, a_all = np.vstack([q, p]), np.vstack([qd, pd]), np.vstack([pts["a"], pdd])
+    v_all = np.vstack([qd, pd])
     v_all[:, 0] = v_all[:, -1] = 0.0
     # accelerations and midpoints as computed here, not re-derived from the explicit dynamics:
     # there the stiff SEA spring turns the interpolation error of p into joint accelerations of
     # ~3000 rad/s^2 at the midpoints (ZMP cost 5e6 at one point, measured on config 2)
-    mid = (s_all[:, 1::2], v_all[:, 1::2], a_all[:, 1::2])
-    return Guess(sol.T.copy(), s_all[:, 0::2], v_all[:, 0::2], tau_m[:, 0::2], tau_m[:, 1::2],
-                 np.asarray(gamma, float), a_all[:, 0::2], mid)
+    return Guess.from_points(sol.T, np.vstack([q, p]), v_all, np.vstack([pts["a"], pdd]), tau_m, gamma)
 
 
 @dataclasses.dataclass
@@ -164,8 +162,11 @@ CONTINUE_MU = 1e-9
 
 def _approach_options(attempt: int) -> dict:
     tol = APPROACH_TOL * 0.1**attempt
-    return {"acceptable_iter": 5, "acceptable_tol": tol, "acceptable_dual_inf_tol": tol,
+    opts = {"acceptable_iter": 5, "acceptable_tol": tol, "acceptable_dual_inf_tol": tol,
             "acceptable_constr_viol_tol": 1e-6, "acceptable_compl_inf_tol": 1e-6}
+    if attempt:  # continues where the last attempt stopped: not pushed off the bounds again
+        opts["mu_init"] = CONTINUE_MU
+    return opts
 
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
@@ -184,22 +185,20 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     the iteration cap applies to the attempts made here.
     """
     budget = problem.settings.max_iter
-    spent, iters, base, result, k = 0.0, 0, start, None, 0
-    base_objective = np.inf
+    spent, iters, result, k = 0.0, 0, None, 0
+    base: StageResult | None = None  # where the next attempt starts (None: at ``start``)
     while iters < budget:
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
         opts = {"max_iter": cap, **(POLISH if polish else _approach_options(k // 2))}
-        if k >= 2 and not polish:
-            opts["mu_init"] = CONTINUE_MU  # where the last attempt stopped, not pushed off again
-        result = problem.solve(base, log(f"-{k}" if k else ""), warm=True, options=opts,
-                               objective_scale=objective_scale, progress=progress, curvature_test=polish)
+        result = problem.solve(start if base is None else base.solution, log(f"-{k}" if k else ""), warm=True,
+                               options=opts, objective_scale=objective_scale, progress=progress,
+                               curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
             break
-        if not polish or (result.objective < base_objective and result.infeasibility < 1e-4):
-            base = result.solution  # the next attempt starts from the better of the two ends
-            base_objective = result.objective
+        if not polish or (result.objective < base.objective and result.infeasibility < 1e-4):
+            base = result  # the next attempt starts from the better of the two ends
         if progress is not None and iters < budget:
             now, then = ("polish", "approach") if polish else ("approach", "polish")
             progress(f"  {result.status} ({now}); {then} next")

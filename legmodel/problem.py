@@ -55,11 +55,22 @@ class Guess:
     U: np.ndarray
     UC: np.ndarray
     gamma: np.ndarray | None = None
-    #: optional accelerations at the knots and midpoint (s, v, a); the separated formulation
-    #: takes them as they are instead of recomputing them from the dynamics, which for the
-    #: stiff actuator coordinates turns small interpolation errors into huge accelerations
+    #: optional accelerations at the knots and midpoint (s, v, a); ``StageProblem.points`` (and
+    #: so packing, refinement, results and verification) takes them as they are instead of
+    #: recomputing them from the dynamics, which for the stiff actuator coordinates turns small
+    #: interpolation errors into huge accelerations
     A: np.ndarray | None = None
     mid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def from_points(cls, T: np.ndarray, s: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray,
+                    gamma: np.ndarray | None) -> Guess:
+        """A guess from values at every collocation point in time order (knots even, midpoints odd),
+        the layout of ``StageProblem.points`` and of the result files; physical units as above."""
+        s, v, a, u = (np.array(x, float) for x in (s, v, a, u))
+        mid = (s[:, 1::2], v[:, 1::2], a[:, 1::2])
+        return cls(np.array(T, float), s[:, 0::2], v[:, 0::2], u[:, 0::2], u[:, 1::2],
+                   None if gamma is None else np.array(gamma, float), a[:, 0::2], mid)
 
     def copy(self) -> Guess:
         c = lambda x: None if x is None else np.array(x, float)  # noqa: E731
@@ -464,15 +475,10 @@ class StageProblem:
         if self.stage == "codesign":
             values["log_gamma"] = np.repeat(np.log10(guess.gamma)[:, None], self.K + 1, axis=1)
         if self.formulation == "separated":
-            if guess.A is not None and guess.mid is not None:
-                values["A"] = guess.A
-                if self.method.has_midpoint:
-                    values.update(SC=guess.mid[0], VC=guess.mid[1], AC=guess.mid[2])
-            else:
-                pts = self.points(guess)
-                values["A"] = pts["a"][:, 0::2]
-                if self.method.has_midpoint:
-                    values.update(SC=pts["s"][:, 1::2], VC=pts["v"][:, 1::2], AC=pts["a"][:, 1::2])
+            pts = self.points(guess)  # the guess's own accelerations and midpoints when it has them
+            values["A"] = pts["a"][:, 0::2]
+            if self.method.has_midpoint:
+                values.update(SC=pts["s"][:, 1::2], VC=pts["v"][:, 1::2], AC=pts["a"][:, 1::2])
         x = self.layout.pack(values)
         return np.clip(x, self.lbx, self.ubx)
 

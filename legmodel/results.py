@@ -192,28 +192,23 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     """
     from .problem import Guess
 
-    knot = ds.knot.values.astype(bool)
     N = int(ds.attrs["settings"]["segments"])
     if segments is not None and segments != N:
         if segments <= 0 or N % segments:
             raise ValueError(f"segments = {segments} must divide the stored {N} segments per task")
         r = N // segments
-        K = (knot.size - 1) // 2  # stored segments in all
+        K = (ds.time.size - 1) // 2  # stored segments in all
         idx = np.empty(2 * (K // r) + 1, dtype=int)
         idx[0::2] = 2 * r * np.arange(K // r + 1)  # coarse knots
         idx[1::2] = r * (2 * np.arange(K // r) + 1)  # coarse midpoints: fine knots when r is even
         ds = ds.isel(time=idx)
-        knot = np.arange(idx.size) % 2 == 0
-    k, m = ds.sel(time=ds.time[knot]), ds.sel(time=ds.time[~knot])
-    S = np.vstack([k.q.values.T, k.p.values.T])
-    V = np.vstack([k.qd.values.T, k.pd.values.T])
+    if "qdd" not in ds:
+        raise ValueError("this result file has no accelerations (written before legmodel 0.2.0): rerun reproduce")
     ma = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
     gamma = None
     if ma:
         gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values])
-    A = mid = None
-    if "qdd" in ds:  # the solution's own accelerations: re-deriving them spoils the start (see points)
-        A = np.vstack([k.qdd.values.T, k.pdd.values.T])
-        mid = (np.vstack([m.q.values.T, m.p.values.T]), np.vstack([m.qd.values.T, m.pd.values.T]),
-               np.vstack([m.qdd.values.T, m.pdd.values.T]))
-    return Guess(ds.T_task.values.copy(), S, V, k.u.values.T.copy(), m.u.values.T.copy(), gamma, A, mid)
+    both = lambda a, b: np.vstack([ds[a].values.T, ds[b].values.T])  # noqa: E731  (joints, then actuators)
+    # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
+    return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),
+                             ds.u.values.T, gamma)
