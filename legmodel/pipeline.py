@@ -22,7 +22,8 @@ from .params import LegParams, ProblemSettings, Weights
 from .problem import Guess, StageProblem, StageResult
 from .tasks import TaskSequence, holding_hip_angle
 
-__all__ = ["PipelineResult", "run_pipeline", "refine", "rigid_guess", "actuator_guess", "estimated_design", "TABLE_III"]
+__all__ = ["PipelineResult", "run_pipeline", "refine", "release", "switched_off", "rigid_guess", "actuator_guess",
+           "estimated_design", "TABLE_III"]
 
 def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
     """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it."""
@@ -208,6 +209,43 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     return result
 
 
+#: A muscle whose stiffness ends within this factor of k_min on the coarse mesh is switched off:
+#: at most ~1e-1 N of spring force within its elongation bound of 1 cm (eq. 44).
+OFF_K_FACTOR = 10.0
+
+
+def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, tuple[float, float]]:
+    """The muscles a co-design solution has switched off (k near k_min), with their (k, n).
+
+    A switched-off muscle's design and motor are nearly free directions of the NLP (its spring
+    transmits almost nothing, whatever n and the motor do). At 50 segments IPOPT then creeps for
+    1000-2000 iterations (configs 3 and 4); ``run_pipeline`` holds these muscles during mesh
+    refinement and releases them for the last solve.
+    """
+    if problem.stage != "codesign" or gamma is None:
+        return {}
+    muscles, m = problem.config.muscles, len(problem.config.muscles)
+    k_off = OFF_K_FACTOR * problem.config.params.k_min
+    return {name: (float(gamma[i]), float(gamma[m + i])) for i, name in enumerate(muscles) if gamma[i] <= k_off}
+
+
+def release(problem: StageProblem, held: StageResult, objective_scale: float, log: Callable[[str], Path | None],
+            progress: Callable[[str], None] | None = None) -> StageResult:
+    """The last solve: every design value free again, from the solution with some muscles held.
+
+    The held solution is close to a solution of the full problem (the held muscles carry
+    almost nothing), so the polish alone usually converges in 10-40 iterations; if it does not,
+    the refinement loop continues from the held solution.
+    """
+    r = problem.solve(held.solution, log("-release"), warm=True, options={"max_iter": POLISH_ITER, **POLISH},
+                      objective_scale=objective_scale, progress=progress, curvature_test=True)
+    if r.success:
+        return r
+    if progress is not None:
+        progress(f"  {r.status} (release); refining the full problem")
+    return refine(problem, held.solution, objective_scale, lambda tag: log("-release" + tag), progress, before=r)
+
+
 def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
@@ -281,12 +319,23 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     r_last, problem, gamma0 = best["stages"][-1], best["problem"], best["gamma0"]
     start_log = [{"design0": r["design0"], "objective": r["stages"][-1].objective, "status": r["stages"][-1].status,
                   "chosen": r is best, "wall_s": r["stages"][-1].wall_s + r["stages"][-1].build_s} for r in tried]
-    for n_seg in sizes[1:]:  # mesh continuation of the last stage
+    # mesh continuation of the last stage, the switched-off muscles held at their coarse design
+    held = switched_off(problem, r_last.solution.gamma) if len(sizes) > 1 else {}
+    if held and progress is not None:
+        progress(f"  holding the switched-off {', '.join(held)} during refinement")
+    for n_seg in sizes[1:]:
         finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
-                             gamma_fixed=problem.gamma_fixed, **common)
+                             gamma_fixed=problem.gamma_fixed, held=held, **common)
         start = resample(problem, r_last.solution, n_seg)
         name = f"{problem.stage}-{n_seg}"
         r_last = refine(finer, start, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
         stages.append(r_last)
         problem = finer
+    if held:  # the problem as posed: every design value free
+        full = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=sizes[-1]),
+                            **common)
+        name = f"{problem.stage}-{sizes[-1]}"
+        r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
+        stages.append(r_last)
+        problem = full
     return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0, start_log)

@@ -160,9 +160,12 @@ class StageResult:
     log_file: str | None = None
     segments: int = 0
     build_s: float = 0.0
+    #: muscles whose design this solve held (``StageProblem.held``); empty: the stage as posed
+    held: tuple[str, ...] = ()
 
     def line(self) -> str:
-        return (f"[{self.stage:8s} N={self.segments:3d}] {self.status:22s} iter {self.iterations:5d}  "
+        held = f" ({', '.join(self.held)} held)" if self.held else ""
+        return (f"[{self.stage:8s} N={self.segments:3d}{held}] {self.status:22s} iter {self.iterations:5d}  "
                 f"obj {self.objective:11.5g}  "
                 f"inf_pr {self.infeasibility:8.2e}  inf_du {self.dual_infeasibility:8.2e}  {self.wall_s:7.1f} s")
 
@@ -177,14 +180,18 @@ class StageProblem:
 
     config: configuration number (ignored by the rigid stage); tasks: the waypoint sequence;
     gamma_fixed: design of the ``"fixed"`` stage (k..., n...) in physical units; scheme:
-    ``"hermite-simpson"`` or ``"trapezoidal"``; model: ``"paper"`` or ``"complete"`` leg dynamics.
+    ``"hermite-simpson"`` or ``"trapezoidal"``; model: ``"paper"`` or ``"complete"`` leg dynamics;
+    held: muscles of a ``"codesign"`` stage whose design is held at the given (k [N/m], n [rad/m])
+    while the others stay free (the mesh refinement holds the switched-off muscles, see
+    ``pipeline.switched_off``).
     """
 
     def __init__(self, stage: Stage, config: int, tasks: TaskSequence, weights: Weights | None = None,
                  settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  gamma_fixed: np.ndarray | None = None, formulation: str = "separated",
-                 midpoint_control: str = "mean", zmp: str = "cart-table") -> None:
+                 midpoint_control: str = "mean", zmp: str = "cart-table",
+                 held: dict[str, tuple[float, float]] | None = None) -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -218,6 +225,13 @@ class StageProblem:
         if needs_design and (gamma_fixed is None or len(gamma_fixed) != self.system.n_gamma):
             raise SolveError(f"the fixed stage needs {self.system.n_gamma} design values")
         self.gamma_fixed = None if gamma_fixed is None else np.asarray(gamma_fixed, float)
+        self.held = dict(held or {})
+        if self.held and stage != "codesign":
+            raise SolveError("only a codesign stage can hold part of its design")
+        unknown = set(self.held) - set(self.config.muscles)
+        if unknown:
+            raise SolveError(f"configuration {self.config.number} has no muscle {', '.join(sorted(unknown))}; "
+                             f"its muscles are {', '.join(self.config.muscles)}")
         self.N = st.segments
         self.K = tasks.n_tasks * self.N
         self._build()
@@ -279,6 +293,10 @@ class StageProblem:
             hi = [np.log10(ap.k_max)] * m + [np.log10(ap.n_max)] * m
             # one copy of the design per knot, chained equal below: the design enters every point,
             # and a single shared column would make the KKT matrix dense (as a shared T did)
+            for name, (k_held, n_held) in self.held.items():  # lb = ub: IPOPT treats them as parameters
+                i = self.config.muscles.index(name)
+                lo[i] = hi[i] = float(np.clip(np.log10(k_held), lo[i], hi[i]))
+                lo[m + i] = hi[m + i] = float(np.clip(np.log10(n_held), lo[m + i], hi[m + i]))
             lay.add("log_gamma", (2 * m, K + 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
         self.layout = lay
         x, var = lay.symbols()
@@ -563,6 +581,7 @@ class StageProblem:
             objective=float(self._functions["f"](x_opt)), infeasibility=inf_pr,
             dual_infeasibility=inf_du, solution=self.unpack(x_opt), t_function_s=t_fun,
             log_file=None if log_file is None else str(log_file), segments=self.N, build_s=t_build,
+            held=tuple(self.held),
         )
         if progress is not None:
             progress(result.line())

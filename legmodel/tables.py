@@ -83,7 +83,9 @@ def stage_table(results: dict) -> str:
     rows = []
     for c, ds in sorted(results.items()):
         for st in ds.attrs["stages"]:
-            rows.append([str(c), st["stage"], str(st["segments"]), st["status"], str(st["iterations"]),
+            held = st.get("held") or []
+            name = st["stage"] + (f" ({', '.join(held)} held)" if held else "")
+            rows.append([str(c), name, str(st["segments"]), st["status"], str(st["iterations"]),
                          f"{st['wall_s']:.1f}", f"{st['build_s']:.1f}"])
     return _markdown(["config", "stage", "segments", "status", "iterations", "solve [s]", "build [s]"], rows)
 
