@@ -159,12 +159,16 @@ APPROACH_TOL = 1e-4
 #: Barrier parameter a continued approach starts with. The warm start's 1e-4 pushed a nearly
 #: converged point off the bounds again, and the approach spent its 300 iterations coming back.
 CONTINUE_MU = 1e-9
+#: Ceiling of the adaptive barrier parameter in an approach: the warm start's own 1e-4. Without
+#: it IPOPT raised mu from 1e-7 back to 1e-2 in mid-approach and lost the point it had reached
+#: (config 2, 10 -> 25 segments: 1052 iterations instead of 178).
+APPROACH_MU_MAX = 1e-4
 
 
 def _approach_options(attempt: int) -> dict:
     tol = APPROACH_TOL * 0.1**attempt
     opts = {"acceptable_iter": 5, "acceptable_tol": tol, "acceptable_dual_inf_tol": tol,
-            "acceptable_constr_viol_tol": 1e-6, "acceptable_compl_inf_tol": 1e-6}
+            "acceptable_constr_viol_tol": 1e-6, "acceptable_compl_inf_tol": 1e-6, "mu_max": APPROACH_MU_MAX}
     if attempt:  # continues where the last attempt stopped: not pushed off the bounds again
         opts["mu_init"] = CONTINUE_MU
     return opts
@@ -332,8 +336,7 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
         stages.append(r_last)
         problem = finer
     if held:  # the problem as posed: every design value free
-        full = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=sizes[-1]),
-                            **common)
+        full = problem.holding({})
         name = f"{problem.stage}-{sizes[-1]}"
         r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
         stages.append(r_last)

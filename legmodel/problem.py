@@ -13,6 +13,7 @@ change with n. Constraints are scaled by hand and the objective by a chosen cons
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable
@@ -225,16 +226,12 @@ class StageProblem:
         if needs_design and (gamma_fixed is None or len(gamma_fixed) != self.system.n_gamma):
             raise SolveError(f"the fixed stage needs {self.system.n_gamma} design values")
         self.gamma_fixed = None if gamma_fixed is None else np.asarray(gamma_fixed, float)
-        self.held = dict(held or {})
-        if self.held and stage != "codesign":
-            raise SolveError("only a codesign stage can hold part of its design")
-        unknown = set(self.held) - set(self.config.muscles)
-        if unknown:
-            raise SolveError(f"configuration {self.config.number} has no muscle {', '.join(sorted(unknown))}; "
-                             f"its muscles are {', '.join(self.config.muscles)}")
+        self.held: dict[str, tuple[float, float]] = {}
+        self._check_held(held or {})
         self.N = st.segments
         self.K = tasks.n_tasks * self.N
         self._build()
+        self._hold(held or {})
 
     # ---- scales and bounds -------------------------------------------------------------
     def _scales(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -293,10 +290,6 @@ class StageProblem:
             hi = [np.log10(ap.k_max)] * m + [np.log10(ap.n_max)] * m
             # one copy of the design per knot, chained equal below: the design enters every point,
             # and a single shared column would make the KKT matrix dense (as a shared T did)
-            for name, (k_held, n_held) in self.held.items():  # lb = ub: IPOPT treats them as parameters
-                i = self.config.muscles.index(name)
-                lo[i] = hi[i] = float(np.clip(np.log10(k_held), lo[i], hi[i]))
-                lo[m + i] = hi[m + i] = float(np.clip(np.log10(n_held), lo[m + i], hi[m + i]))
             lay.add("log_gamma", (2 * m, K + 1), 1.0, np.array(lo)[:, None], np.array(hi)[:, None])  # eq. (46)
         self.layout = lay
         x, var = lay.symbols()
@@ -393,11 +386,43 @@ class StageProblem:
         self.x = x
         self.g = ca.vertcat(*g_parts)
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self.lbx, self.ubx = lay.bounds()
         self.objective = objective
         self._functions = {"f": ca.Function("f", [x], [objective])}
         self._scale_sym = ca.MX.sym("objective_scale")
         self._derivatives: dict[str, ca.Function] = {}
+
+    # ---- held muscles: bounds only, so the built NLP and its derivatives are shared -------
+    def _check_held(self, held: dict[str, tuple[float, float]]) -> None:
+        if held and self.stage != "codesign":
+            raise SolveError("only a codesign stage can hold part of its design")
+        unknown = set(held) - set(self.config.muscles)
+        if unknown:
+            raise SolveError(f"configuration {self.config.number} has no muscle {', '.join(sorted(unknown))}; "
+                             f"its muscles are {', '.join(self.config.muscles)}")
+
+    def _hold(self, held: dict[str, tuple[float, float]]) -> None:
+        """Bounds of the decision vector with the ``held`` muscles' log k and log n fixed (lb = ub,
+        which IPOPT treats as parameters)."""
+        self.lbx, self.ubx = self.layout.bounds()
+        self.held = dict(held)
+        if not held:
+            return
+        lb, ub = self.layout.unpack(self.lbx), self.layout.unpack(self.ubx)
+        m = len(self.config.muscles)
+        for name, (k_held, n_held) in held.items():
+            i = self.config.muscles.index(name)
+            for row, value in ((i, k_held), (m + i, n_held)):
+                lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
+                                                                      ub["log_gamma"][row, 0])
+        self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
+
+    def holding(self, held: dict[str, tuple[float, float]]) -> StageProblem:
+        """This problem with other muscles held (none: as posed), sharing the built NLP and its
+        generated derivatives: only the bounds differ, so no second build (~20 s at 10 x 50)."""
+        self._check_held(held)
+        other = copy.copy(self)  # shallow: the symbolic NLP and the derivative cache are the same objects
+        other._hold(held)
+        return other
 
     def _point(self, s: ca.MX, v: ca.MX, eff: ca.MX, g: ca.MX, a: ca.MX | None = None) -> tuple:
         """Dynamics, path cost J_path (eq. 39) and path-constraint values at one point.
@@ -561,9 +586,9 @@ class StageProblem:
         t_build = time.perf_counter()
         solver = ca.nlpsol(f"{self.stage}_{self.config.number}", "ipopt", nlp,
                            {"ipopt": ipopt, "print_time": False, "expand": self.expand, **self._derivatives})
-        if not self._derivatives:
-            self._derivatives = {key: solver.get_function(name) for key, name in
-                                 (("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))}
+        if not self._derivatives:  # filled in place: problems from ``holding`` share this dict
+            self._derivatives.update({key: solver.get_function(name) for key, name in
+                                      (("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))})
         t0 = time.perf_counter()
         t_build = t0 - t_build
         sol = solver(x0=x0, p=scale, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)

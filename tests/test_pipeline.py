@@ -66,3 +66,32 @@ def test_actuator_guess_is_dynamically_consistent():
         assert np.abs(res[:3]).max() < 1e-5  # the leg rows [N m] hold to the rigid solve's tolerance
     f0 = float(fixed._functions["f"](fixed.pack(guess)))
     assert f0 < 10 * r.objective
+
+
+def test_switched_off_finds_muscles_at_k_min():
+    import numpy as np
+
+    from legmodel.pipeline import switched_off
+    from legmodel.problem import StageProblem
+
+    p = StageProblem("codesign", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
+    gamma = np.array([5600.0, 1.65, 6.3e5, 1.06])  # VAS on, GAS at k_min (config 2, paper size)
+    assert switched_off(p, gamma) == {"GAS": (1.65, 1.06)}
+    assert switched_off(p, np.array([5600.0, 2.2e4, 6.3e5, 1e3])) == {}
+
+
+@pytest.mark.slow
+def test_refinement_holds_switched_off_muscles_then_releases_them(monkeypatch):
+    import legmodel.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "OFF_K_FACTOR", 1e4)  # on short tasks VAS ends near 6e3, GAS near 1.8e4
+    lines = []
+    r = run_pipeline(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=lines.append,
+                     mesh=(6, 12))
+    assert [s.segments for s in r.stages] == [6, 6, 6, 12, 12]  # ..., refined with VAS held, released
+    coarse, held, final = r.stages[2], r.stages[3], r.stages[4]
+    assert held.held == ("VAS",) and final.held == () and r.problem.held == {}
+    assert held.solution.gamma[0] == pytest.approx(coarse.solution.gamma[0])  # k_VAS as on the coarse mesh
+    assert held.solution.gamma[2] == pytest.approx(coarse.solution.gamma[2])
+    assert r.converged and any("holding the switched-off VAS" in line for line in lines)
+    assert final.objective <= held.objective + 1e-6 * abs(held.objective)  # more freedom, no worse

@@ -108,3 +108,36 @@ def test_points_are_the_solutions_own():
     sol.A = None  # without them (compressed form, a guess) they come from the explicit dynamics
     explicit = p.points(sol)
     np.testing.assert_allclose(explicit["a"][:, 2], own[:, 1], atol=1e-5)
+
+
+def test_held_muscles_are_fixed_and_the_rest_free():
+    settings = ProblemSettings(segments=4, T_max=9.0)
+    p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"GAS": (1.5, 2.0)})
+    lb, ub = (p.layout.unpack(b)["log_gamma"] for b in (p.lbx, p.ubx))
+    gas, m = p.config.muscles.index("GAS"), 2
+    np.testing.assert_allclose(lb[gas], np.log10(1.5))
+    np.testing.assert_allclose(ub[m + gas], np.log10(2.0))
+    np.testing.assert_array_equal(lb[gas], ub[gas])
+    vas = p.config.muscles.index("VAS")
+    assert np.all(lb[vas] < ub[vas]) and np.all(lb[m + vas] < ub[m + vas])
+
+
+@pytest.mark.parametrize(("stage", "held", "message"), [
+    ("codesign", {"HAM": (1.0, 1.0)}, "has no muscle HAM"),
+    ("rigid", {"GAS": (1.0, 1.0)}, "only a codesign stage"),
+])
+def test_held_muscles_refused_where_they_make_no_sense(stage, held, message):
+    with pytest.raises(SolveError, match=message):
+        StageProblem(stage, 2, short_tasks(), held=held)
+
+
+def test_holding_shares_the_built_problem_and_changes_only_bounds():
+    settings = ProblemSettings(segments=4, T_max=9.0)
+    p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"GAS": (1.5, 2.0)})
+    free = p.holding({})
+    assert free.held == {} and p.held == {"GAS": (1.5, 2.0)}
+    assert free.g is p.g and free._derivatives is p._derivatives
+    lb_free, lb_held = (q.layout.unpack(q.lbx)["log_gamma"] for q in (free, p))
+    assert np.all(lb_free <= lb_held) and np.any(lb_free < lb_held)
+    with pytest.raises(SolveError, match="has no muscle"):
+        p.holding({"SOL": (1.0, 1.0)})
