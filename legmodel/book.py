@@ -16,7 +16,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh"]
+__all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
+           "variants", "VARIANT_CONFIGS"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "explore", "reproduction_notes")
@@ -79,18 +80,54 @@ def vendor(dest: Path = VENDOR) -> Path:
     return dest
 
 
-def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None = print) -> Path:
-    """Solve what is not cached for a parameter set: the reproduction, then the slider sweep."""
+#: Configurations of the reproduction-notes variants.
+VARIANT_CONFIGS = (0, 2)
+
+
+def variants(params: dict, out: Path) -> dict[str, dict]:
+    """The reproduction-notes variants as ``reproduce`` keyword arguments, the reference first."""
+    from .params import LegParams
+    from .reproduce import Options
+
+    tasks = params["tasks"]
+    return {
+        "as published here": {"tasks": tasks, "out": out},
+        "J4 = 0.25 kg m^2": {"tasks": tasks, "leg": LegParams(J4=0.25), "out": out / "variant-J4"},
+        "multibody ZMP": {"tasks": tasks, "options": Options(zmp="multibody"), "out": out / "variant-zmp"},
+        "alternative waypoints": {"tasks": "alt" if tasks == "paper" else "short-alt", "out": out / "variant-tasks"},
+    }
+
+
+def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None = print,
+            with_variants: bool = False) -> Path:
+    """Solve what is not cached for a parameter set: the reproduction, the slider sweep and, with
+    ``with_variants``, the reproduction-notes variants.
+
+    Everything runs on one pool of ``jobs`` processes: the variants are queued behind the
+    reproduction and the sweep behind them, so no core idles while one long solve finishes.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
     from .params import ProblemSettings, Weights
-    from .reproduce import reproduce
+    from .reproduce import submit, summarise
     from .sweep import run_sweep
 
-    weights = {k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")}
-    out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"], **weights)
+    weights = Weights(**{k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")})
+    out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"],
+                      **{k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")})
     settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
-    reproduce(params["configs"], params["tasks"], Weights(**weights), settings, out=out, progress=progress,
-              jobs=jobs)
-    run_sweep(out, params["configs"], workers=jobs, progress=progress, segments=sweep_mesh(params))
+    checked = [c for c in VARIANT_CONFIGS if c in params["configs"]]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        main = submit(pool, params["configs"], params["tasks"], weights, settings, out=out,
+                      progress=progress is not None)
+        queued = {}
+        for name, v in list(variants(params, out).items())[1:] if with_variants else []:
+            queued[name] = (v["out"], submit(pool, checked, v["tasks"], weights, settings, v.get("leg"),
+                                             v.get("options"), v["out"], progress is not None))
+        summarise(out, params["configs"], main)
+        run_sweep(out, params["configs"], progress=progress, segments=sweep_mesh(params), pool=pool)
+        for where, futures in queued.values():
+            summarise(where, checked, futures)
     return out
 
 
@@ -133,7 +170,7 @@ def build(quick: bool = False, jobs: int = 2, html: bool = True) -> int:
     t0 = time.perf_counter()
     vendor()
     params = defaults(quick)
-    compute(params, jobs)
+    compute(params, jobs, with_variants=True)
     print(f"book: solves ready after {time.perf_counter() - t0:.0f} s")
     for name in NOTEBOOKS:
         t = time.perf_counter()

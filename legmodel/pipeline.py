@@ -175,7 +175,8 @@ def _approach_options(attempt: int) -> dict:
 
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
-           progress: Callable[[str], None] | None = None, before: StageResult | None = None) -> StageResult:
+           progress: Callable[[str], None] | None = None, before: StageResult | None = None,
+           converged_start: bool = False) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -187,17 +188,20 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     Solve_Succeeded or the stage's iteration cap is spent. The returned ``wall_s`` and
     ``iterations`` count every attempt, and those of ``before``: an unconverged solve of this
     problem that ended at ``start`` (stage (c) continues this way when its cold solve creeps);
-    the iteration cap applies to the attempts made here.
+    the iteration cap applies to the attempts made here. ``converged_start``: ``start`` solves a
+    nearby problem to the tolerance (a release), so the first approach is already a continued
+    one (barrier parameter ``CONTINUE_MU``: the warm start's 1e-4 threw such a start away).
     """
     budget = problem.settings.max_iter
-    spent, iters, result, k = 0.0, 0, None, 0
+    spent, iters, result = 0.0, 0, None
+    k = k0 = 2 if converged_start else 0
     base: StageResult | None = None  # where the next attempt starts (None: at ``start``)
     while iters < budget:
         polish = k % 2 == 1
         cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
         opts = {"max_iter": cap, **(POLISH if polish else _approach_options(k // 2))}
-        result = problem.solve(start if base is None else base.solution, log(f"-{k}" if k else ""), warm=True,
-                               options=opts, objective_scale=objective_scale, progress=progress,
+        result = problem.solve(start if base is None else base.solution, log(f"-{k - k0}" if k > k0 else ""),
+                               warm=True, options=opts, objective_scale=objective_scale, progress=progress,
                                curvature_test=polish)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
@@ -224,7 +228,9 @@ def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, t
     A switched-off muscle's design and motor are nearly free directions of the NLP (its spring
     transmits almost nothing, whatever n and the motor do). At 50 segments IPOPT then creeps for
     1000-2000 iterations (configs 3 and 4); ``run_pipeline`` holds these muscles during mesh
-    refinement and releases them for the last solve.
+    refinement and then releases them: their held values are kept when the first-order
+    conditions of the full problem hold there (``StageResult.held_gradient``), else a last solve
+    frees them (``release``).
     """
     if problem.stage != "codesign" or gamma is None:
         return {}
@@ -238,8 +244,8 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
     """The last solve: every design value free again, from the solution with some muscles held.
 
     The held solution is close to a solution of the full problem (the held muscles carry
-    almost nothing), so the polish alone usually converges in 10-40 iterations; if it does not,
-    the refinement loop continues from the held solution.
+    almost nothing), so the polish alone often converges in 1-40 iterations; if it does not,
+    the refinement loop continues from the held solution, as from a converged point.
     """
     r = problem.solve(held.solution, log("-release"), warm=True, options={"max_iter": POLISH_ITER, **POLISH},
                       objective_scale=objective_scale, progress=progress, curvature_test=True)
@@ -247,7 +253,8 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
         return r
     if progress is not None:
         progress(f"  {r.status} (release); refining the full problem")
-    return refine(problem, held.solution, objective_scale, lambda tag: log("-release" + tag), progress, before=r)
+    return refine(problem, held.solution, objective_scale, lambda tag: log("-release-again" + tag), progress,
+                  before=r, converged_start=True)
 
 
 def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
@@ -337,8 +344,13 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
         problem = finer
     if held:  # the problem as posed: every design value free
         full = problem.holding({})
-        name = f"{problem.stage}-{sizes[-1]}"
-        r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
-        stages.append(r_last)
+        if r_last.success and r_last.held_gradient <= settings.tol:
+            if progress is not None:  # nothing to release: the held point solves the full problem
+                progress(f"  {', '.join(held)} released: the first-order conditions with every design value "
+                         f"free hold (dual infeasibility {r_last.held_gradient:.1e} <= tol {settings.tol:g})")
+        else:
+            name = f"{problem.stage}-{sizes[-1]}"
+            r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
+            stages.append(r_last)
         problem = full
     return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0, start_log)

@@ -163,6 +163,9 @@ class StageResult:
     build_s: float = 0.0
     #: muscles whose design this solve held (``StageProblem.held``); empty: the stage as posed
     held: tuple[str, ...] = ()
+    #: with ``held``: how far the solution is from the first-order conditions of the problem with
+    #: every design value free (``StageProblem.held_gradient``; scaled, as IPOPT's dual infeasibility)
+    held_gradient: float = float("nan")
 
     def line(self) -> str:
         held = f" ({', '.join(self.held)} held)" if self.held else ""
@@ -416,6 +419,35 @@ class StageProblem:
                                                                       ub["log_gamma"][row, 0])
         self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
 
+    def held_gradient(self, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:
+        """Dual infeasibility of the problem with every design value free, at a solution with some held.
+
+        Every other first-order condition is the held problem's own. A held value has K + 1
+        copies chained equal (eq. 25). The chain's multipliers can move the gradient of the
+        Lagrangian between copies but not change its sum, so the smallest largest residual is
+        that sum spread evenly: |sum| / (K + 1), which is what IPOPT would measure on the full
+        problem. A value held at a bound of eq. (46) may keep a gradient pointing out of the box
+        (its bound multiplier).
+        """
+        _, grad_f = self._derivatives["grad_f"](x, objective_scale)
+        _, jac = self._derivatives["jac_g"](x, objective_scale)
+        grad = np.array(grad_f).ravel() + np.array(ca.mtimes(jac.T, ca.DM(lam_g))).ravel()
+        g = self.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
+        free = self.holding({})
+        lo, hi = (free.layout.unpack(b)["log_gamma"][:, 0] for b in (free.lbx, free.ubx))
+        value = self.layout.unpack(x)["log_gamma"][:, 0]
+        m, worst = len(self.config.muscles), 0.0
+        for name in self.held:
+            i = self.config.muscles.index(name)
+            for row in (i, m + i):
+                r = g[row]
+                if value[row] <= lo[row] + 1e-12:
+                    r = min(r, 0.0)  # at the lower bound a positive gradient is the bound's multiplier
+                elif value[row] >= hi[row] - 1e-12:
+                    r = max(r, 0.0)
+                worst = max(worst, abs(r))
+        return worst / (self.K + 1)
+
     def holding(self, held: dict[str, tuple[float, float]]) -> StageProblem:
         """This problem with other muscles held (none: as posed), sharing the built NLP and its
         generated derivatives: only the bounds differ, so no second build (~20 s at 10 x 50)."""
@@ -608,6 +640,8 @@ class StageProblem:
             log_file=None if log_file is None else str(log_file), segments=self.N, build_s=t_build,
             held=tuple(self.held),
         )
+        if self.held and result.success:
+            result.held_gradient = self.held_gradient(x_opt, np.array(sol["lam_g"]).ravel(), scale)
         if progress is not None:
             progress(result.line())
         return result

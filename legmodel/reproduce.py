@@ -12,7 +12,7 @@ import hashlib
 import json
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 
 from .configurations import configuration
@@ -23,7 +23,7 @@ from .results import read_result, summary_entry, to_dataset, write_dataset, writ
 from .tasks import TaskSequence, load_tasks
 from .verify import verify
 
-__all__ = ["Options", "reproduce", "cache_key", "INFEASIBLE"]
+__all__ = ["Options", "reproduce", "submit", "summarise", "cache_key", "INFEASIBLE"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 
@@ -70,6 +70,51 @@ def _cached(path: Path, key: str) -> bool:
     return ds.attrs.get("cache_key") == key and bool(ds.attrs.get("converged"))
 
 
+def _checked(configs: Sequence[int | str], tasks: str | Path | list | TaskSequence, leg: LegParams,
+             settings: ProblemSettings) -> tuple[list[int], TaskSequence]:
+    """Configuration numbers and the task sequence, every value checked (before any solve)."""
+    numbers = [configuration(c).number for c in configs]
+    if not numbers:
+        raise ParameterError("no configuration requested")
+    tasks = load_tasks(tasks, leg, settings.theta2_min)
+    if settings.T_max < tasks.n_tasks * settings.T_task_min:
+        raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for "
+                             f"{tasks.n_tasks} tasks of at least "
+                             f"{settings.T_task_min:g} s each")
+    return numbers, tasks
+
+
+def submit(pool: Executor, configs: Sequence[int | str] = (0, 1, 2, 3, 4),
+           tasks: str | Path | list | TaskSequence = "paper", weights: Weights | None = None,
+           settings: ProblemSettings | None = None, leg: LegParams | None = None, options: Options | None = None,
+           out: str | Path = "results", progress: bool = True, use_cache: bool = True) -> list[Future]:
+    """Queue one ``reproduce`` per configuration on a process pool; ``summarise`` collects them.
+
+    Lets several reproductions (the book's and its variants') share one pool, so that no core
+    idles while the last configuration of one of them is solved. Input is checked here, first.
+    """
+    weights, settings = weights or Weights(), settings or ProblemSettings()
+    leg, options = leg or LegParams(), options or Options()
+    numbers, tasks = _checked(configs, tasks, leg, settings)
+    return [pool.submit(reproduce, [c], tasks, weights, settings, leg, options, out, print if progress else None,
+                        use_cache, 1, False) for c in numbers]
+
+
+def summarise(out: str | Path, configs: Sequence[int], futures: Sequence[Future] = ()) -> dict:
+    """Wait for ``futures`` (from ``submit``), then write ``summary.json`` for ``configs`` from their files."""
+    for f in futures:
+        f.result()
+    out = Path(out)
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    numbers = [configuration(c).number for c in configs]
+    for c in numbers:
+        best = out / f"config-{c}.nc"
+        summary[str(c)] = {**summary_entry(read_result(best)), "file": best.name}
+    write_json(summary, summary_path)
+    return {c: summary[str(c)] for c in numbers}
+
+
 def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path | list | TaskSequence = "paper",
               weights: Weights | None = None, settings: ProblemSettings | None = None,
               leg: LegParams | None = None, options: Options | None = None, out: str | Path = "results",
@@ -82,29 +127,14 @@ def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path 
     """
     weights, settings = weights or Weights(), settings or ProblemSettings()
     leg, options = leg or LegParams(), options or Options()
-    numbers = [configuration(c).number for c in configs]
-    if not numbers:
-        raise ParameterError("no configuration requested")
-    tasks = load_tasks(tasks, leg, settings.theta2_min)
-    if settings.T_max < tasks.n_tasks * settings.T_task_min:
-        raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for "
-                             f"{tasks.n_tasks} tasks of at least "
-                             f"{settings.T_task_min:g} s each")
+    numbers, tasks = _checked(configs, tasks, leg, settings)
     out = Path(out)
     mesh = options.mesh_for(settings.segments)
     if jobs > 1 and len(numbers) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(reproduce, [c], tasks, weights, settings, leg, options, out,
-                                   print if progress else None, use_cache, 1, False) for c in numbers]
-            for f in futures:
-                f.result()
-        summary_path = out / "summary.json"
-        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-        for c in numbers:
-            best = out / f"config-{c}.nc"
-            summary[str(c)] = {**summary_entry(read_result(best)), "file": best.name}
-        write_json(summary, summary_path)
-        return {c: summary[str(c)] for c in numbers}
+            futures = submit(pool, numbers, tasks, weights, settings, leg, options, out, progress is not None,
+                             use_cache)
+            return summarise(out, numbers, futures)
     say = progress or (lambda _: None)
     meta = {"weights": dataclasses.asdict(weights), "settings": dataclasses.asdict(settings),
             "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}

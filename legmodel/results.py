@@ -66,7 +66,8 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status,
                "converged": s.success, "iterations": s.iterations,
                "wall_s": s.wall_s, "objective": s.objective, "inf_pr": s.infeasibility,
-               "inf_du": s.dual_infeasibility, "held": list(s.held)} for s in result.stages]
+               "inf_du": s.dual_infeasibility, "held": list(s.held), "held_gradient": s.held_gradient}
+              for s in result.stages]
     ds = xr.Dataset(
         {
             "q": (("time", "joint"), pts["s"][:3].T, {"units": "rad", "long_name": "joint angle"}),

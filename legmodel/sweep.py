@@ -11,7 +11,7 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -113,12 +113,13 @@ def _key(bases: dict, swept: Sequence[str], factors: Sequence[float], segments: 
 def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out: str | Path | None = None,
               swept: Sequence[str] = SWEPT, factors: Sequence[float] = FACTORS, workers: int = 2,
               scheduler: str | None = None, progress: Callable[[str], None] | None = print,
-              use_cache: bool = True, segments: int | None = None) -> dict:
+              use_cache: bool = True, segments: int | None = None, pool: Executor | None = None) -> dict:
     """Run (or load) the sweep; writes ``sweep.json`` beside the results and returns it.
 
     ``segments``: solve the sweep on this coarser mesh (a divisor of the results' segments)
     instead of the results' own; the book does so at paper size, where a 50-segment solve per
-    point would not fit its time budget.
+    point would not fit its time budget. ``pool``: a process pool to run the points on instead of
+    one of its own (the book shares one between the sweep and the reproduction-notes variants).
     """
     results = Path(results)
     out = Path(out) if out is not None else results / "sweep.json"
@@ -141,14 +142,19 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
 
         with Client(scheduler) as client:
             points = client.gather(client.map(solve_point, jobs, pure=False))
-    elif workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+    elif workers > 1 or pool is not None:
+        own = pool is None
+        pool = pool or ProcessPoolExecutor(max_workers=workers)
+        try:
             points = []
             for p in pool.map(solve_point, jobs):
                 points.append(p)
                 if progress:
                     progress(f"  config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: {p['status']}, "
                              f"E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
+        finally:
+            if own:
+                pool.shutdown()
     else:
         points = [solve_point(j) for j in jobs]
     base = Weights()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from .configurations import configuration
@@ -84,7 +85,9 @@ def stage_table(results: dict) -> str:
     for c, ds in sorted(results.items()):
         for st in ds.attrs["stages"]:
             held = st.get("held") or []
-            name = st["stage"] + (f" ({', '.join(held)} held)" if held else "")
+            grad = st.get("held_gradient")
+            free = f"; free: dual inf. {grad:.1e}" if held and grad is not None and np.isfinite(grad) else ""
+            name = st["stage"] + (f" ({', '.join(held)} held{free})" if held else "")
             rows.append([str(c), name, str(st["segments"]), st["status"], str(st["iterations"]),
                          f"{st['wall_s']:.1f}", f"{st['build_s']:.1f}"])
     return _markdown(["config", "stage", "segments", "status", "iterations", "solve [s]", "build [s]"], rows)

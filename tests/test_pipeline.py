@@ -86,12 +86,37 @@ def test_refinement_holds_switched_off_muscles_then_releases_them(monkeypatch):
 
     monkeypatch.setattr(pipeline, "OFF_K_FACTOR", 1e4)  # on short tasks VAS ends near 6e3, GAS near 1.8e4
     lines = []
-    r = run_pipeline(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=lines.append,
-                     mesh=(6, 12))
-    assert [s.segments for s in r.stages] == [6, 6, 6, 12, 12]  # ..., refined with VAS held, released
-    coarse, held, final = r.stages[2], r.stages[3], r.stages[4]
-    assert held.held == ("VAS",) and final.held == () and r.problem.held == {}
+    settings = ProblemSettings(segments=12, T_max=9.0)
+    r = run_pipeline(2, short_tasks(), settings=settings, progress=lines.append, mesh=(6, 12))
+    coarse, held = r.stages[2], r.stages[3]
+    assert (coarse.segments, held.segments, held.held) == (6, 12, ("VAS",))
     assert held.solution.gamma[0] == pytest.approx(coarse.solution.gamma[0])  # k_VAS as on the coarse mesh
     assert held.solution.gamma[2] == pytest.approx(coarse.solution.gamma[2])
-    assert r.converged and any("holding the switched-off VAS" in line for line in lines)
-    assert final.objective <= held.objective + 1e-6 * abs(held.objective)  # more freedom, no worse
+    assert any("holding the switched-off VAS" in line for line in lines)
+    assert r.converged and r.problem.held == {}  # the result belongs to the problem as posed
+    if len(r.stages) == 4:  # the held point already solves it ...
+        assert held.held_gradient <= settings.tol
+    else:  # ... or a last solve released VAS
+        assert r.stages[4].held == () and r.stages[4].segments == 12
+
+
+@pytest.mark.slow
+def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
+    """At a free optimum the held design's gradient is zero; one held elsewhere is not."""
+    import numpy as np
+
+    from legmodel.problem import StageProblem
+
+    settings = ProblemSettings(segments=6, T_max=9.0)
+    r = run_pipeline(2, short_tasks(), settings=settings, progress=None)
+    free = r.final
+    k, n = free.solution.gamma[0], free.solution.gamma[2]
+    p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"VAS": (k, n)})
+    at_optimum = p.solve(free.solution, warm=True)
+    assert at_optimum.success and at_optimum.held_gradient < 1e-4  # measured 1e-5
+    q = p.holding({"VAS": (2 * k, n)})
+    start = free.solution.copy()
+    start.gamma = np.array(start.gamma)
+    start.gamma[0] = 2 * k
+    elsewhere = q.solve(start, warm=True)
+    assert elsewhere.success and elsewhere.held_gradient > 1e3 * at_optimum.held_gradient  # measured 1.0
