@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from .params import LegParams, ProblemSettings, Weights
+from .pipeline import APPROACH_MU_MAX
 from .problem import StageProblem
 from .results import guess_from_dataset, read_result, write_json
 from .verify import energies
@@ -56,7 +57,8 @@ def solve_point(job: dict) -> dict:
                            gamma_fixed=None if stage == "codesign" else guess.gamma,
                            formulation=options["formulation"], midpoint_control=options["midpoint_control"],
                            zmp=options.get("zmp", "cart-table"))
-    result = problem.solve(guess, warm=True)
+    # the refinement's ceiling on the barrier parameter: on config 3's points 1530 instead of ~2200 iterations
+    result = problem.solve(guess, warm=True, options={"mu_max": APPROACH_MU_MAX})
     sol = result.solution
     e = energies(problem, sol)
     knots = problem.time_grid(sol.T)
