@@ -1,6 +1,6 @@
 """Checks of a solved trajectory that do not trust the optimiser.
 
-- re-simulation with scipy of every segment, and of every task open-loop;
+- re-simulation with CVODES of every segment, and of every task open-loop;
 - every constraint on a grid eight times finer than the collocation;
 - energy bookkeeping on the complete (energy-conserving) model;
 - the energies of Table IV with the exact positive part of the power (eq. 31 unsmoothed).
@@ -8,8 +8,8 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem
@@ -107,51 +107,59 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     return viol
 
 
+def segment_flow(sys_: ActuatedSystem, sub: int = SUB, rtol: float = 1e-9, atol: float = 1e-10) -> ca.Function:
+    """One segment's motion under its quadratic inputs, integrated by CVODES (BDF; the MA motor
+    modes are stiff): (x0, [h, u0, uc, u1, gamma]) -> states at sigma = 1/sub, ..., 1.
+
+    The same acceleration function as the optimiser, but an independent integrator with its own
+    error control; mapped over all segments in one call (scipy's per-segment loop spent ~30 s
+    in Python at 10 x 50).
+    """
+    n_s, n_u, n_g = sys_.n_s, sys_.n_u, sys_.n_gamma
+    x, sigma, h = ca.SX.sym("x", 2 * n_s), ca.SX.sym("sigma"), ca.SX.sym("h")
+    u0, uc, u1, g = ca.SX.sym("u0", n_u), ca.SX.sym("uc", n_u), ca.SX.sym("u1", n_u), ca.SX.sym("g", n_g)
+    a = sys_.acceleration(x[:n_s], x[n_s:], quadratic_inputs(u0, uc, u1, sigma), g)
+    dae = {"x": x, "t": sigma, "p": ca.vertcat(h, u0, uc, u1, g), "ode": h * ca.vertcat(x[n_s:], a)}
+    grid = [j / sub for j in range(1, sub + 1)]
+    return ca.integrator("segment_flow", "cvodes", dae, 0.0, grid, {"reltol": rtol, "abstol": atol})
+
+
 def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
                drift_deg: float = 1.0, grid: dict | None = None) -> dict[str, object]:
     """Integrate each segment from its collocated start under the optimal inputs.
 
     Returns the largest end-of-segment state errors (joint angle [rad], all coordinates scaled)
     and, per task, how long an open-loop simulation from the task's first knot stays within
-    ``drift_deg`` degrees of the collocated joint angles.
+    ``drift_deg`` degrees of the collocated joint angles (checked at the fine grid's times).
     """
     sys_ = problem.system if model is None else get_system(
         None if problem.stage == "rigid" else problem.config.number, problem.leg_params, model)
-    n_s, K, N = sys_.n_s, problem.K, problem.N
+    K, N = problem.K, problem.N
     gamma = np.zeros(0) if sol.gamma is None else sol.gamma
     t_knot = problem.time_grid(sol.T)
-    acc = sys_.acceleration
-
-    def rhs_for(k0: int):
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            k = min(int(np.searchsorted(t_knot, t, side="right")) - 1, K - 1)
-            k = max(k, k0)
-            sigma = (t - t_knot[k]) / (t_knot[k + 1] - t_knot[k])
-            u = quadratic_inputs(sol.U[:, k], sol.UC[:, k], sol.U[:, k + 1], sigma)
-            a = np.asarray(acc(x[:n_s], x[n_s:], u, gamma)).ravel()
-            return np.concatenate([x[n_s:], a])
-        return rhs
-
-    q_err, s_err = 0.0, 0.0
-    scale = np.concatenate([problem.scales["s"], problem.scales["v"]])
-    for k in range(K):
-        x0 = np.concatenate([sol.S[:, k], sol.V[:, k]])
-        r = solve_ivp(rhs_for(k), (t_knot[k], t_knot[k + 1]), x0, method="LSODA", rtol=1e-9, atol=1e-10)
-        x1 = r.y[:, -1]
-        ref = np.concatenate([sol.S[:, k + 1], sol.V[:, k + 1]])
-        q_err = max(q_err, float(np.max(np.abs(x1[:3] - ref[:3]))))
-        s_err = max(s_err, float(np.max(np.abs(x1 - ref) / scale)))
+    h = np.diff(t_knot)
+    flow = segment_flow(sys_)
+    params = np.vstack([h[None, :], sol.U[:, :-1], sol.UC, sol.U[:, 1:], np.repeat(gamma[:, None], K, axis=1)])
+    x0 = np.vstack([sol.S[:, :-1], sol.V[:, :-1]])
+    ends = np.array(flow.map(K)(x0=x0, p=params)["xf"])[:, SUB - 1::SUB]  # each segment's end state
+    ref = np.vstack([sol.S[:, 1:], sol.V[:, 1:]])
+    scale = np.concatenate([problem.scales["s"], problem.scales["v"]])[:, None]
+    q_err = float(np.max(np.abs(ends[:3] - ref[:3])))
+    s_err = float(np.max(np.abs(ends - ref) / scale))
     grid = grid or fine_grid(problem, sol)
     stay = []
-    for i in range(problem.tasks.n_tasks):
-        k0 = i * N
-        t0, t1 = t_knot[k0], t_knot[k0 + N]
-        mask = (grid["t"] >= t0) & (grid["t"] <= t1)
-        x0 = np.concatenate([sol.S[:, k0], sol.V[:, k0]])
-        r = solve_ivp(rhs_for(k0), (t0, t1), x0, method="LSODA", rtol=1e-9, atol=1e-10, t_eval=grid["t"][mask])
-        dev = np.abs(r.y[:3] - grid["s"][:3, mask][:, : r.y.shape[1]]).max(axis=0)
-        bad = np.nonzero(dev > np.deg2rad(drift_deg))[0]
-        stay.append(float((r.t[bad[0]] if bad.size else t1) - t0))
+    for i in range(problem.tasks.n_tasks):  # open loop: segment after segment from the task's first knot
+        x = np.concatenate([sol.S[:, i * N], sol.V[:, i * N]])
+        t_out, q_out = [], []
+        for k in range(i * N, (i + 1) * N):
+            xs = np.array(flow(x0=x, p=params[:, k])["xf"])
+            t_out.append(t_knot[k] + h[k] * np.arange(1, SUB + 1) / SUB)
+            q_out.append(xs[:3])
+            x = xs[:, -1]
+        t_sim, q_sim = np.concatenate(t_out), np.hstack(q_out)
+        q_ref = grid["s"][:3, i * N * SUB + 1:(i + 1) * N * SUB + 1]  # the fine grid at the same times
+        bad = np.nonzero(np.abs(q_sim - q_ref).max(axis=0) > np.deg2rad(drift_deg))[0]
+        stay.append(float((t_sim[bad[0]] if bad.size else t_knot[(i + 1) * N]) - t_knot[i * N]))
     return {"segment_max_q_error_rad": q_err, "segment_max_state_error_scaled": s_err,
             "open_loop_within_1deg_s": stay, "model": sys_.model}
 
