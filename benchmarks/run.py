@@ -8,6 +8,7 @@ peak resident memory, and the ratio textbook / chosen. A solve still running at 
 
     python benchmarks/run.py                 # configs 0 and 2 at 3 x 20 and 10 x 50, 3 runs
     python benchmarks/run.py --quick         # 3 x 20 only
+    python benchmarks/run.py --cases paper:50 --repeat 1 --cap 120   # one paper-size run each
 """
 
 from __future__ import annotations
@@ -72,13 +73,16 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--cap", type=float, default=300.0, help="wall-time cap per stage [s]")
     parser.add_argument("--configs", default="0,2")
+    parser.add_argument("--cases", default="short:20,paper:50", help="task sequence:segments pairs to run")
     parser.add_argument("--out", default=str(HERE / "results.json"))
     args = parser.parse_args()
     if args.one:
         c, tasks, n, variant, cap = args.one
         print(json.dumps(one(int(c), tasks, int(n), variant, float(cap))))
         return 0
-    cases = [("short", 20)] + ([] if args.quick else [("paper", 50)])
+    cases = [(t, int(n)) for t, n in (c.split(":") for c in args.cases.split(","))]
+    if args.quick:
+        cases = [("short", 20)]
     configs = [int(c) for c in args.configs.split(",")]
     rows, raw = [], []
     for tasks, n in cases:
