@@ -112,21 +112,20 @@ def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None 
     from .reproduce import submit, summarise
     from .sweep import run_sweep
 
-    weights = Weights(**{k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")})
-    out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"],
-                      **{k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")})
+    w = {k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")}
+    weights = Weights(**w)
+    out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"], **w)
     settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
     checked = [c for c in VARIANT_CONFIGS if c in params["configs"]]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         main = submit(pool, params["configs"], params["tasks"], weights, settings, out=out,
                       progress=progress is not None)
-        queued = {}
-        for name, v in list(variants(params, out).items())[1:] if with_variants else []:
-            queued[name] = (v["out"], submit(pool, checked, v["tasks"], weights, settings, v.get("leg"),
-                                             v.get("options"), v["out"], progress is not None))
+        queued = [(v["out"], submit(pool, checked, v["tasks"], weights, settings, v.get("leg"), v.get("options"),
+                                    v["out"], progress is not None))
+                  for v in (list(variants(params, out).values())[1:] if with_variants else [])]
         summarise(out, params["configs"], main)
         run_sweep(out, params["configs"], progress=progress, segments=sweep_mesh(params), pool=pool)
-        for where, futures in queued.values():
+        for where, futures in queued:
             summarise(where, checked, futures)
     return out
 

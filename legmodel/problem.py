@@ -433,8 +433,7 @@ class StageProblem:
         _, jac = self._derivatives["jac_g"](x, objective_scale)
         grad = np.array(grad_f).ravel() + np.array(ca.mtimes(jac.T, ca.DM(lam_g))).ravel()
         g = self.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
-        free = self.holding({})
-        lo, hi = (free.layout.unpack(b)["log_gamma"][:, 0] for b in (free.lbx, free.ubx))
+        lo, hi = (self.layout.unpack(b)["log_gamma"][:, 0] for b in self.layout.bounds())  # eq. (46)
         value = self.layout.unpack(x)["log_gamma"][:, 0]
         m, worst = len(self.config.muscles), 0.0
         for name in self.held:

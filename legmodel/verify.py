@@ -108,8 +108,9 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
 
 
 def segment_flow(sys_: ActuatedSystem, sub: int = SUB, rtol: float = 1e-9, atol: float = 1e-10) -> ca.Function:
-    """One segment's motion under its quadratic inputs, integrated by CVODES (BDF; the MA motor
-    modes are stiff): (x0, [h, u0, uc, u1, gamma]) -> states at sigma = 1/sub, ..., 1.
+    """One segment's motion under its quadratic inputs, eq. (20) integrated by CVODES (BDF; the MA
+    motor modes are stiff): (x0 = [s, v], p = [h [s], u0, uc, u1 [N m], gamma]) -> states [s, v]
+    (rad, m; rad/s, m/s) at sigma = 1/sub, ..., 1 of the segment.
 
     The same acceleration function as the optimiser, but an independent integrator with its own
     error control; mapped over all segments in one call (scipy's per-segment loop spent ~30 s
