@@ -4,7 +4,9 @@ Each measurement runs the pipeline of Fig. 5 in a fresh process (so that peak me
 solve's own), with the reproduction's mesh continuation (10 -> 25 -> 50 at paper size), from the
 same start; one starting design, so that both formulations solve the same sequence of problems.
 Reported: medians of several runs of wall time per stage and in total, iterations, status,
-peak resident memory, and the ratio textbook / chosen. A solve still running at the cap is reported as such.
+peak resident memory, and the ratio textbook / chosen. A stage still running at the cap is
+reported as such; a run still going at the budget is stopped and counted at the budget (its
+time is then a lower bound, printed with ">", and so is the ratio).
 
     python benchmarks/run.py                 # configs 0 and 2 at 3 x 20 and 10 x 50, 3 runs
     python benchmarks/run.py --quick         # 3 x 20 only
@@ -60,10 +62,39 @@ def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> d
     }
 
 
-def measure(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> dict:
+def _peak_mb(pid: int) -> float:
+    """Peak resident memory of a running process (VmHWM) [MB]."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return float(line.split()[1]) / 1024
+    return float("nan")
+
+
+def measure(config: int, tasks: str, segments: int, variant: str, cap_s: float, budget_s: float) -> dict:
+    """One run in a fresh process, stopped at ``budget_s`` (then counted as unconverged at the budget)."""
     cmd = [sys.executable, str(Path(__file__)), "--one", str(config), tasks, str(segments), variant, str(cap_s)]
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        try:
+            out, err = proc.communicate(timeout=budget_s)
+        except subprocess.TimeoutExpired:
+            peak = _peak_mb(proc.pid)
+            proc.kill()
+            proc.communicate()
+            return {"config": config, "tasks": tasks, "segments": segments, "variant": variant,
+                    "total_s": budget_s, "stages": [], "converged": False, "timed_out": True, "peak_rss_mb": peak}
+    if proc.returncode:
+        raise RuntimeError(f"benchmark run {cmd[2:]} failed ({proc.returncode}):\n{err[-2000:]}")
+    return {**json.loads(out.strip().splitlines()[-1]), "timed_out": False}
+
+
+def _median(xs: list[float]) -> float:
+    return statistics.median(xs) if xs else float("nan")
+
+
+def _cell(variant: str, m: dict, repeat: int) -> str:
+    it = "-" if m["at_budget"] else f"{m['iterations']:.0f} it"  # stopped runs report no iterations
+    return (f"{variant} {'>' if m['at_budget'] else ' '}{m['total_s']:6.1f} s ({it}, {m['converged']}/{repeat} conv, "
+            f"{m['peak_rss_mb']:.0f} MB)")
 
 
 def main() -> int:
@@ -72,6 +103,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="only 3 tasks x 20 segments")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--cap", type=float, default=300.0, help="wall-time cap per stage [s]")
+    parser.add_argument("--budget", type=float, default=600.0, help="wall-time budget per run [s]")
     parser.add_argument("--configs", default="0,2")
     parser.add_argument("--cases", default="short:20,paper:50", help="task sequence:segments pairs to run")
     parser.add_argument("--out", default=str(HERE / "results.json"))
@@ -89,24 +121,31 @@ def main() -> int:
         for c in configs:
             med = {}
             for variant in FORMULATIONS:
-                runs = [measure(c, tasks, n, variant, args.cap) for _ in range(args.repeat)]
+                runs = [measure(c, tasks, n, variant, args.cap, args.budget) for _ in range(args.repeat)]
                 raw.extend(runs)
+                total = statistics.median(r["total_s"] for r in runs)
+                done = [r for r in runs if not r["timed_out"]]
                 med[variant] = {
-                    "total_s": statistics.median(r["total_s"] for r in runs),
-                    "solve_s": statistics.median(sum(s["solve_s"] for s in r["stages"]) for r in runs),
-                    "iterations": statistics.median(sum(s["iterations"] for s in r["stages"]) for r in runs),
+                    "total_s": total,
+                    # a median at the budget is only a lower bound
+                    "at_budget": any(r["timed_out"] and r["total_s"] <= total for r in runs),
+                    # solver time and iterations of the runs that finished (none: nan)
+                    "solve_s": _median([sum(s["solve_s"] for s in r["stages"]) for r in done]),
+                    "iterations": _median([sum(s["iterations"] for s in r["stages"]) for r in done]),
                     "converged": sum(r["converged"] for r in runs),
                     "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
                 }
             ratio = med["textbook"]["total_s"] / med["chosen"]["total_s"]
+            bound = med["textbook"]["at_budget"] and not med["chosen"]["at_budget"]
             rows.append({"tasks": tasks, "segments": n, "config": c, **{f"{v}_{k}": x for v in med for k, x in
-                                                                        med[v].items()}, "ratio": ratio})
-            print(f"{tasks:5s} x {n:2d}  config {c}:  chosen {med['chosen']['total_s']:7.1f} s "
-                  f"({med['chosen']['iterations']:.0f} it, {med['chosen']['converged']}/{args.repeat} conv, "
-                  f"{med['chosen']['peak_rss_mb']:.0f} MB)   textbook {med['textbook']['total_s']:7.1f} s "
-                  f"({med['textbook']['iterations']:.0f} it, {med['textbook']['converged']}/{args.repeat} conv, "
-                  f"{med['textbook']['peak_rss_mb']:.0f} MB)   ratio {ratio:5.2f}", flush=True)
-    Path(args.out).write_text(json.dumps({"rows": rows, "runs": raw}, indent=2))
+                                                                        med[v].items()},
+                         "ratio": ratio, "ratio_is_lower_bound": bound})
+            print(f"{tasks:5s} x {n:2d}  config {c}:  " + "   ".join(_cell(v, med[v], args.repeat) for v in med)
+                  + f"   ratio {'>' if bound else ' '}{ratio:5.2f}", flush=True)
+    out = Path(args.out)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"rows": rows, "runs": raw}, indent=2))
+    tmp.replace(out)  # atomic: an interrupted bench leaves the previous results
     print(f"medians of {args.repeat} runs; raw runs in {args.out}")
     return 0
 

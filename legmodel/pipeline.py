@@ -300,7 +300,8 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
 
     # stages (b) and (c) once, at the first starting design (the estimate of Table III) ...
     gamma0 = gamma_of(designs[0])
-    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **common)
+    coarse = dict(common, slack_between=len(sizes) == 1)  # eq. (44) between points once refined
+    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **coarse)
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
     r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
     if not r_fixed.success:  # the cold start crept: continue from where it stopped
@@ -310,7 +311,7 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     if not cfg.codesigned:
         tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
     else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced
-        p_cd = StageProblem("codesign", config, tasks, settings=first, **common)
+        p_cd = StageProblem("codesign", config, tasks, settings=first, **coarse)
         for i, design in enumerate(designs):
             start = r_fixed.solution.copy()
             start.gamma = gamma_of(design)

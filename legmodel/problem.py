@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -177,6 +178,32 @@ class StageResult:
 # --------------------------------------------------------------------------- the problem
 #: IPOPT's ``neg_curv_test_tol``: positive switches from the inertia check to the curvature test.
 NEG_CURV_TEST_TOL = 1e-8
+#: Eq. (44) between the points. A segment's elongation is a quartic in time; it is >= 0 on the
+#: whole segment if its five Bernstein coefficients are (the curve lies in their convex hull).
+#: The outer two are the knot values, already constrained; rows for the inner three are added.
+#: Sampled constraints only moved the dip: with knots and midpoint a long segment of config 3 fell
+#: 1.4 mm below slack between them, with quarter points too 0.27 mm at sigma = 7/8.
+SLACK_SAMPLES = np.linspace(0.0, 1.0, 5)
+
+
+def _bernstein_from_samples(degree: int = 4) -> np.ndarray:
+    """Matrix from a polynomial's values at ``SLACK_SAMPLES`` to its Bernstein coefficients."""
+    s = np.linspace(0.0, 1.0, degree + 1)
+    basis = np.array([[math.comb(degree, j) * x**j * (1 - x) ** (degree - j) for j in range(degree + 1)] for x in s])
+    return np.linalg.inv(basis)
+
+
+SLACK_HULL = _bernstein_from_samples()[1:-1]  # the inner coefficients, rows of the constraint
+#: How far below slack the inner coefficients may go [m]: the curve then stays within this of
+#: slack, a tenth of the check's tolerance. Bounded at exactly 0, a muscle resting at slack (all
+#: five coefficients 0) would make every row of the segment active at once: on 3 x 6, a warm
+#: re-solve from the optimum then wandered off (121 iterations, dual infeasibility 2e-3).
+SLACK_HULL_M = 1e-5
+
+
+def slack_hull(samples: list) -> list:
+    """Inner Bernstein coefficients of the elongation quartic from its samples (CasADi or numpy)."""
+    return [sum(float(c) * x for c, x in zip(row, samples, strict=True)) for row in SLACK_HULL]
 
 
 class StageProblem:
@@ -188,6 +215,8 @@ class StageProblem:
     held: muscles of a ``"codesign"`` stage whose design is held at the given (k [N/m], n [rad/m])
     while the others stay free (the mesh refinement holds the switched-off muscles, see
     ``pipeline.switched_off``).
+    slack_between: also hold eq. (44) between the points (``SLACK_HULL``); the pipeline drops it
+    on the coarse mesh of a continuation, where it only slows the search for a basin.
     """
 
     def __init__(self, stage: Stage, config: int, tasks: TaskSequence, weights: Weights | None = None,
@@ -195,7 +224,7 @@ class StageProblem:
                  scheme: str = "hermite-simpson", model: Model = "paper",
                  gamma_fixed: np.ndarray | None = None, formulation: str = "separated",
                  midpoint_control: str = "mean", zmp: str = "cart-table",
-                 held: dict[str, tuple[float, float]] | None = None) -> None:
+                 held: dict[str, tuple[float, float]] | None = None, slack_between: bool = True) -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -214,6 +243,7 @@ class StageProblem:
         if zmp not in ("cart-table", "multibody"):
             raise SolveError(f"unknown ZMP formula {zmp!r}; choose cart-table or multibody")
         self.zmp_model = zmp
+        self.slack_between = slack_between
         self.expand = True  # the whole NLP as SX: slower to build (~15 s at 10 x 50), 4x faster Hessians
         st = self.settings
         if st.T_max < tasks.n_tasks * st.T_task_min:
@@ -324,6 +354,9 @@ class StageProblem:
         s, v, a = ca.MX.sym("s", n_s), ca.MX.sym("v", n_s), ca.MX.sym("a", n_s)
         eff, g = ca.MX.sym("w", n_u), ca.MX.sym("gamma", sys_.n_gamma)
         c_lo, c_hi = self._path_bounds()
+        between = self.slack_between and self.stage != "rigid"
+        ma_rows = [i for i, act in enumerate(sys_.actuators) if act.kind == "MA"] if between else []
+        elongation_k = sys_.elongation.map(K) if ma_rows else None
         if self.formulation == "separated":
             # accelerations (and midpoint states) are variables; the dynamics are local residuals
             A = var["A"]
@@ -348,6 +381,12 @@ class StageProblem:
             constrain(Ck, np.tile(c_lo, K + 1), np.tile(c_hi, K + 1))  # eqs. (44), (45) at knots
             if hs:
                 constrain(Cc, np.tile(c_lo, K), np.tile(c_hi, K))  # ... and at midpoints
+            if ma_rows:
+                AC_or_A = AC if hs else A[:, :-1]  # the trapezoidal interpolant has no midpoint acceleration
+                samples = [elongation_k(self.method.dense(ca.repmat(H, n_s, 1), *args[1:], AC_or_A, sigma)[0])
+                           [ma_rows, :] for sigma in SLACK_SAMPLES]
+                for b in slack_hull(samples):  # eq. (44) between the points too
+                    constrain(b / 0.01, -SLACK_HULL_M / 0.01, np.inf)
         else:
             # "compressed": accelerations evaluated from the explicit dynamics, midpoints implied
             acc, L, c = self._point(s, v, eff, g)
@@ -359,19 +398,26 @@ class StageProblem:
                 sc, vc = self.method.midpoint_state(h, s0, v0, a0, s1, v1, a1)
                 ac, Lc, cc, qc = point(sc, vc, wc, g)
                 ds, dv = self.method.defects(h, s0, v0, a0, s1, v1, a1, ac)
+                slack = slack_hull([sys_.elongation(self.method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0])
+                                    [ma_rows] for sigma in SLACK_SAMPLES]) if ma_rows else []
                 seg = ca.Function("segment", [h, s0, v0, a0, s1, v1, a1, wc, g],
-                                  [ds / s_scale, dv / v_scale, Lc, cc, qc]).expand()
+                                  [ds / s_scale, dv / v_scale, Lc, cc, qc, ca.vertcat(*slack) / 0.01]).expand()
             else:
                 ds, dv = self.method.defects(h, s0, v0, a0, s1, v1, a1, None)
-                seg = ca.Function("segment", [h, s0, v0, a0, s1, v1, a1, g], [ds / s_scale, dv / v_scale]).expand()
+                slack = slack_hull([sys_.elongation(self.method.dense(h, s0, v0, a0, s1, v1, a1, a0, sigma)[0])
+                                    [ma_rows] for sigma in SLACK_SAMPLES]) if ma_rows else []
+                seg = ca.Function("segment", [h, s0, v0, a0, s1, v1, a1, g],
+                                  [ds / s_scale, dv / v_scale, ca.vertcat(*slack) / 0.01]).expand()
             A, Lk, Ck, _ = point.map(K + 1)(S, V, W, gamma)
             args = [H, S[:, :-1], V[:, :-1], A[:, :-1], S[:, 1:], V[:, 1:], A[:, 1:]]
             if hs:
-                DS, DV, Lc_all, Cc, Qc = seg.map(K)(*args, var["WC"], gamma_c)
+                DS, DV, Lc_all, Cc, Qc, Dq = seg.map(K)(*args, var["WC"], gamma_c)
             else:
-                DS, DV = seg.map(K)(*args, gamma_c)
+                DS, DV, Dq = seg.map(K)(*args, gamma_c)
             constrain(DS, 0.0, 0.0)  # eq. (20), collocated
             constrain(DV, 0.0, 0.0)
+            if ma_rows:
+                constrain(Dq, -SLACK_HULL_M / 0.01, np.inf)  # eq. (44) between the points
             constrain(Ck, np.tile(c_lo, K + 1), np.tile(c_hi, K + 1))  # eqs. (44), (45) at knots
             if hs:
                 constrain(Cc, np.tile(c_lo, K), np.tile(c_hi, K))  # ... and at midpoints

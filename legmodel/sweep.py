@@ -43,6 +43,7 @@ def solve_point(job: dict) -> dict:
     ds = read_result(job["base"])
     settings = ProblemSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in ds.attrs["settings"].items()})
     segments = job.get("segments") or settings.segments
+    coarser = segments != settings.segments  # like the pipeline's coarse mesh: eq. (44) at the points only
     settings = dataclasses.replace(settings, segments=segments)
     options = ds.attrs["options"]
     changed = {} if job["weight"] is None else {job["weight"]: job["value"]}
@@ -56,7 +57,7 @@ def solve_point(job: dict) -> dict:
     problem = StageProblem(stage, config, tasks, weights, settings, LegParams(), options["scheme"], options["model"],
                            gamma_fixed=None if stage == "codesign" else guess.gamma,
                            formulation=options["formulation"], midpoint_control=options["midpoint_control"],
-                           zmp=options.get("zmp", "cart-table"))
+                           zmp=options.get("zmp", "cart-table"), slack_between=not coarser)
     # the refinement's ceiling on the barrier parameter: on config 3's points 1530 instead of ~2200 iterations
     result = problem.solve(guess, warm=True, options={"mu_max": APPROACH_MU_MAX})
     sol = result.solution

@@ -20,7 +20,8 @@ __all__ = ["fine_grid", "energies", "verify", "resimulate"]
 SUB = 8  # fine-grid intervals per segment
 
 #: What each constraint check on the fine grid may miss by. Between collocation points the
-#: interpolant is not constrained, so these are looser than IPOPT's tolerance at the points.
+#: interpolant is not constrained (but for the muscle slack, held within ``SLACK_HULL_M`` of it
+#: on refined meshes), so these are looser than IPOPT's tolerance at the points.
 TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
               "waypoints_rad": 1e-6, "boundary": 1e-6}
 

@@ -1,5 +1,7 @@
 """The transcription against known answers, and the stage problems on small cases."""
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -141,3 +143,57 @@ def test_holding_shares_the_built_problem_and_changes_only_bounds():
     assert np.all(lb_free <= lb_held) and np.any(lb_free < lb_held)
     with pytest.raises(SolveError, match="has no muscle"):
         p.holding({"SOL": (1.0, 1.0)})
+
+
+def test_slack_hull_is_the_bernstein_form():
+    """Inner Bernstein coefficients of 1, sigma and sigma^4 (degree 4): known in closed form."""
+    from legmodel.problem import SLACK_SAMPLES, slack_hull
+
+    s = SLACK_SAMPLES
+    np.testing.assert_allclose(slack_hull(list(np.ones(5))), [1, 1, 1], atol=1e-12)
+    np.testing.assert_allclose(slack_hull(list(s)), [0.25, 0.5, 0.75], atol=1e-12)
+    np.testing.assert_allclose(slack_hull(list(s**4)), [0, 0, 0], atol=1e-12)
+    # the quartic with samples (0, 1, 0, 0, 0): nonnegative at every sample, negative on (1/2, 3/4)
+    fine = np.linspace(0, 1, 401)
+    lagrange = np.prod([(fine - x) / (0.25 - x) for x in (0.0, 0.5, 0.75, 1.0)], axis=0)
+    assert lagrange.min() < -0.1 and min(slack_hull([0.0, 1.0, 0.0, 0.0, 0.0])) < 0
+    # and the other way: nonnegative inner coefficients and knots, nonnegative quartic
+    rng = np.random.default_rng(0)
+    basis = np.array([[math.comb(4, j) * x**j * (1 - x) ** (4 - j) for j in range(5)] for x in fine])
+    for _ in range(200):
+        b = rng.uniform(-0.2, 1.0, 5)
+        values = basis @ b
+        samples = list(basis[::100] @ b)
+        if min(b) >= 0:
+            assert values.min() >= -1e-12
+        np.testing.assert_allclose(slack_hull(samples), b[1:-1], atol=1e-10)
+
+
+@pytest.mark.parametrize("formulation", ["separated", "compressed"])
+def test_muscle_slack_rows_at_knots_midpoints_and_between(formulation):
+    """Eq. (44) rows: every knot, midpoint and inner Bernstein coefficient, per muscle (both transcriptions)."""
+    from legmodel.problem import SLACK_HULL, SLACK_HULL_M
+
+    p = StageProblem("fixed", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
+                     gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]), formulation=formulation)
+    at_points, between = (np.sum(np.isinf(p.ubg) & cond) for cond in (p.lbg == 0.0, p.lbg < 0.0))
+    assert at_points == len(p.config.muscles) * ((p.K + 1) + p.K)
+    assert between == len(p.config.muscles) * len(SLACK_HULL) * p.K
+    assert np.all(p.lbg[np.isinf(p.ubg) & (p.lbg < 0.0)] == -SLACK_HULL_M / 0.01)
+
+
+def test_muscle_slack_between_points_is_what_the_rows_see():
+    """A dip of the interpolant below slack that knots and midpoint cannot see violates a row."""
+    p = StageProblem("fixed", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
+                     gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]))
+    g = ca.Function("g", [p.x], [p.g])
+    values = p.layout.unpack(np.zeros(p.layout.size))
+    values["h"][:] = 0.2
+    slack = np.isinf(p.ubg)  # eq. (44) rows: only they have no upper bound
+    assert np.all(np.array(g(p.layout.pack(values))).ravel()[slack] >= p.lbg[slack])  # all at slack, exactly
+    first_ma = 3 + [a.kind for a in p.system.actuators].index("MA")  # its motor coordinate in the state
+    values["AC"][first_ma, 2] = -50.0  # the midpoint acceleration: knots and midpoint stay at slack
+    dipped = np.array(g(p.layout.pack(values))).ravel()
+    violated = slack & (dipped < p.lbg - 1e-9)
+    assert 1 <= np.sum(violated) <= 3  # rows of that segment ...
+    assert np.all(p.lbg[violated] < 0.0)  # ... between the points, not at them
