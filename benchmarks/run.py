@@ -127,8 +127,7 @@ def main() -> int:
                 done = [r for r in runs if not r["timed_out"]]
                 med[variant] = {
                     "total_s": total,
-                    # a median at the budget is only a lower bound
-                    "at_budget": any(r["timed_out"] and r["total_s"] <= total for r in runs),
+                    "at_budget": total >= args.budget,  # then only a lower bound
                     # solver time and iterations of the runs that finished (none: nan)
                     "solve_s": _median([sum(s["solve_s"] for s in r["stages"]) for r in done]),
                     "iterations": _median([sum(s["iterations"] for s in r["stages"]) for r in done]),

@@ -178,6 +178,8 @@ class StageResult:
 # --------------------------------------------------------------------------- the problem
 #: IPOPT's ``neg_curv_test_tol``: positive switches from the inertia check to the curvature test.
 NEG_CURV_TEST_TOL = 1e-8
+#: Eq. (44) rows are in cm: the muscle elongation divided by this [m].
+SLACK_SCALE_M = 0.01
 #: Eq. (44) between the points. A segment's elongation is a quartic in time; it is >= 0 on the
 #: whole segment if its five Bernstein coefficients are (the curve lies in their convex hull).
 #: The outer two are the knot values, already constrained; rows for the inner three are added.
@@ -186,10 +188,10 @@ NEG_CURV_TEST_TOL = 1e-8
 SLACK_SAMPLES = np.linspace(0.0, 1.0, 5)
 
 
-def _bernstein_from_samples(degree: int = 4) -> np.ndarray:
-    """Matrix from a polynomial's values at ``SLACK_SAMPLES`` to its Bernstein coefficients."""
-    s = np.linspace(0.0, 1.0, degree + 1)
-    basis = np.array([[math.comb(degree, j) * x**j * (1 - x) ** (degree - j) for j in range(degree + 1)] for x in s])
+def _bernstein_from_samples() -> np.ndarray:
+    """Matrix from a quartic's values at ``SLACK_SAMPLES`` to its Bernstein coefficients."""
+    d = SLACK_SAMPLES.size - 1
+    basis = np.array([[math.comb(d, j) * x**j * (1 - x) ** (d - j) for j in range(d + 1)] for x in SLACK_SAMPLES])
     return np.linalg.inv(basis)
 
 
@@ -202,7 +204,8 @@ SLACK_HULL_M = 1e-5
 
 
 def slack_hull(samples: list) -> list:
-    """Inner Bernstein coefficients of the elongation quartic from its samples (CasADi or numpy)."""
+    """Inner Bernstein coefficients [m] of a segment's elongation quartic (eq. 44 between the
+    points) from its values [m] at ``SLACK_SAMPLES``; CasADi or numpy."""
     return [sum(float(c) * x for c, x in zip(row, samples, strict=True)) for row in SLACK_HULL]
 
 
@@ -354,9 +357,7 @@ class StageProblem:
         s, v, a = ca.MX.sym("s", n_s), ca.MX.sym("v", n_s), ca.MX.sym("a", n_s)
         eff, g = ca.MX.sym("w", n_u), ca.MX.sym("gamma", sys_.n_gamma)
         c_lo, c_hi = self._path_bounds()
-        between = self.slack_between and self.stage != "rigid"
-        ma_rows = [i for i, act in enumerate(sys_.actuators) if act.kind == "MA"] if between else []
-        elongation_k = sys_.elongation.map(K) if ma_rows else None
+        slack_between = self._slack_between_fn()
         if self.formulation == "separated":
             # accelerations (and midpoint states) are variables; the dynamics are local residuals
             A = var["A"]
@@ -381,12 +382,11 @@ class StageProblem:
             constrain(Ck, np.tile(c_lo, K + 1), np.tile(c_hi, K + 1))  # eqs. (44), (45) at knots
             if hs:
                 constrain(Cc, np.tile(c_lo, K), np.tile(c_hi, K))  # ... and at midpoints
-            if ma_rows:
-                AC_or_A = AC if hs else A[:, :-1]  # the trapezoidal interpolant has no midpoint acceleration
-                samples = [elongation_k(self.method.dense(ca.repmat(H, n_s, 1), *args[1:], AC_or_A, sigma)[0])
-                           [ma_rows, :] for sigma in SLACK_SAMPLES]
-                for b in slack_hull(samples):  # eq. (44) between the points too
-                    constrain(b / 0.01, -SLACK_HULL_M / 0.01, np.inf)
+            if slack_between is not None:  # eq. (44) between the points too
+                rows = slack_between.map(K)(*args, AC if hs else A[:, :-1])  # trapezoidal: no midpoint acceleration
+                n_ma = rows.shape[0] // len(SLACK_HULL)
+                for j in range(len(SLACK_HULL)):
+                    constrain(rows[j * n_ma:(j + 1) * n_ma, :], -SLACK_HULL_M / SLACK_SCALE_M, np.inf)
         else:
             # "compressed": accelerations evaluated from the explicit dynamics, midpoints implied
             acc, L, c = self._point(s, v, eff, g)
@@ -398,16 +398,14 @@ class StageProblem:
                 sc, vc = self.method.midpoint_state(h, s0, v0, a0, s1, v1, a1)
                 ac, Lc, cc, qc = point(sc, vc, wc, g)
                 ds, dv = self.method.defects(h, s0, v0, a0, s1, v1, a1, ac)
-                slack = slack_hull([sys_.elongation(self.method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0])
-                                    [ma_rows] for sigma in SLACK_SAMPLES]) if ma_rows else []
+                slack = ca.MX(0, 1) if slack_between is None else slack_between(h, s0, v0, a0, s1, v1, a1, ac)
                 seg = ca.Function("segment", [h, s0, v0, a0, s1, v1, a1, wc, g],
-                                  [ds / s_scale, dv / v_scale, Lc, cc, qc, ca.vertcat(*slack) / 0.01]).expand()
+                                  [ds / s_scale, dv / v_scale, Lc, cc, qc, slack]).expand()
             else:
                 ds, dv = self.method.defects(h, s0, v0, a0, s1, v1, a1, None)
-                slack = slack_hull([sys_.elongation(self.method.dense(h, s0, v0, a0, s1, v1, a1, a0, sigma)[0])
-                                    [ma_rows] for sigma in SLACK_SAMPLES]) if ma_rows else []
+                slack = ca.MX(0, 1) if slack_between is None else slack_between(h, s0, v0, a0, s1, v1, a1, a0)
                 seg = ca.Function("segment", [h, s0, v0, a0, s1, v1, a1, g],
-                                  [ds / s_scale, dv / v_scale, ca.vertcat(*slack) / 0.01]).expand()
+                                  [ds / s_scale, dv / v_scale, slack]).expand()
             A, Lk, Ck, _ = point.map(K + 1)(S, V, W, gamma)
             args = [H, S[:, :-1], V[:, :-1], A[:, :-1], S[:, 1:], V[:, 1:], A[:, 1:]]
             if hs:
@@ -416,8 +414,8 @@ class StageProblem:
                 DS, DV, Dq = seg.map(K)(*args, gamma_c)
             constrain(DS, 0.0, 0.0)  # eq. (20), collocated
             constrain(DV, 0.0, 0.0)
-            if ma_rows:
-                constrain(Dq, -SLACK_HULL_M / 0.01, np.inf)  # eq. (44) between the points
+            if slack_between is not None:
+                constrain(Dq, -SLACK_HULL_M / SLACK_SCALE_M, np.inf)  # eq. (44) between the points
             constrain(Ck, np.tile(c_lo, K + 1), np.tile(c_hi, K + 1))  # eqs. (44), (45) at knots
             if hs:
                 constrain(Cc, np.tile(c_lo, K), np.tile(c_hi, K))  # ... and at midpoints
@@ -527,7 +525,7 @@ class StageProblem:
         w_delta = ca.DM([w.w_delta_sea if act.kind == "SEA" else w.w_delta_ma for act in sys_.actuators])
         L = w.w_power * ca.sum1(P_plus) + ca.dot(w_delta, rate**2) + w.w_zmp * self._zmp_cost(x_zmp)  # eq. (39)
         delta_ma = [sys_.elongation(s)[i] for i, act in enumerate(sys_.actuators) if act.kind == "MA"]
-        c = ca.vertcat(*(d / 0.01 for d in delta_ma), x_zmp)  # eq. (44) scaled to cm, eq. (45)
+        c = ca.vertcat(*(d / SLACK_SCALE_M for d in delta_ma), x_zmp)  # eq. (44) scaled to cm, eq. (45)
         if a is None:
             return acc, L, c
         res = sys_.residual(s, v, a, tau_m, g)
@@ -536,6 +534,23 @@ class StageProblem:
         d_m = self.config.params.d_m
         res_scale = ca.vertcat(ca.DM.ones(3) * 50.0, self.scales["u"] + n**2 * d_m * self.scales["v"][3:])
         return res / res_scale, L, c
+
+    def _slack_between_fn(self) -> ca.Function | None:
+        """Eq. (44) between the points for one segment: (h [s], s0, v0, a0, s1, v1, a1, ac) -> the
+        inner Bernstein coefficients of each muscle's elongation [cm], hull row by hull row; None
+        when the stage has no such rows (no muscles, the rigid stage, or ``slack_between`` off)."""
+        sys_ = self.system
+        if not self.slack_between or self.stage == "rigid":
+            return None
+        ma = [i for i, act in enumerate(sys_.actuators) if act.kind == "MA"]
+        if not ma:
+            return None
+        h = ca.SX.sym("h")
+        s0, v0, a0, s1, v1, a1, ac = (ca.SX.sym(nm, sys_.n_s) for nm in ("s0", "v0", "a0", "s1", "v1", "a1", "ac"))
+        samples = [sys_.elongation(self.method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0])[ma]
+                   for sigma in SLACK_SAMPLES]
+        return ca.Function("slack_between", [h, s0, v0, a0, s1, v1, a1, ac],
+                           [ca.vertcat(*slack_hull(samples)) / SLACK_SCALE_M])
 
     def _zmp_fn(self) -> ca.Function:
         """The ZMP of eq. (37) as corrected (cart-table with vertical acceleration) or exact."""

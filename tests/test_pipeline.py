@@ -110,13 +110,16 @@ def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
     settings = ProblemSettings(segments=6, T_max=9.0)
     r = run_pipeline(2, short_tasks(), settings=settings, progress=None)
     free = r.final
-    k, n = free.solution.gamma[0], free.solution.gamma[2]
-    p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"VAS": (k, n)})
+    gamma = free.solution.gamma  # (k_VAS, k_GAS, n_VAS, n_GAS)
+    # GAS is held too, at its optimum: along its design a warm re-solve of this small case drifted
+    # (k_GAS 9e3 -> 1.6 N/m for 1e-5 J), and the certificate was then read wherever the drift ended
+    gas = (gamma[1], gamma[3])
+    p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"VAS": (gamma[0], gamma[2]), "GAS": gas})
     at_optimum = p.solve(free.solution, warm=True)
-    assert at_optimum.success and at_optimum.held_gradient < 1e-4  # measured 1e-5
-    q = p.holding({"VAS": (2 * k, n)})
+    assert at_optimum.success and at_optimum.held_gradient < 1e-4
+    q = p.holding({"VAS": (2 * gamma[0], gamma[2]), "GAS": gas})
     start = free.solution.copy()
-    start.gamma = np.array(start.gamma)
-    start.gamma[0] = 2 * k
+    start.gamma = np.array(gamma)
+    start.gamma[0] = 2 * gamma[0]
     elsewhere = q.solve(start, warm=True)
     assert elsewhere.success and elsewhere.held_gradient > 1e3 * at_optimum.held_gradient  # measured 1.0
