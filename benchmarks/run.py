@@ -11,6 +11,7 @@ time is then a lower bound, printed with ">", and so is the ratio).
     python benchmarks/run.py                 # configs 0 and 2 at 3 x 20 and 10 x 50, 3 runs
     python benchmarks/run.py --quick         # 3 x 20 only
     python benchmarks/run.py --cases paper:50 --repeat 1 --cap 120   # one paper-size run each
+    python benchmarks/run.py --cases "" --sweep 2:paper:10:12        # the sweep row alone
 """
 
 from __future__ import annotations
@@ -31,26 +32,18 @@ FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mean
 
 def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> dict:
     """One pipeline run in this process; returns its measurements."""
-    from legmodel.params import ProblemSettings
+    from legmodel.params import Method, ProblemSettings
     from legmodel.pipeline import run_pipeline
+    from legmodel.spec import RunSpec, Strategy
     from legmodel.tasks import load_tasks
 
     seq = load_tasks(tasks)
-    settings = ProblemSettings(segments=segments, T_max=3.0 * seq.n_tasks)
-    import legmodel.problem as problem
-
-    original = problem.StageProblem.solve
-
-    def capped(self, guess, *args, **kwargs):
-        kwargs.setdefault("options", {})["max_wall_time"] = cap_s
-        return original(self, guess, *args, **kwargs)
-
-    problem.StageProblem.solve = capped
+    # the reproduction's mesh continuation (direct below 26 segments), one starting design; the
+    # stage cap is IPOPT's own wall-time limit, passed down through the settings
+    spec = RunSpec(config, seq, settings=ProblemSettings(segments=segments, T_max=3.0 * seq.n_tasks, max_wall_s=cap_s),
+                   method=Method(**FORMULATIONS[variant]), strategy=Strategy(starts=1))
     t0 = time.perf_counter()
-    from legmodel.reproduce import Options
-
-    mesh = Options().mesh_for(segments)  # the reproduction's mesh continuation (direct below 26 segments)
-    result = run_pipeline(config, seq, settings=settings, progress=None, mesh=mesh, **FORMULATIONS[variant])
+    result = run_pipeline(spec, progress=None)
     total = time.perf_counter() - t0
     return {
         "config": config, "tasks": tasks, "segments": segments, "variant": variant, "total_s": total,
@@ -60,6 +53,36 @@ def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> d
         "converged": result.converged,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
+
+
+def sweep_row(config: int, tasks: str, segments: int, points: int) -> dict:
+    """A weight sweep's points, warm-started from one pipeline result: one build for every point
+    (weights as NLP parameters) against a new build per point."""
+    import dataclasses
+
+    from legmodel import ipopt
+    from legmodel.params import ProblemSettings, Weights
+    from legmodel.pipeline import run_pipeline, stage_problem
+    from legmodel.spec import RunSpec, Strategy
+
+    spec = RunSpec(config, tasks, settings=ProblemSettings(segments=segments, T_max=30.0), strategy=Strategy(starts=1))
+    base = run_pipeline(spec, progress=None)
+    stage, sol = base.problem.stage, base.final.solution
+    values = [0.25 * 2 ** (i % 5) for i in range(points)]
+    out = {"config": config, "tasks": tasks, "segments": segments, "points": points}
+    for mode in ("once", "per point"):
+        t0, build, solve = time.perf_counter(), 0.0, 0.0
+        shared = stage_problem(spec, stage, segments) if mode == "once" else None
+        build += shared.build_s if shared else 0.0
+        for v in values:
+            w = dataclasses.replace(Weights(), w_time=v)
+            # a new problem bills its build to its first solve (r.build_s); a shared one was billed above
+            p = stage_problem(spec.replace(weights=w), stage, segments) if shared is None else shared.with_values(w)
+            r = p.solve(sol, options=ipopt.warm(p.settings, mu_max=ipopt.APPROACH_MU_MAX))
+            solve += r.wall_s
+            build += r.build_s
+        out[mode] = {"total_s": time.perf_counter() - t0, "build_s": build, "solve_s": solve}
+    return out
 
 
 def _peak_mb(pid: int) -> float:
@@ -93,8 +116,8 @@ def _median(xs: list[float]) -> float:
 
 def _cell(variant: str, m: dict, repeat: int) -> str:
     it = "-" if m["at_budget"] else f"{m['iterations']:.0f} it"  # stopped runs report no iterations
-    return (f"{variant} {'>' if m['at_budget'] else ' '}{m['total_s']:6.1f} s ({it}, {m['converged']}/{repeat} conv, "
-            f"{m['peak_rss_mb']:.0f} MB)")
+    return (f"{variant} {'>' if m['at_budget'] else ' '}{m['total_s']:6.1f} s (build {m['build_s']:.1f} s, solve "
+            f"{m['solve_s']:.1f} s, {it}, {m['converged']}/{repeat} conv, {m['peak_rss_mb']:.0f} MB)")
 
 
 def main() -> int:
@@ -107,12 +130,14 @@ def main() -> int:
     parser.add_argument("--configs", default="0,2")
     parser.add_argument("--cases", default="short:20,paper:50", help="task sequence:segments pairs to run")
     parser.add_argument("--out", default=str(HERE / "results.json"))
+    parser.add_argument("--sweep", default="2:paper:10:12",
+                        help="config:tasks:segments:points of the sweep row ('' skips)")
     args = parser.parse_args()
     if args.one:
         c, tasks, n, variant, cap = args.one
         print(json.dumps(one(int(c), tasks, int(n), variant, float(cap))))
         return 0
-    cases = [(t, int(n)) for t, n in (c.split(":") for c in args.cases.split(","))]
+    cases = [(t, int(n)) for t, n in (c.split(":") for c in args.cases.split(",") if c)]
     if args.quick:
         cases = [("short", 20)]
     configs = [int(c) for c in args.configs.split(",")]
@@ -130,6 +155,7 @@ def main() -> int:
                     "at_budget": total >= args.budget,  # then only a lower bound
                     # solver time and iterations of the runs that finished (none: nan)
                     "solve_s": _median([sum(s["solve_s"] for s in r["stages"]) for r in done]),
+                    "build_s": _median([sum(s["build_s"] for s in r["stages"]) for r in done]),
                     "iterations": _median([sum(s["iterations"] for s in r["stages"]) for r in done]),
                     "converged": sum(r["converged"] for r in runs),
                     "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
@@ -141,9 +167,17 @@ def main() -> int:
                          "ratio": ratio, "ratio_is_lower_bound": bound})
             print(f"{tasks:5s} x {n:2d}  config {c}:  " + "   ".join(_cell(v, med[v], args.repeat) for v in med)
                   + f"   ratio {'>' if bound else ' '}{ratio:5.2f}", flush=True)
+    sweep = None
+    if args.sweep:
+        c, tasks, n, k = args.sweep.split(":")
+        sweep = sweep_row(int(c), tasks, int(n), int(k))
+        once, per = sweep["once"], sweep["per point"]
+        print(f"sweep {tasks} x {n} config {c}, {k} points: build once {once['total_s']:.1f} s (build "
+              f"{once['build_s']:.1f} s, solve {once['solve_s']:.1f} s); build per point {per['total_s']:.1f} s "
+              f"(build {per['build_s']:.1f} s, solve {per['solve_s']:.1f} s)", flush=True)
     out = Path(args.out)
     tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"rows": rows, "runs": raw}, indent=2))
+    tmp.write_text(json.dumps({"rows": rows, "runs": raw, "sweep": sweep}, indent=2))
     tmp.replace(out)  # atomic: an interrupted bench leaves the previous results
     print(f"medians of {args.repeat} runs; raw runs in {args.out}")
     return 0

@@ -86,13 +86,14 @@ def sea(joint: int, params: ActuatorParams | None = None) -> Actuator:
 
 
 def muscle(name: str, params: ActuatorParams | None = None) -> Actuator:
-    """A co-designed muscle-like actuator with its Table II radii (eqs. 13-18)."""
+    """A co-designed muscle-like actuator with its pulley radii (Table II, or the configuration's own; eqs. 13-18)."""
     params = params or ActuatorParams()
-    if name not in MUSCLES or name not in dict(params.radii):
-        raise ValueError(f"unknown muscle {name!r}; valid muscles are {', '.join(MUSCLES)}")
-    info = MUSCLES[name]
-    return Actuator(name, "MA", params.radius(name), params.ma_motor, None, None,
-                    info["colour"], info["role"])
+    radii = dict(params.radii)
+    if name not in radii:
+        raise ValueError(f"unknown muscle {name!r}; valid muscles are {', '.join(radii)} "
+                         "(another needs its pulley radii)")
+    info = MUSCLES.get(name, {"colour": "#8c564b", "role": "a muscle of your own"})
+    return Actuator(name, "MA", radii[name], params.ma_motor, None, None, info["colour"], info["role"])
 
 
 def elongation(p: Any, q: Any, r: Any) -> Any:

@@ -6,9 +6,6 @@ reruns one notebook with other parameters.
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 import shutil
 import subprocess
 import sys
@@ -17,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
-           "variants", "VARIANT_CONFIGS"]
+           "variants", "VARIANT_CONFIGS", "specs", "check_parameters"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "explore", "reproduction_notes")
@@ -26,21 +23,44 @@ VENDOR = ROOT / "book" / "_vendor"
 
 
 def defaults(quick: bool = False) -> dict:
-    """Notebook parameters of the book build (``quick``: small sizes for tests)."""
+    """Notebook parameters of the book build (``quick``: small sizes for tests).
+
+    ``overrides`` sets any parameter of the run specification, ``{"actuators.sea_k": 800}``
+    (``spec.RunSpec.override``).
+    """
     if quick:
         return {"configs": [0, 1, 2, 3, 4], "tasks": "short", "segments": 10, "t_max": 9.0, "w_time": 1.0,
-                "w_zmp": 1.0, "w_delta_ma": 1.0, "results": str(ROOT / "cache" / "quick"), "quick": True}
+                "w_zmp": 1.0, "w_delta_ma": 1.0, "results": str(ROOT / "cache" / "quick"), "quick": True,
+                "overrides": {}}
     return {"configs": [0, 1, 2, 3, 4], "tasks": "paper", "segments": 50, "t_max": 30.0, "w_time": 1.0,
-            "w_zmp": 1.0, "w_delta_ma": 1.0, "results": str(ROOT / "cache" / "paper"), "quick": False}
+            "w_zmp": 1.0, "w_delta_ma": 1.0, "results": str(ROOT / "cache" / "paper"), "quick": False,
+            "overrides": {}}
 
 
-def results_dir(base: str | Path, tasks: str, segments: int, t_max: float, **weights: float) -> Path:
-    """The folder for one parameter set: runs with other weights never overwrite the book's."""
-    from .params import Weights
+#: Parameters of some notebooks only, with their defaults.
+EXTRA = {"explore": {"sweep_segments": None}}
 
-    w = dataclasses.asdict(Weights(**weights))
-    tag = hashlib.sha256(json.dumps([tasks, segments, t_max, w], sort_keys=True).encode()).hexdigest()[:8]
-    return Path(base) / f"{Path(str(tasks)).stem}-{segments}-{tag}"
+
+def specs(params: dict, configs: list | None = None, tasks: str | None = None, **changes: object) -> list:
+    """The run specifications of a parameter set (``changes``: ``leg=...``, ``method=...``)."""
+    from .params import ProblemSettings, Weights
+    from .reproduce import specs_for
+
+    weights = Weights(**{k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")})
+    settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
+    return specs_for(params["configs"] if configs is None else configs, tasks or params["tasks"], weights, settings,
+                     overrides=params.get("overrides") or None, **changes)
+
+
+def results_dir(params: dict) -> Path:
+    """The folder for one parameter set (a hash of its specification without the configuration):
+    runs with other weights never overwrite the book's."""
+    from .spec import digest
+
+    spec = specs(params, configs=[0])[0].to_dict()
+    spec.pop("config")
+    tag = digest(spec)[:8]
+    return Path(params["results"]) / f"{Path(str(params['tasks'])).stem}-{params['segments']}-{tag}"
 
 
 def vendor(dest: Path = VENDOR) -> Path:
@@ -85,48 +105,46 @@ VARIANT_CONFIGS = (0, 2)
 
 
 def variants(params: dict, out: Path) -> dict[str, dict]:
-    """The reproduction-notes variants as ``reproduce`` keyword arguments, the reference first."""
-    from .params import LegParams
-    from .reproduce import Options
+    """The reproduction-notes variants: their specifications and folders, the reference first."""
+    from .params import LegParams, Method
 
+    checked = [c for c in VARIANT_CONFIGS if c in params["configs"]]
     tasks = params["tasks"]
+    alt = "alt" if tasks == "paper" else "short-alt"
     return {
-        "as published here": {"tasks": tasks, "out": out},
-        "J4 = 0.25 kg m^2": {"tasks": tasks, "leg": LegParams(J4=0.25), "out": out / "variant-J4"},
-        "multibody ZMP": {"tasks": tasks, "options": Options(zmp="multibody"), "out": out / "variant-zmp"},
-        "alternative waypoints": {"tasks": "alt" if tasks == "paper" else "short-alt", "out": out / "variant-tasks"},
+        "as published here": {"specs": specs(params, checked), "out": out},
+        "J4 = 0.25 kg m^2": {"specs": specs(params, checked, leg=LegParams(J4=0.25)), "out": out / "variant-J4"},
+        "multibody ZMP": {"specs": specs(params, checked, method=Method(zmp="multibody")), "out": out / "variant-zmp"},
+        "alternative waypoints": {"specs": specs(params, checked, tasks=alt), "out": out / "variant-tasks"},
     }
 
 
-def compute(params: dict, jobs: int = 2, progress: Callable[[str], None] | None = print,
+def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
             with_variants: bool = False) -> Path:
     """Solve what is not cached for a parameter set: the reproduction, the slider sweep and, with
     ``with_variants``, the reproduction-notes variants.
 
-    Everything runs on one pool of ``jobs`` processes: the variants are queued behind the
-    reproduction and the sweep behind them, so no core idles while one long solve finishes.
+    Everything runs on one pool of ``jobs`` processes (default: the cores): the variants are
+    queued behind the reproduction and the sweep behind them, so no core idles while one long
+    solve finishes.
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from .params import ProblemSettings, Weights
-    from .reproduce import submit, summarise
+    from .reproduce import default_jobs, submit, summarise
     from .sweep import run_sweep
 
-    w = {k: params[k] for k in ("w_time", "w_zmp", "w_delta_ma")}
-    weights = Weights(**w)
-    out = results_dir(params["results"], params["tasks"], params["segments"], params["t_max"], **w)
-    settings = ProblemSettings(segments=params["segments"], T_max=params["t_max"])
-    checked = [c for c in VARIANT_CONFIGS if c in params["configs"]]
+    jobs = jobs or default_jobs()
+    out = results_dir(params)
+    main = specs(params)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        main = submit(pool, params["configs"], params["tasks"], weights, settings, out=out,
-                      progress=progress is not None)
-        queued = [(v["out"], submit(pool, checked, v["tasks"], weights, settings, v.get("leg"), v.get("options"),
-                                    v["out"], progress is not None))
+        futures = submit(pool, main, out, progress is not None)
+        queued = [(v["out"], v["specs"], submit(pool, v["specs"], v["out"], progress is not None))
                   for v in (list(variants(params, out).values())[1:] if with_variants else [])]
-        summarise(out, params["configs"], main)
-        run_sweep(out, params["configs"], progress=progress, segments=sweep_mesh(params), pool=pool)
-        for where, futures in queued:
-            summarise(where, checked, futures)
+        summarise(out, main, futures)
+        run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
+                  workers=jobs)
+        for where, vspecs, vfutures in queued:
+            summarise(where, vspecs, vfutures)
     return out
 
 
@@ -137,13 +155,38 @@ def sweep_mesh(params: dict) -> int:
     return params.get("sweep_segments") or sweep_segments(params["segments"])
 
 
-def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, quick: bool = False) -> Path:
-    """Run one notebook with papermill; parameters override the book's defaults."""
-    import papermill
+def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
+    """The notebook's parameters merged over the defaults, refused before any work (one line naming
+    the culprit and the valid choices) when a name is unknown, a type is wrong or a value is invalid."""
+    from .params import ParameterError
 
     if name not in NOTEBOOKS:
-        raise ValueError(f"unknown notebook {name!r}; choose from {', '.join(NOTEBOOKS)}")
-    merged = {**defaults(quick), **(params or {})}
+        raise ParameterError(f"unknown notebook {name!r}; choose from {', '.join(NOTEBOOKS)}")
+    base = {**defaults(quick), **EXTRA.get(name, {})}
+    unknown = sorted(set(params) - set(base))
+    if unknown:
+        raise ParameterError(f"notebook {name}: unknown parameter(s) {', '.join(unknown)}; "
+                             f"valid parameters are {', '.join(base)}")
+    kinds = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), "w_time": (int, float),
+             "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
+             "sweep_segments": (int, type(None))}
+    for key, value in params.items():
+        kind = kinds.get(key)
+        if kind is not None and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):
+            want = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+            raise ParameterError(f"notebook {name}: parameter {key} = {value!r} must be {want}")
+    merged = {**base, **params}
+    specs(merged)  # every value of the run specification checked (configurations, tasks, weights, overrides)
+    return merged
+
+
+def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, quick: bool = False) -> Path:
+    """Run one notebook with papermill; parameters override the book's defaults (checked first)."""
+    import papermill
+
+    merged = check_parameters(name, params or {}, quick)
+    if name not in EXTRA:
+        merged = {k: v for k, v in merged.items() if k not in {x for e in EXTRA.values() for x in e}}
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"{name}.ipynb"
     papermill.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=merged,
@@ -164,7 +207,7 @@ def _fold_parameters(path: Path) -> None:
     nbformat.write(nb, path)
 
 
-def build(quick: bool = False, jobs: int = 2, html: bool = True) -> int:
+def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:
     """The whole book: assets, solves (cached), notebooks, HTML. Returns the exit status."""
     t0 = time.perf_counter()
     vendor()

@@ -56,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m legmodel", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p_info = sub.add_parser("info", help="parameters, units and the configurations' actuators")
-    p_info.add_argument("--config", type=str, default=None, help="one configuration (number or name)")
+    p_info.add_argument("--config", type=str, default=None, help="one configuration (number, name or JSON file)")
     from . import pipeline_cli  # the solve commands live beside the pipeline
 
     pipeline_cli.add_commands(sub)

@@ -32,6 +32,8 @@ class HermiteSimpson:
 
     name = "hermite-simpson"
     has_midpoint = True
+    #: Simpson's weights of a knot (towards each of its segments) and of the midpoint, per unit h
+    knot_weight, mid_weight = 1.0 / 6.0, 4.0 / 6.0
 
     @staticmethod
     def midpoint_state(h: Any, s0: Any, v0: Any, a0: Any, s1: Any, v1: Any, a1: Any) -> tuple[Any, Any]:
@@ -75,6 +77,7 @@ class Trapezoidal:
 
     name = "trapezoidal"
     has_midpoint = False
+    knot_weight, mid_weight = 0.5, 0.0
 
     @staticmethod
     def midpoint_state(h: Any, s0: Any, v0: Any, a0: Any, s1: Any, v1: Any, a1: Any) -> tuple[Any, Any]:

@@ -1,35 +1,63 @@
-"""The five actuator configurations of Section II-C (Fig. 3)."""
+"""Actuator configurations (Section II-C, Fig. 3): the paper's five, and any of your own.
+
+A configuration is data: three SEAs (one per joint) plus named muscle-like actuators with their
+pulley radii. The paper's five are built in (numbers 0-4); another is defined in Python
+(``Configuration("sol-vas-gas", ("SOL", "VAS", "GAS"))``) or in a small JSON file::
+
+    {"name": "sol-vas-gas", "muscles": {"SOL": [-0.075, 0, 0], "VAS": [0, 0.075, 0], "GAS": [-0.075, -0.035, 0]}}
+
+with radii [m] on (ankle, knee, hip), signs as in Table II. Optional fields: "title", and
+"actuators": any ``ActuatorParams`` field (for example {"n_max": 1e5, "sea_k": 800}).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import json
+from pathlib import Path
 
 from .actuators import Actuator, muscle, sea
-from .params import ActuatorParams
+from .params import ActuatorParams, ParameterError
 
 __all__ = ["Configuration", "ConfigurationError", "configuration", "CONFIGURATIONS"]
 
 
 class ConfigurationError(ValueError):
-    """An unknown configuration number or name."""
+    """An unknown configuration, or a configuration file that cannot be read."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Configuration:
-    """Three SEAs (one per joint) plus the muscle-like actuators named in ``muscles``."""
+    """Three SEAs plus the muscle-like actuators named in ``muscles`` (radii in ``params.radii``).
 
-    number: int
+    number: the paper's configuration number (None for one of your own); label: the number, or
+    the name, as in file names and tables.
+    """
+
     name: str
-    title: str
     muscles: tuple[str, ...]
     params: ActuatorParams = ActuatorParams()
+    number: int | None = None
+    title: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "muscles", tuple(self.muscles))
+        if len(set(self.muscles)) != len(self.muscles):
+            raise ConfigurationError(f"configuration {self.name!r} names a muscle twice: {', '.join(self.muscles)}")
+        known = dict(self.params.radii)
+        missing = [m for m in self.muscles if m not in known]
+        if missing:
+            raise ConfigurationError(f"configuration {self.name!r}: no pulley radii for {', '.join(missing)}; "
+                                     f"known muscles are {', '.join(known)}")
+
+    @property
+    def label(self) -> str:
+        return str(self.number) if self.number is not None else self.name
 
     @property
     def actuators(self) -> tuple[Actuator, ...]:
         """SEA1-3, then the muscles in the configuration's order."""
-        return tuple(sea(j, self.params) for j in range(3)) + tuple(
-            muscle(m, self.params) for m in self.muscles
-        )
+        return tuple(sea(j, self.params) for j in range(3)) + tuple(muscle(m, self.params) for m in self.muscles)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -39,8 +67,19 @@ class Configuration:
     def codesigned(self) -> bool:
         return bool(self.muscles)
 
+    def to_dict(self) -> dict:
+        """Everything that defines the configuration, as JSON-ready data (``configuration`` reads it back)."""
+        defaults = ActuatorParams()
+        act = {f.name: getattr(self.params, f.name) for f in dataclasses.fields(ActuatorParams)
+               if f.name != "radii" and getattr(self.params, f.name) != getattr(defaults, f.name)}
+        for key in ("sea_motor", "ma_motor"):
+            if key in act:
+                act[key] = dataclasses.asdict(act[key])
+        return {"name": self.name, "number": self.number, "title": self.title,
+                "muscles": {m: list(self.params.radius(m)) for m in self.muscles}, "actuators": act}
+
     def __str__(self) -> str:
-        lines = [f"Configuration {self.number} ({self.name}): {self.title}"]
+        lines = [f"Configuration {self.label} ({self.name}): {self.title}"]
         for a in self.actuators:
             radii = ", ".join(f"{v:+.3f}" for v in a.r)
             fixed = f"k = {a.k:g}, n = {a.n:g}" if not a.codesigned else "k, n co-designed"
@@ -55,13 +94,61 @@ _TABLE = (
     (3, "double-bi", "double biarticulation", ("GAS", "RF", "GMAX")),
     (4, "triple-bi", "triple biarticulation", ("GAS", "RF", "HAM")),
 )
-CONFIGURATIONS: tuple[Configuration, ...] = tuple(Configuration(*row) for row in _TABLE)
+CONFIGURATIONS: tuple[Configuration, ...] = tuple(
+    Configuration(name, muscles, number=number, title=title) for number, name, title, muscles in _TABLE)
 
 
-def configuration(key: int | str, params: ActuatorParams | None = None) -> Configuration:
-    """Configuration by number (0-4) or name (``"single-bi"``)."""
-    for c in CONFIGURATIONS:
-        if key == c.number or (isinstance(key, str) and key in (c.name, str(c.number))):
-            return c if params is None else dataclasses.replace(c, params=params)
-    valid = ", ".join(f"{c.number} ({c.name})" for c in CONFIGURATIONS)
-    raise ConfigurationError(f"unknown configuration {key!r}; valid configurations are {valid}")
+def _from_dict(data: dict, source: str) -> Configuration:
+    if not isinstance(data, dict) or "name" not in data or not isinstance(data.get("muscles", {}), dict):
+        raise ConfigurationError(f"{source}: a configuration needs a 'name' and a 'muscles' object "
+                                 "{name: [r_ankle, r_knee, r_hip]}")
+    unknown = sorted(set(data) - {"name", "muscles", "title", "actuators", "number"})
+    if unknown:
+        raise ConfigurationError(f"{source}: unknown field(s) {', '.join(unknown)}; "
+                                 "valid fields are name, muscles, title, actuators")
+    act = dict(data.get("actuators") or {})
+    try:
+        for key in ("sea_motor", "ma_motor"):
+            if isinstance(act.get(key), dict):
+                from .params import MotorParams
+
+                act[key] = MotorParams(**act[key])
+        radii = dict(ActuatorParams().radii)
+        radii.update({m: tuple(r) for m, r in data["muscles"].items()})
+        params = ActuatorParams(**{**act, "radii": tuple(radii.items())})
+        return Configuration(str(data["name"]), tuple(data["muscles"]), params, data.get("number"),
+                             data.get("title", "") or "")
+    except (ParameterError, TypeError, ValueError) as err:
+        raise ConfigurationError(f"{source}: {err}") from None
+
+
+def configuration(key: int | str | dict | Path | Configuration, params: ActuatorParams | None = None) -> Configuration:
+    """A configuration by number (0-4), name (``"single-bi"``), JSON file, dictionary or as it is.
+
+    ``params`` replaces its actuator parameters (the muscles keep their radii).
+    """
+    if isinstance(key, Configuration):
+        found = key
+    elif isinstance(key, dict):
+        found = _from_dict(key, "configuration")
+    elif isinstance(key, Path) or (isinstance(key, str) and key.endswith(".json")):
+        path = Path(key)
+        if not path.is_file():
+            raise ConfigurationError(f"configuration file {path} does not exist")
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise ConfigurationError(f"configuration file {path}: not valid JSON ({err})") from None
+        found = _from_dict(data, f"configuration file {path}")
+    else:
+        found = next((c for c in CONFIGURATIONS
+                      if key == c.number or (isinstance(key, str) and key in (c.name, c.label))), None)
+        if found is None:
+            valid = ", ".join(f"{c.number} ({c.name})" for c in CONFIGURATIONS)
+            raise ConfigurationError(f"unknown configuration {key!r}; valid configurations are {valid}, "
+                                     "or a JSON file")
+    if params is None:
+        return found
+    radii = dict(params.radii)
+    radii.update({m: found.params.radius(m) for m in found.muscles if m not in radii})
+    return dataclasses.replace(found, params=dataclasses.replace(params, radii=tuple(radii.items())))

@@ -68,14 +68,19 @@ def html(fig: go.Figure):
                             config={"typesetMath": False, "displaylogo": False}))
 
 
-def live_explorer(results: str | Path, config: int = 2):
-    """ipywidgets sliders that re-solve ``config`` for new weights (needs a live kernel)."""
+def live_explorer(results: str | Path, config: int | str = 2):
+    """ipywidgets sliders that re-solve ``config`` for new weights (needs a live kernel).
+
+    The first move builds the configuration's problem on the sweep's mesh (about a second);
+    every later move reuses it (weights are NLP parameters), so a re-solve costs IPOPT's time.
+    """
     import ipywidgets as widgets
     import matplotlib.pyplot as plt
 
-    from .sweep import solve_point
+    from .results import ResultsFolder
+    from .sweep import point_job, solve_point
 
-    base = Path(results) / f"config-{config}.nc"
+    base = ResultsFolder(results).read(config)
     sliders = {w: widgets.FloatLogSlider(value=1.0, base=10, min=-1, max=1, step=0.1, description=LABELS[w],
                                          continuous_update=False) for w in ("w_time", "w_zmp", "w_delta_ma")}
     out = widgets.Output()
@@ -84,11 +89,10 @@ def live_explorer(results: str | Path, config: int = 2):
     def on_change(change: dict) -> None:
         name = next(w for w, s in sliders.items() if s is change["owner"])
         status.value = f"solving config {config} with {LABELS[name]} = {change['new']:.3g} ..."
-        p = solve_point({"base": str(base), "config": config, "weight": name, "value": change["new"],
-                         "factor": change["new"]})
+        p = solve_point(point_job(base, name, change["new"], change["new"]))
         flag = "" if p["converged"] else " <b>NOT CONVERGED</b>"
         status.value = (f"{LABELS[name]} = {change['new']:.3g}: E_total = {p['E_total']:.4g} J, "
-                        f"T_total = {p['T_total']:.3g} s ({p['status']}){flag}")
+                        f"T_total = {p['T_total']:.3g} s ({p['status']}, {p['wall_s'] + p['build_s']:.1f} s){flag}")
         with out:
             out.clear_output(wait=True)
             fig, ax = plt.subplots(figsize=(7, 2.6))

@@ -17,6 +17,8 @@ from typing import Any
 __all__ = [
     "ActuatorParams",
     "LegParams",
+    "Method",
+    "METHOD_CHOICES",
     "MotorParams",
     "ParameterError",
     "ProblemSettings",
@@ -259,6 +261,8 @@ class ProblemSettings:
     theta2_min: float = 0.0
     tol: float = 1e-6
     max_iter: int = 3000
+    #: IPOPT's wall-time cap per solve [s] (None: none); the benchmark sets it
+    max_wall_s: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.segments, int) and self.segments >= 1):
@@ -266,7 +270,43 @@ class ProblemSettings:
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError(f"ProblemSettings.max_iter = {self.max_iter!r}: must be a whole number >= 1")
         _positive(self, "T_max", "T_task_min", "tol")
+        if self.max_wall_s is not None:
+            _positive(self, "max_wall_s")
         for name in ("zmp_bounds", "zmp_bounds_rigid"):
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise ParameterError(f"ProblemSettings.{name} = {(lo, hi)!r}: lower must be below upper")
+
+
+#: The valid choices of each field of ``Method``.
+METHOD_CHOICES = {
+    "scheme": ("hermite-simpson", "trapezoidal"),
+    "formulation": ("separated", "compressed"),
+    "model": ("paper", "complete"),
+    "midpoint_control": ("mean", "mixed", "free"),
+    "zmp": ("cart-table", "multibody"),
+}
+
+
+@_strict
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """How the problem is transcribed (the reproduction notes give the reasons for each default).
+
+    scheme: collocation scheme; formulation: ``separated`` (accelerations as variables, implicit
+    dynamics) or ``compressed`` (explicit dynamics); model: ``paper`` (no Coriolis terms) or
+    ``complete`` leg dynamics; midpoint_control: ``mean`` (piecewise-linear motor torques),
+    ``free`` or ``mixed`` (free for SEAs only); zmp: ``cart-table`` (design.md) or ``multibody``.
+    """
+
+    scheme: str = "hermite-simpson"
+    formulation: str = "separated"
+    model: str = "paper"
+    midpoint_control: str = "mean"
+    zmp: str = "cart-table"
+
+    def __post_init__(self) -> None:
+        for name, choices in METHOD_CHOICES.items():
+            value = getattr(self, name)
+            if value not in choices:
+                raise ParameterError(f"Method.{name} = {value!r}: choose one of {', '.join(choices)}")

@@ -9,27 +9,48 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from .configurations import configuration
-from .leg import Model, get_leg
+from . import ipopt
+from .configurations import Configuration, configuration
+from .leg import get_leg
 from .mesh import resample
 from .paper import TABLE_III
-from .params import LegParams, ProblemSettings, Weights
 from .problem import Guess, StageProblem, StageResult
-from .tasks import TaskSequence, holding_hip_angle
+from .spec import RunSpec
+from .tasks import holding_hip_angle
 
 __all__ = ["PipelineResult", "run_pipeline", "refine", "release", "switched_off", "rigid_guess", "actuator_guess",
-           "estimated_design", "TABLE_III"]
+           "estimated_design", "stage_problem", "TABLE_III"]
 
-def estimated_design(config: int, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
-    """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it."""
+#: Starting stiffness of a muscle that Table III does not list (a configuration of your own) [N/m].
+DEFAULT_K = 5000.0
+
+
+def estimated_design(config: Configuration | int | str, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
+    """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it.
+
+    A configuration of your own takes each muscle's value from the first paper configuration
+    that has it, else ``DEFAULT_K`` at the fraction of n_max.
+    """
     c = configuration(config)
     n_max = c.params.n_max
-    return {m: (k, n if n is not None else n_at_bound * n_max) for m, (k, n) in TABLE_III.get(config, {}).items()}
+    table = TABLE_III.get(c.number, {}) if c.number is not None else {}
+    out = {}
+    for m in c.muscles:
+        k, n = table.get(m) or next((TABLE_III[i][m] for i in sorted(TABLE_III) if m in TABLE_III[i]),
+                                    (DEFAULT_K, None))
+        out[m] = (k, n if n is not None else n_at_bound * n_max)
+    return out
+
+
+def stage_problem(spec: RunSpec, stage: str, segments: int, **kwargs) -> StageProblem:
+    """One stage of ``spec`` on ``segments`` segments per task."""
+    settings = dataclasses.replace(spec.settings, segments=segments)
+    return StageProblem(stage, spec.config, spec.tasks, spec.weights, settings, spec.leg, spec.method, **kwargs)
 
 
 #: Factors on (k, n) of every muscle for the starting designs of a multi-start, Table III first.
@@ -37,7 +58,7 @@ START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (
                  (0.25, 4.0), (4.0, 0.25))
 
 
-def starting_designs(config: int, count: int) -> list[dict[str, tuple[float, float]]]:
+def starting_designs(config: Configuration | int | str, count: int) -> list[dict[str, tuple[float, float]]]:
     """``count`` starting designs around the estimate of stage (b), clipped to the bounds (eq. 46)."""
     ap = configuration(config).params
     base = estimated_design(config)
@@ -120,7 +141,7 @@ def actuator_guess(rigid: StageProblem, sol: Guess, target: StageProblem, gamma:
 class PipelineResult:
     """Every stage of one configuration's pipeline, the last one being the answer."""
 
-    config: int
+    config: str
     stages: list[StageResult]
     problem: StageProblem
     gamma0: np.ndarray | None
@@ -146,34 +167,6 @@ def _scale_from(previous: StageResult) -> float:
     return 1.0 / max(1.0, abs(previous.objective))
 
 
-#: Iteration cap of each start of a multi-start (a start that needs more is discarded).
-START_ITER = 600
-#: Iterations of each attempt of a refinement: the inertia-checked approach, the polish.
-APPROACH_ITER, POLISH_ITER = 300, 100
-#: The polish: IPOPT's inertia-free curvature test, a fixed small barrier parameter.
-POLISH = {"mu_strategy": "monotone", "mu_init": 1e-9}
-#: When an approach hands over to the polish: IPOPT's "acceptable" test, used here only as a
-#: signal that the approach has started to creep (never as convergence). Attempt j of the
-#: approach asks for ``APPROACH_TOL * 0.1**j``, so that a failed polish is followed by a longer approach.
-APPROACH_TOL = 1e-4
-#: Barrier parameter a continued approach starts with. The warm start's 1e-4 pushed a nearly
-#: converged point off the bounds again, and the approach spent its 300 iterations coming back.
-CONTINUE_MU = 1e-9
-#: Ceiling of the adaptive barrier parameter in an approach: the warm start's own 1e-4. Without
-#: it IPOPT raised mu from 1e-7 back to 1e-2 in mid-approach and lost the point it had reached
-#: (config 2, 10 -> 25 segments: 1052 iterations instead of 178).
-APPROACH_MU_MAX = 1e-4
-
-
-def _approach_options(attempt: int) -> dict:
-    tol = APPROACH_TOL * 0.1**attempt
-    opts = {"acceptable_iter": 5, "acceptable_tol": tol, "acceptable_dual_inf_tol": tol,
-            "acceptable_constr_viol_tol": 1e-6, "acceptable_compl_inf_tol": 1e-6, "mu_max": APPROACH_MU_MAX}
-    if attempt:  # continues where the last attempt stopped: not pushed off the bounds again
-        opts["mu_init"] = CONTINUE_MU
-    return opts
-
-
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
            progress: Callable[[str], None] | None = None, before: StageResult | None = None,
            converged_start: bool = False) -> StageResult:
@@ -192,17 +185,16 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     nearby problem to the tolerance (a release), so the first approach is already a continued
     one (barrier parameter ``CONTINUE_MU``: the warm start's 1e-4 threw such a start away).
     """
-    budget = problem.settings.max_iter
+    budget, st = problem.settings.max_iter, problem.settings
     spent, iters, result = 0.0, 0, None
     k = k0 = 2 if converged_start else 0
     base: StageResult | None = None  # where the next attempt starts (None: at ``start``)
     while iters < budget:
         polish = k % 2 == 1
-        cap = min(POLISH_ITER if polish else APPROACH_ITER, budget - iters)
-        opts = {"max_iter": cap, **(POLISH if polish else _approach_options(k // 2))}
+        cap = min(ipopt.POLISH_ITER if polish else ipopt.APPROACH_ITER, budget - iters)
+        opts = ipopt.polish(st, cap) if polish else ipopt.approach(st, k // 2, cap)
         result = problem.solve(start if base is None else base.solution, log(f"-{k - k0}" if k > k0 else ""),
-                               warm=True, options=opts, objective_scale=objective_scale, progress=progress,
-                               curvature_test=polish)
+                               options=opts, objective_scale=objective_scale, progress=progress)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
             break
@@ -247,8 +239,8 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
     almost nothing), so the polish alone often converges in 1-40 iterations; if it does not,
     the refinement loop continues from the held solution, as from a converged point.
     """
-    r = problem.solve(held.solution, log("-release"), warm=True, options={"max_iter": POLISH_ITER, **POLISH},
-                      objective_scale=objective_scale, progress=progress, curvature_test=True)
+    r = problem.solve(held.solution, log("-release"), options=ipopt.polish(problem.settings),
+                      objective_scale=objective_scale, progress=progress)
     if r.success:
         return r
     if progress is not None:
@@ -257,40 +249,33 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
                   before=r, converged_start=True)
 
 
-def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = None,
-                 settings: ProblemSettings | None = None, leg_params: LegParams | None = None,
-                 scheme: str = "hermite-simpson", model: Model = "paper",
-                 design0: dict[str, tuple[float, float]] | None = None,
+def run_pipeline(spec: RunSpec, design0: dict[str, tuple[float, float]] | None = None,
                  log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
-                 rigid: tuple[StageProblem, StageResult] | None = None, mesh: Sequence[int] | None = None,
-                 starts: int = 1, **problem_options) -> PipelineResult:
-    """Stages (a)-(d) of Fig. 5 for one configuration.
+                 rigid: tuple[StageProblem, StageResult] | None = None) -> PipelineResult:
+    """Stages (a)-(d) of Fig. 5 for one configuration, as ``spec`` says.
 
-    ``rigid`` reuses a solved stage (a) on the first mesh. ``mesh`` (e.g. ``(10, 25, 50)``)
-    runs stages (a)-(d) on its first size and then re-solves the last stage, warm-started
-    from the interpolated solution, on each further size; without it every stage runs on
-    ``settings.segments``. ``starts`` > 1 runs stage (d) on the first mesh from that many
-    starting designs (each from the trajectory of stage (c)) and refines only the best converged
-    one; every start is recorded with its objective, status and time.
+    ``rigid`` reuses a solved stage (a) on the first mesh. With a mesh sequence (e.g. ``(10, 25,
+    50)``) stages (a)-(d) run on its first size and the last stage is then re-solved,
+    warm-started from the interpolated solution, on each further size. ``strategy.starts`` > 1
+    runs stage (d) on the first mesh from that many starting designs (each from the trajectory
+    of stage (c)) and refines only the best converged one; every start is recorded with its
+    objective, status and time.
     """
     t0 = time.perf_counter()
-    settings = settings or ProblemSettings()
-    sizes = list(mesh) if mesh else [settings.segments]
-    first = dataclasses.replace(settings, segments=sizes[0])
-    common = dict(weights=weights, leg_params=leg_params, scheme=scheme, model=model, **problem_options)
-    log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{config}-{name}.log")
+    settings, sizes, cfg = spec.settings, list(spec.mesh), spec.config
+    label = cfg.label
+    log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{label}-{name}.log")
     stages: list[StageResult] = []
     if rigid is None or rigid[0].N != sizes[0]:
-        p_rigid = StageProblem("rigid", config, tasks, settings=first, **common)
+        p_rigid = stage_problem(spec, "rigid", sizes[0])
         r_rigid = p_rigid.solve(rigid_guess(p_rigid), log(f"rigid-{sizes[0]}"), progress=progress)
     else:
         p_rigid, r_rigid = rigid
     stages.append(r_rigid)
 
-    cfg = configuration(config)
-    designs = [design0 if design0 is not None else estimated_design(config)]
-    if cfg.codesigned and starts > 1:
-        designs = starting_designs(config, starts)
+    designs = [design0 if design0 is not None else estimated_design(cfg)]
+    if cfg.codesigned and spec.strategy.starts > 1:
+        designs = starting_designs(cfg, spec.strategy.starts)
     tried = []
 
     def gamma_of(design: dict) -> np.ndarray | None:
@@ -300,8 +285,8 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
 
     # stages (b) and (c) once, at the first starting design (the estimate of Table III) ...
     gamma0 = gamma_of(designs[0])
-    coarse = dict(common, slack_between=len(sizes) == 1)  # eq. (44) between points once refined
-    p_fixed = StageProblem("fixed", config, tasks, settings=first, gamma_fixed=gamma0, **coarse)
+    coarse = {"slack_between": len(sizes) == 1}  # eq. (44) between points once refined
+    p_fixed = stage_problem(spec, "fixed", sizes[0], gamma_fixed=gamma0, **coarse)
     guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
     r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
     if not r_fixed.success:  # the cold start crept: continue from where it stopped
@@ -311,13 +296,14 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     if not cfg.codesigned:
         tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
     else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced
-        p_cd = StageProblem("codesign", config, tasks, settings=first, **coarse)
+        p_cd = stage_problem(spec, "codesign", sizes[0], **coarse)
         for i, design in enumerate(designs):
             start = r_fixed.solution.copy()
             start.gamma = gamma_of(design)
             tag = "" if len(designs) == 1 else f"-start{i}"
-            opts = {"max_iter": min(START_ITER, settings.max_iter)} if len(designs) > 1 else {}
-            r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), warm=True, progress=progress,
+            opts = ipopt.warm(settings, **({"max_iter": min(ipopt.START_ITER, settings.max_iter)}
+                                           if len(designs) > 1 else {}))
+            r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), progress=progress,
                               objective_scale=_scale_from(r_fixed), options=opts)
             tried.append({"design0": design, "stages": [r_fixed, r_cd], "problem": p_cd, "gamma0": start.gamma})
     ok = [r for r in tried if all(s.success for s in r["stages"])] or tried
@@ -336,8 +322,7 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
     if held and progress is not None:
         progress(f"  holding the switched-off {', '.join(held)} during refinement")
     for n_seg in sizes[1:]:
-        finer = StageProblem(problem.stage, config, tasks, settings=dataclasses.replace(settings, segments=n_seg),
-                             gamma_fixed=problem.gamma_fixed, held=held, **common)
+        finer = stage_problem(spec, problem.stage, n_seg, gamma_fixed=problem.gamma_fixed, held=held)
         start = resample(problem, r_last.solution, n_seg)
         name = f"{problem.stage}-{n_seg}"
         r_last = refine(finer, start, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
@@ -354,4 +339,4 @@ def run_pipeline(config: int, tasks: TaskSequence, weights: Weights | None = Non
             r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
             stages.append(r_last)
         problem = full
-    return PipelineResult(config, stages, problem, gamma0, time.perf_counter() - t0, start_log)
+    return PipelineResult(cfg.label, stages, problem, gamma0, time.perf_counter() - t0, start_log)

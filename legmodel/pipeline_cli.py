@@ -1,30 +1,33 @@
-"""Solve commands of the command line: ``reproduce``."""
+"""Solve commands of the command line: ``reproduce``, ``book``, ``notebook``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from .params import ProblemSettings, Weights
+from .params import METHOD_CHOICES, ProblemSettings, Weights
 
 __all__ = ["add_commands"]
 
 
-def _configs(text: str) -> list[str]:
+def _list(text: str) -> list[str]:
     return [c.strip() for c in text.split(",") if c.strip()]
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import Options, reproduce
+    from .params import Method
+    from .reproduce import reproduce, specs_for
+    from .spec import Strategy
 
     weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
-    mesh = tuple(int(m) for m in _configs(args.mesh)) if args.mesh else None
-    options = Options(scheme=args.scheme, formulation=args.formulation, model=args.model,
-                      midpoint_control=args.midpoint_control, mesh=mesh, zmp=args.zmp, starts=args.starts)
-    summary = reproduce(_configs(args.configs), args.tasks, weights, settings, options=options, out=args.out,
-                        use_cache=not args.no_cache, jobs=args.jobs)
+    mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh else None
+    method = Method(scheme=args.scheme, formulation=args.formulation, model=args.model,
+                    midpoint_control=args.midpoint_control, zmp=args.zmp)
+    specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
+                      strategy=Strategy(mesh=mesh, starts=args.starts), overrides=args.set)
+    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs)
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
         print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
@@ -37,8 +40,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the solve commands."""
     w, s = Weights(), ProblemSettings()
     p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
-    p.add_argument("--configs", default="0,1,2,3,4", help="comma-separated numbers or names (default all)")
-    p.add_argument("--tasks", default="paper", help="task file (JSON), or 'paper' / 'short'")
+    p.add_argument("--configs", default="0,1,2,3,4",
+                   help="comma-separated numbers, names or configuration files (JSON); default all five")
+    p.add_argument("--tasks", default="paper", help="task file (JSON), or 'paper' / 'short' / 'alt'")
     p.add_argument("--segments", type=int, default=s.segments, help="collocation segments per task")
     p.add_argument("--out", default="results", help="output folder")
     p.add_argument("--t-max", type=float, default=s.T_max, help="bound on the total time [s]")
@@ -46,22 +50,21 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-iter", type=int, default=s.max_iter, help="IPOPT iteration cap per stage")
     for name in ("w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp", "eps_power"):
         p.add_argument("--" + name.replace("_", "-"), dest=name, type=float, default=getattr(w, name))
-    p.add_argument("--scheme", default="hermite-simpson", choices=["hermite-simpson", "trapezoidal"])
-    p.add_argument("--formulation", default="separated", choices=["separated", "compressed"])
-    p.add_argument("--model", default="paper", choices=["paper", "complete"])
-    p.add_argument("--midpoint-control", default="mean", choices=["mean", "mixed", "free"],
-                   help="midpoint controls: the knot mean (piecewise-linear inputs), free, or free for SEAs only")
-    p.add_argument("--zmp", default="cart-table", choices=["cart-table", "multibody"], help="ZMP formula")
+    for name, choices in METHOD_CHOICES.items():
+        p.add_argument("--" + name.replace("_", "-"), dest=name, default=choices[0], choices=choices)
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
     p.add_argument("--starts", type=int, default=3, help="starting designs tried on the coarse mesh (multi-start)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="override any parameter, e.g. --set actuators.sea_k=800 --set leg.m4=12 "
+                        "(sections: actuators, leg, weights, settings, method, strategy)")
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
-    p.add_argument("--jobs", type=int, default=1, help="configurations solved in parallel processes")
+    p.add_argument("--jobs", type=int, default=None, help="configurations solved in parallel (default: the cores)")
     p.set_defaults(run=_reproduce)
 
     b = sub.add_parser("book", help="compute what is not cached, execute the notebooks, build the HTML book")
     b.add_argument("--quick", action="store_true", help="small sizes (3 tasks x 10 segments)")
-    b.add_argument("--jobs", type=int, default=2)
+    b.add_argument("--jobs", type=int, default=None, help="parallel solves (default: the cores)")
     b.add_argument("--no-html", action="store_true", help="stop after executing the notebooks")
     b.set_defaults(run=_book)
 
@@ -84,7 +87,7 @@ def _notebook(args: argparse.Namespace) -> int:
     import ast
     from pathlib import Path
 
-    from .book import GENERATED, execute
+    from .book import GENERATED, check_parameters, execute
 
     params = {}
     for name, value in args.parameter:
@@ -92,6 +95,7 @@ def _notebook(args: argparse.Namespace) -> int:
             params[name] = ast.literal_eval(value)
         except (ValueError, SyntaxError):
             params[name] = value  # a plain string, such as a task file
+    check_parameters(args.name, params, quick=args.quick)
     out = execute(args.name, params, Path(args.out) if args.out else GENERATED, quick=args.quick)
     print(f"executed {args.name} -> {out}")
     return 0

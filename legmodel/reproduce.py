@@ -1,189 +1,140 @@
-"""Solve, verify and save every requested configuration: the ``reproduce`` command's engine.
+"""Solve, verify and save configurations: the ``reproduce`` command's engine.
 
-Everything that determines a solve (configuration, tasks, weights, settings, leg parameters,
-transcription options, package version) goes into a cache key stored in the result file; a
-rerun with the same key loads the file instead of solving.
+Each configuration's run is one ``RunSpec``; its key (stored in the result file) decides whether
+a rerun loads the file instead of solving.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
+import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 
-from .configurations import configuration
-from .params import LegParams, ParameterError, ProblemSettings, Weights
-from .pipeline import rigid_guess, run_pipeline
-from .problem import StageProblem
-from .results import read_result, summary_entry, to_dataset, write_dataset, write_json
-from .tasks import TaskSequence, load_tasks
+from .configurations import Configuration
+from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
+from .pipeline import run_pipeline, stage_problem
+from .results import ResultsFolder, read_result, summary_entry, to_dataset
+from .spec import RunSpec, Strategy
+from .tasks import TaskSequence
 from .verify import verify
 
-__all__ = ["Options", "reproduce", "submit", "summarise", "cache_key", "INFEASIBLE"]
+__all__ = ["reproduce", "run", "submit", "summarise", "specs_for", "default_jobs", "INFEASIBLE"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 
 
-@dataclasses.dataclass(frozen=True)
-class Options:
-    """Transcription choices (see the reproduction notes)."""
-
-    scheme: str = "hermite-simpson"
-    formulation: str = "separated"
-    model: str = "paper"
-    midpoint_control: str = "mean"
-    zmp: str = "cart-table"
-    mesh: tuple[int, ...] | None = None  # mesh continuation sizes, ending at settings.segments
-    starts: int = 3  # starting designs tried on the first mesh (multi-start), the estimate first
-
-    def mesh_for(self, segments: int) -> tuple[int, ...]:
-        """The mesh sequence used for ``segments``: by default 10 -> 25 -> segments when above 25."""
-        if self.mesh:
-            if self.mesh[-1] != segments:
-                raise ParameterError(f"the mesh sequence {self.mesh} must end at segments = {segments}")
-            return tuple(self.mesh)
-        return (10, 25, segments) if segments > 25 else (segments,)
+def default_jobs() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
-def cache_key(config: int, tasks: TaskSequence, weights: Weights, settings: ProblemSettings,
-              leg: LegParams, options: Options) -> str:
-    """A hash of everything that determines a configuration's solve."""
-    from . import __version__
+def specs_for(configs: Sequence[int | str | Configuration | dict], tasks: str | Path | list | TaskSequence = "paper",
+              weights: Weights | None = None, settings: ProblemSettings | None = None, leg: LegParams | None = None,
+              method: Method | None = None, strategy: Strategy | None = None,
+              overrides: list[str] | dict | None = None) -> list[RunSpec]:
+    """One validated specification per configuration (every value checked before any solve)."""
+    if not configs:
+        raise ParameterError("no configuration requested")
+    specs = [RunSpec(c, tasks, weights or Weights(), settings or ProblemSettings(), leg or LegParams(),
+                     method or Method(), strategy or Strategy()) for c in configs]
+    if overrides:
+        specs = [s.override(overrides) for s in specs]
+    return specs
 
-    payload = {"config": config, "tasks": tasks.to_dict()["waypoints"], "weights": dataclasses.asdict(weights),
-               "settings": dataclasses.asdict(settings), "leg": dataclasses.asdict(leg),
-               "options": dataclasses.asdict(options), "version": __version__}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
-
-def _cached(path: Path, key: str) -> bool:
+def _cached(folder: ResultsFolder, spec: RunSpec) -> bool:
+    path = folder.file(spec.config)
     if not path.exists():
         return False
     try:
         ds = read_result(path)
     except (OSError, ValueError):
         return False
-    return ds.attrs.get("cache_key") == key and bool(ds.attrs.get("converged"))
+    return ds.attrs.get("cache_key") == spec.key() and bool(ds.attrs.get("converged"))
 
 
-def _checked(configs: Sequence[int | str], tasks: str | Path | list | TaskSequence, leg: LegParams,
-             settings: ProblemSettings) -> tuple[list[int], TaskSequence]:
-    """Configuration numbers and the task sequence, every value checked (before any solve)."""
-    numbers = [configuration(c).number for c in configs]
-    if not numbers:
-        raise ParameterError("no configuration requested")
-    tasks = load_tasks(tasks, leg, settings.theta2_min)
-    if settings.T_max < tasks.n_tasks * settings.T_task_min:
-        raise ParameterError(f"infeasible request: T_max = {settings.T_max:g} s is too small for "
-                             f"{tasks.n_tasks} tasks of at least "
-                             f"{settings.T_task_min:g} s each")
-    return numbers, tasks
+def run(spec: RunSpec, out: str | Path = "results", progress: Callable[[str], None] | None = print,
+        use_cache: bool = True, rigid=None) -> dict:
+    """One configuration: the pipeline of Fig. 5, verification, the result file. Returns its summary entry."""
+    folder = ResultsFolder(out)
+    say = progress or (lambda _: None)
+    c, path = spec.config.label, folder.file(spec.config)
+    if use_cache and _cached(folder, spec):
+        say(f"config {c}: cached result {path} (key {spec.key()})")
+        return summary_entry(read_result(path))
+    say(f"config {c}: {spec.config.title or spec.config.name}, {spec.tasks.n_tasks} tasks x "
+        f"{spec.settings.segments} segments")
+    t0 = time.perf_counter()
+    result = run_pipeline(spec, log_dir=folder.logs, progress=lambda line: say(f"  {line}"), rigid=rigid)
+    for st in result.stages:
+        if st.status in INFEASIBLE:
+            say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "
+                f"check T_max = {spec.settings.T_max:g} s, the waypoints and the ZMP bounds")
+    t_verify = time.perf_counter()
+    ver = verify(result.problem, result.final.solution)
+    t_verify = time.perf_counter() - t_verify
+    ds = to_dataset(result, ver, spec)
+    ds.attrs["verify_s"] = t_verify
+    ds.attrs["total_s"] = time.perf_counter() - t0
+    written = folder.write(ds)
+    e = summary_entry(ds)
+    stages = e["stages"]
+    flag = "converged" if e["converged"] else "NOT CONVERGED"
+    say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s (IPOPT {sum(x['wall_s'] for x in stages):.1f} s, "
+        f"building {sum(x['build_s'] for x in stages):.1f} s, verification {t_verify:.1f} s), "
+        f"E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s -> {written}")
+    return e
 
 
-def submit(pool: Executor, configs: Sequence[int | str] = (0, 1, 2, 3, 4),
-           tasks: str | Path | list | TaskSequence = "paper", weights: Weights | None = None,
-           settings: ProblemSettings | None = None, leg: LegParams | None = None, options: Options | None = None,
-           out: str | Path = "results", progress: bool = True, use_cache: bool = True) -> list[Future]:
-    """Queue one ``reproduce`` per configuration on a process pool; ``summarise`` collects them.
-
-    Lets several reproductions (the book's and its variants') share one pool, so that no core
-    idles while the last configuration of one of them is solved. Input is checked here, first.
-    """
-    weights, settings = weights or Weights(), settings or ProblemSettings()
-    leg, options = leg or LegParams(), options or Options()
-    numbers, tasks = _checked(configs, tasks, leg, settings)
-    return [pool.submit(reproduce, [c], tasks, weights, settings, leg, options, out, print if progress else None,
-                        use_cache, 1, False) for c in numbers]
+def submit(pool: Executor, specs: Sequence[RunSpec], out: str | Path = "results", progress: bool = True,
+           use_cache: bool = True) -> list[Future]:
+    """Queue one ``run`` per specification on a pool; ``summarise`` collects them. Lets several
+    reproductions (the book's and its variants') share one pool, so that no core idles."""
+    return [pool.submit(run, s, out, print if progress else None, use_cache) for s in specs]
 
 
-def summarise(out: str | Path, configs: Sequence[int], futures: Sequence[Future] = ()) -> dict:
-    """Wait for ``futures`` (from ``submit``), then write ``summary.json`` for ``configs`` from their files."""
+def summarise(out: str | Path, specs: Sequence[RunSpec], futures: Sequence[Future] = ()) -> dict:
+    """Wait for ``futures``, then refresh ``summary.json`` for ``specs``; returns their entries by label."""
     for f in futures:
         f.result()
-    out = Path(out)
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    numbers = [configuration(c).number for c in configs]
-    for c in numbers:
-        best = out / f"config-{c}.nc"
-        summary[str(c)] = {**summary_entry(read_result(best)), "file": best.name}
-    write_json(summary, summary_path)
-    return {c: summary[str(c)] for c in numbers}
+    labels = [s.config.label for s in specs]
+    data = ResultsFolder(out).update_summary(labels)
+    return {label: data[label] for label in labels if label in data}
 
 
-def reproduce(configs: Sequence[int | str] = (0, 1, 2, 3, 4), tasks: str | Path | list | TaskSequence = "paper",
-              weights: Weights | None = None, settings: ProblemSettings | None = None,
-              leg: LegParams | None = None, options: Options | None = None, out: str | Path = "results",
-              progress: Callable[[str], None] | None = print, use_cache: bool = True, jobs: int = 1,
-              _write_summary: bool = True) -> dict:
-    """Solve the pipeline of Fig. 5 for each configuration, verify, write results; returns the summary.
+def _rigid_key(spec: RunSpec) -> tuple:
+    """What stage (a) depends on: all but the muscles."""
+    ap = spec.config.params
+    return (spec.tasks, spec.weights, spec.settings, spec.leg, spec.method, spec.strategy.mesh_for(
+        spec.settings.segments)[0], ap.sea_n, ap.sea_motor)
 
-    All input is checked before the first solve; a bad value raises ``ValueError`` naming it.
-    ``jobs`` > 1 solves configurations in parallel processes (each then solves its own rigid stage).
+
+def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: Callable[[str], None] | None = print,
+              use_cache: bool = True, jobs: int | None = None) -> dict:
+    """Solve, verify and save every specification; returns the summary entries by configuration label.
+
+    ``jobs`` (default: the cores available) solves configurations in parallel processes; with one
+    job they share the rigid stage (a), which does not depend on the configuration's muscles.
     """
-    weights, settings = weights or Weights(), settings or ProblemSettings()
-    leg, options = leg or LegParams(), options or Options()
-    numbers, tasks = _checked(configs, tasks, leg, settings)
-    out = Path(out)
-    mesh = options.mesh_for(settings.segments)
-    if jobs > 1 and len(numbers) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = submit(pool, numbers, tasks, weights, settings, leg, options, out, progress is not None,
-                             use_cache)
-            return summarise(out, numbers, futures)
-    say = progress or (lambda _: None)
-    meta = {"weights": dataclasses.asdict(weights), "settings": dataclasses.asdict(settings),
-            "tasks": tasks.to_dict(), "options": dataclasses.asdict(options)}
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    opts = {k: v for k, v in dataclasses.asdict(options).items() if k != "mesh"}  # starts passes through
-    first = dataclasses.replace(settings, segments=mesh[0])
-    rigid = None
-    for c in numbers:
-        path = out / f"config-{c}.nc"
-        key = cache_key(c, tasks, weights, settings, leg, options)
-        if use_cache and _cached(path, key):
-            say(f"config {c}: cached result {path} (key {key})")
-            summary[str(c)] = summary_entry(read_result(path))
-            continue
-        say(f"config {c}: {configuration(c).title}, {tasks.n_tasks} tasks x {settings.segments} segments")
-        t0 = time.perf_counter()
-        if rigid is None:
-            p_rigid = StageProblem("rigid", c, tasks, weights, first, leg, options.scheme, options.model,
-                                   formulation=options.formulation, midpoint_control=options.midpoint_control,
-                                   zmp=options.zmp)
-            rigid = (p_rigid, p_rigid.solve(rigid_guess(p_rigid), out / "logs" / f"rigid-{mesh[0]}.log",
-                                            progress=lambda line: say(f"  {line}")))
-        result = run_pipeline(c, tasks, weights, settings, leg, log_dir=out / "logs",
-                              progress=lambda line: say(f"  {line}"), rigid=rigid, mesh=mesh, **opts)
-        for st in result.stages:
-            if st.status in INFEASIBLE:
-                say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "
-                    f"check T_max = {settings.T_max:g} s, the waypoints and the ZMP bounds")
-        t_verify = time.perf_counter()
-        ver = verify(result.problem, result.final.solution)
-        t_verify = time.perf_counter() - t_verify
-        ds = to_dataset(result, ver, meta)
-        ds.attrs["cache_key"] = key
-        ds.attrs["verify_s"] = t_verify
-        ds.attrs["total_s"] = time.perf_counter() - t0
-        written = write_dataset(ds, path)
-        entry = summary_entry(ds)  # the dataset in hand, not a re-read of the file
-        entry["file"] = written.name
-        if written == path or not summary.get(str(c), {}).get("converged"):
-            summary[str(c)] = entry
-        e = entry
-        flag = "converged" if e["converged"] else "NOT CONVERGED"
-        stages = e["stages"]
-        say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s (IPOPT {sum(x['wall_s'] for x in stages):.1f} s, "
-            f"building {sum(x['build_s'] for x in stages):.1f} s, verification {t_verify:.1f} s), "
-            f"E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s -> {written}")
-        if _write_summary:
-            write_json(summary, summary_path)
-    if _write_summary:
-        write_json(summary, summary_path)
-    return {k: summary[str(k)] for k in numbers if str(k) in summary}
+    jobs = default_jobs() if jobs is None else jobs
+    if jobs > 1 and len(specs) > 1:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(specs))) as pool:
+            return summarise(out, specs, submit(pool, specs, out, progress is not None, use_cache))
+    rigid, rigid_for = None, None
+    for spec in specs:
+        if _rigid_key(spec) != rigid_for:
+            rigid = None
+        if rigid is None and not (use_cache and _cached(ResultsFolder(out), spec)):
+            rigid_for = _rigid_key(spec)
+            p = stage_problem(spec, "rigid", spec.mesh[0])
+            from .pipeline import rigid_guess
+
+            rigid = (p, p.solve(rigid_guess(p), ResultsFolder(out).logs / f"rigid-{spec.mesh[0]}.log",
+                                progress=None if progress is None else (lambda line: progress(f"  {line}"))))
+        run(spec, out, progress, use_cache, rigid)
+    return summarise(out, specs)

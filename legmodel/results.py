@@ -1,16 +1,22 @@
 """Result files: one xarray Dataset per configuration and a summary. The only module that writes.
 
 A dataset holds every collocation point (knots and midpoints, in time order) of the final
-stage, the design, the verification figures and the provenance. Writes are atomic (a temporary
-file renamed into place) and a failed solve never replaces a converged result.
+stage, the design, the verification figures, the whole run specification and the provenance.
+Writes are atomic (a temporary file renamed into place) and a failed solve never replaces a
+converged result. A results folder (``ResultsFolder``) is one object: callers ask it for a
+configuration's file; ``summary.json`` is derived data that it alone writes, under a lock, and
+rebuilds from the result files when it is missing or unreadable.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import subprocess
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +27,7 @@ from .pipeline import PipelineResult
 from .system import ActuatedSystem
 
 __all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit",
-           "guess_from_dataset"]
+           "guess_from_dataset", "ResultsFolder", "spec_of"]
 
 
 def git_commit() -> str:
@@ -46,7 +52,7 @@ def _jsonable(obj: object) -> object:
     return obj
 
 
-def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dataset:
+def to_dataset(result: PipelineResult, verification: dict, spec) -> xr.Dataset:
     """The final stage of a pipeline as a Dataset (names as in the reproduce command's docs)."""
     from . import __version__
 
@@ -61,7 +67,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
     k, nn = sys_.full_design(gamma)
     tau = np.array(sys_.torques.map(n)(pts["s"], gamma)).reshape(3, n, len(names))  # columns: point-major
     power = np.array(sys_.power.map(n)(pts["s"], pts["v"], pts["u"], gamma))
-    x_zmp = np.array(problem._zmp_fn().map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
+    x_zmp = np.array(problem.path.zmp.map(n)(pts["s"], pts["v"], pts["a"], gamma)).ravel()
     com = np.array(sys_.leg.com.map(n)(pts["s"][:3]))
     stages = [{"stage": s.stage, "segments": s.segments, "build_s": s.build_s, "status": s.status,
                "converged": s.success, "iterations": s.iterations,
@@ -94,6 +100,7 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
                 "task_index": np.arange(sol.T.size)},
     )
     status = result.final.status
+    whole = spec.to_dict()
     ds.attrs.update({
         "configuration": result.config,
         "configuration_name": problem.config.name,
@@ -101,10 +108,12 @@ def to_dataset(result: PipelineResult, verification: dict, meta: dict) -> xr.Dat
         "status": status,
         "stages": json.dumps(_jsonable(stages)),
         "verification": json.dumps(_jsonable(verification)),
-        "weights": json.dumps(_jsonable(meta.get("weights", {}))),
-        "settings": json.dumps(_jsonable(meta.get("settings", {}))),
-        "tasks": json.dumps(_jsonable(meta.get("tasks", {}))),
-        "options": json.dumps(_jsonable(meta.get("options", {}))),
+        "spec": json.dumps(_jsonable(whole)),
+        "cache_key": spec.key(),
+        # the parts readers most often want, also on their own
+        "weights": json.dumps(_jsonable(whole["weights"])),
+        "settings": json.dumps(_jsonable(whole["settings"])),
+        "tasks": json.dumps(_jsonable(whole["tasks"])),
         "starts": json.dumps(_jsonable(result.starts)),
         "wall_s": result.wall_s,
         "package_version": __version__,
@@ -148,10 +157,19 @@ def read_result(path: str | Path) -> xr.Dataset:
     """A result file, loaded into memory, with its JSON attributes decoded under ``.attrs``."""
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         ds = ds.load()
-    for key in ("stages", "verification", "weights", "settings", "tasks", "options", "starts"):
+    for key in ("stages", "verification", "weights", "settings", "tasks", "starts", "spec"):
         if isinstance(ds.attrs.get(key), str):
             ds.attrs[key] = json.loads(ds.attrs[key])
     return ds
+
+
+def spec_of(ds: xr.Dataset):
+    """The run specification a result file was computed from."""
+    from .spec import RunSpec
+
+    if "spec" not in ds.attrs:
+        raise ValueError("this result file has no run specification (written before legmodel 0.5.0): rerun reproduce")
+    return RunSpec.from_dict(ds.attrs["spec"])
 
 
 def write_json(obj: object, path: str | Path) -> None:
@@ -168,6 +186,8 @@ def summary_entry(ds: xr.Dataset) -> dict:
     e = ver.get("energies", {})
     ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
     return {
+        "configuration": str(ds.attrs["configuration"]),
+        "name": str(ds.attrs.get("configuration_name", "")),
         "converged": bool(ds.attrs["converged"]),
         "status": ds.attrs["status"],
         "iterations": int(sum(s["iterations"] for s in stages)),
@@ -213,3 +233,85 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
     return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),
                              ds.u.values.T, gamma)
+
+
+class ResultsFolder:
+    """A folder of result files (``config-LABEL.nc``), its logs and its derived ``summary.json``."""
+
+    SUMMARY = "summary.json"
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return f"ResultsFolder({str(self.path)!r})"
+
+    def file(self, config: object) -> Path:
+        """The result file of a configuration (a number, name, label or ``Configuration``)."""
+        label = getattr(config, "label", None) or str(config)
+        return self.path / f"config-{label}.nc"
+
+    @property
+    def logs(self) -> Path:
+        return self.path / "logs"
+
+    def exists(self, config: object) -> bool:
+        return self.file(config).exists()
+
+    def read(self, config: object) -> xr.Dataset:
+        path = self.file(config)
+        if not path.exists():
+            raise FileNotFoundError(f"no result for configuration {config} in {self.path} ({path.name})")
+        return read_result(path)
+
+    def write(self, ds: xr.Dataset) -> Path:
+        """Atomically; an unconverged result never replaces a converged one (``write_dataset``)."""
+        return write_dataset(ds, self.file(ds.attrs["configuration"]))
+
+    def labels(self) -> list[str]:
+        """Configurations with a result file here."""
+        names = (p.name[len("config-"):-len(".nc")] for p in self.path.glob("config-*.nc"))
+        return sorted((n for n in names if not n.endswith(".unconverged")), key=lambda n: (not n.isdigit(), n.zfill(4)))
+
+    @contextlib.contextmanager
+    def _locked(self) -> Iterator[None]:
+        self.path.mkdir(parents=True, exist_ok=True)
+        with open(self.path / ".summary.lock", "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # two runs into one folder never lose an entry
+            try:
+                yield
+            finally:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+
+    def _rebuilt(self) -> dict:
+        return {label: {**summary_entry(self.read(label)), "file": self.file(label).name} for label in self.labels()}
+
+    def summary(self) -> dict:
+        """Every configuration's summary entry, keyed by label; rebuilt from the files when the
+        summary is missing, unreadable or lags behind them."""
+        path = self.path / self.SUMMARY
+        try:
+            data = json.loads(path.read_text())
+            if set(self.labels()) <= set(data):
+                return data
+        except (OSError, ValueError):
+            pass
+        with self._locked():
+            data = self._rebuilt()
+            write_json(data, path)
+        return data
+
+    def update_summary(self, configs: list) -> dict:
+        """Refresh the entries of ``configs`` from their files (the one writer of ``summary.json``)."""
+        path = self.path / self.SUMMARY
+        with self._locked():
+            try:
+                data = json.loads(path.read_text())
+            except (OSError, ValueError):
+                data = self._rebuilt()
+            for c in configs:
+                label = getattr(c, "label", None) or str(c)
+                if self.exists(label):
+                    data[label] = {**summary_entry(self.read(label)), "file": self.file(label).name}
+            write_json(data, path)
+        return data

@@ -8,7 +8,6 @@ given its scheduler address (for sweeps larger than one machine).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -17,13 +16,16 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .params import LegParams, ProblemSettings, Weights
-from .pipeline import APPROACH_MU_MAX
+from . import ipopt
+from .params import Weights
+from .pipeline import stage_problem
 from .problem import StageProblem
-from .results import guess_from_dataset, read_result, write_json
+from .results import ResultsFolder, guess_from_dataset, spec_of, write_json
+from .spec import RunSpec, digest
 from .verify import energies
 
-__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at"]
+__all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at", "point_job",
+           "cached_problem"]
 
 #: The weights on the sliders and the factors applied to their paper values.
 SWEPT = ("w_time", "w_zmp", "w_delta_ma")
@@ -38,55 +40,70 @@ def sweep_segments(segments: int, largest: int = 20) -> int:
     return max((d for d in range(5, largest + 1) if segments % d == 0), default=segments)
 
 
+_PROBLEMS: dict[tuple, StageProblem] = {}
+
+
+def cached_problem(spec: RunSpec, stage: str, segments: int, slack_between: bool,
+                   gamma_fixed: np.ndarray | None = None) -> StageProblem:
+    """A built problem of this process for the structure of ``spec`` (weights are NLP parameters,
+    so one build serves every sweep point and slider move of a configuration)."""
+    w = spec.weights
+    structure = spec.replace(weights=Weights(beta_zmp=w.beta_zmp, eps_power=w.eps_power))
+    key = (structure.key(), stage, segments, slack_between)
+    if key not in _PROBLEMS:
+        if len(_PROBLEMS) >= 8:
+            _PROBLEMS.pop(next(iter(_PROBLEMS)))
+        _PROBLEMS[key] = stage_problem(spec, stage, segments, slack_between=slack_between, gamma_fixed=gamma_fixed)
+    fixed = gamma_fixed if stage == "fixed" and gamma_fixed is not None else None
+    return _PROBLEMS[key].with_values(weights=w, gamma_fixed=fixed)
+
+
+def point_job(ds: xr.Dataset, weight: str | None, value: float | None, factor: float = 1.0,
+              segments: int | None = None) -> dict:
+    """A sweep point as data (the base's specification and solution, no file paths), so that it
+    runs on any worker, a Dask cluster's included."""
+    return {"spec": spec_of(ds), "stage": ds.attrs["stages"][-1]["stage"], "guess": guess_from_dataset(ds, segments),
+            "config": str(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": factor,
+            "segments": segments, "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]}
+
+
 def solve_point(job: dict) -> dict:
     """One sweep point: the base result's last stage with one weight changed, warm-started."""
-    ds = read_result(job["base"])
-    settings = ProblemSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in ds.attrs["settings"].items()})
-    segments = job.get("segments") or settings.segments
-    coarser = segments != settings.segments  # like the pipeline's coarse mesh: eq. (44) at the points only
-    settings = dataclasses.replace(settings, segments=segments)
-    options = ds.attrs["options"]
+    spec: RunSpec = job["spec"]
+    segments = job.get("segments") or spec.settings.segments
+    coarser = segments != spec.settings.segments  # like the pipeline's coarse mesh: eq. (44) at the points only
     changed = {} if job["weight"] is None else {job["weight"]: job["value"]}
-    weights = Weights(**{**ds.attrs["weights"], **changed})
-    from .tasks import load_tasks
-
-    tasks = load_tasks(ds.attrs["tasks"]["waypoints"])
-    config = int(ds.attrs["configuration"])
-    stage = ds.attrs["stages"][-1]["stage"]
-    guess = guess_from_dataset(ds, segments)
-    problem = StageProblem(stage, config, tasks, weights, settings, LegParams(), options["scheme"], options["model"],
-                           gamma_fixed=None if stage == "codesign" else guess.gamma,
-                           formulation=options["formulation"], midpoint_control=options["midpoint_control"],
-                           zmp=options.get("zmp", "cart-table"), slack_between=not coarser)
+    spec = spec.replace(weights=dataclasses.replace(spec.weights, **changed))
+    guess, stage = job["guess"], job["stage"]
+    problem = cached_problem(spec, stage, segments, not coarser, None if stage == "codesign" else guess.gamma)
     # the refinement's ceiling on the barrier parameter: on config 3's points 1530 instead of ~2200 iterations
-    result = problem.solve(guess, warm=True, options={"mu_max": APPROACH_MU_MAX})
+    result = problem.solve(guess, options=ipopt.warm(problem.settings, mu_max=ipopt.APPROACH_MU_MAX))
     sol = result.solution
     e = energies(problem, sol)
     knots = problem.time_grid(sol.T)
     out = {key: job[key] for key in ("config", "weight", "value", "factor")}
     out.update(converged=result.success, status=result.status, iterations=result.iterations, wall_s=result.wall_s,
-               E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
+               build_s=result.build_s, E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
                t=knots.tolist(), q=sol.S[:3].T.tolist())
     if sol.gamma is not None and stage == "codesign":
         m = sol.gamma.size // 2
-        names = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
-        out["k"] = dict(zip(names, sol.gamma[:m].tolist(), strict=True))
-        out["n"] = dict(zip(names, sol.gamma[m:].tolist(), strict=True))
+        out["k"] = dict(zip(job["names"], sol.gamma[:m].tolist(), strict=True))
+        out["n"] = dict(zip(job["names"], sol.gamma[m:].tolist(), strict=True))
     return out
 
 
 def _base_point(ds: xr.Dataset, weight: str, value: float) -> dict:
     e = ds.attrs["verification"]["energies"]
     knots = ds.sel(time=ds.time[ds.knot.values.astype(bool)])
-    return {"config": int(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": 1.0,
+    return {"config": str(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": 1.0,
             "converged": bool(ds.attrs["converged"]), "status": ds.attrs["status"], "iterations": 0, "wall_s": 0.0,
             "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
             "t": knots.time.values.tolist(), "q": knots.q.values.tolist()}
 
 
-def sweep_jobs(results: str | Path, configs: Sequence[int], swept: Sequence[str] = SWEPT,
-               factors: Sequence[float] = FACTORS, segments: int | None = None) -> list[dict]:
-    """The jobs of a sweep.
+def sweep_jobs(bases: dict[str, xr.Dataset], swept: Sequence[str] = SWEPT, factors: Sequence[float] = FACTORS,
+               segments: int | None = None) -> list[dict]:
+    """The jobs of a sweep over the base results ``bases`` (by configuration label).
 
     On the base results' own mesh the factor 1 points are the base results themselves; with
     ``segments`` (a coarser mesh, for paper-size sweeps) the base is re-solved there once per
@@ -94,23 +111,11 @@ def sweep_jobs(results: str | Path, configs: Sequence[int], swept: Sequence[str]
     """
     base = Weights()
     jobs = []
-    for c in configs:
-        path = str(Path(results) / f"config-{c}.nc")
+    for ds in bases.values():
         if segments is not None:
-            jobs.append({"base": path, "config": c, "weight": None, "value": None, "factor": 1.0,
-                         "segments": segments})
-        for w in swept:
-            for f in factors:
-                if f != 1.0:
-                    jobs.append({"base": path, "config": c, "weight": w, "value": getattr(base, w) * f, "factor": f,
-                                 "segments": segments})
+            jobs.append(point_job(ds, None, None, 1.0, segments))
+        jobs += [point_job(ds, w, getattr(base, w) * f, f, segments) for w in swept for f in factors if f != 1.0]
     return jobs
-
-
-def _key(bases: dict, swept: Sequence[str], factors: Sequence[float], segments: int | None) -> str:
-    keys = [ds.attrs.get("cache_key") for ds in bases.values()]
-    payload = json.dumps([keys, list(swept), list(factors)] + ([] if segments is None else [segments]))
-    return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
 def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out: str | Path | None = None,
@@ -124,19 +129,20 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     point would not fit its time budget. ``pool``: a process pool to run the points on instead of
     one of its own (the book shares one between the sweep and the reproduction-notes variants).
     """
-    results = Path(results)
-    out = Path(out) if out is not None else results / "sweep.json"
-    bases = {c: read_result(results / f"config-{c}.nc") for c in configs}
-    base_n = int(bases[configs[0]].attrs["settings"]["segments"])
+    folder = ResultsFolder(results)
+    out = Path(out) if out is not None else folder.path / "sweep.json"
+    bases = {str(c): folder.read(c) for c in configs}
+    configs = list(bases)
+    base_n = int(next(iter(bases.values())).attrs["settings"]["segments"])
     segments = None if segments in (None, base_n) else segments
-    key = _key(bases, swept, factors, segments)
+    key = digest([[ds.attrs.get("cache_key") for ds in bases.values()], list(swept), list(factors), segments])
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
             if progress:
                 progress(f"sweep: cached {out} (key {key})")
             return cached
-    jobs = sweep_jobs(results, configs, swept, factors, segments)
+    jobs = sweep_jobs(bases, swept, factors, segments)
     if progress:
         where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"
         progress(f"sweep: {len(jobs)} warm-started solves on {where}")
@@ -150,7 +156,8 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
         pool = pool or ProcessPoolExecutor(max_workers=workers)
         try:
             points = []
-            for p in pool.map(solve_point, jobs):
+            # one configuration's points after another: each worker reuses its build
+            for p in pool.map(solve_point, jobs, chunksize=max(1, len(jobs) // (2 * workers * len(configs)))):
                 points.append(p)
                 if progress:
                     progress(f"  config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: {p['status']}, "
@@ -177,7 +184,7 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     return data
 
 
-def energies_at(data: dict, weight: str, value: float) -> dict[int, float]:
+def energies_at(data: dict, weight: str, value: float) -> dict[str, float]:
     """E_total per configuration at one slider value."""
     return {p["config"]: p["E_total"] for p in data["points"]
             if p["weight"] == weight and np.isclose(p["value"], value)}

@@ -102,11 +102,11 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
     try:
         waypoints = tuple(tuple(float(v) for v in w) for w in data["waypoints"])
     except (KeyError, TypeError, ValueError) as err:
-        raise TaskError(f"a task file needs a list 'waypoints' of [theta1, theta2] pairs ({err})") from None
+        raise TaskError(f"{default_name}: a task file needs a list 'waypoints' of [theta1, theta2] pairs ({err})") from None
     return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""))
 
 
-def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | None = None,
+def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,
                theta2_min: float = 0.0) -> TaskSequence:
     """A validated task sequence from a JSON file, a list of waypoints or a sequence.
 
@@ -116,6 +116,8 @@ def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | Non
         tasks = source
     elif isinstance(source, list | tuple):
         tasks = _from_dict({"waypoints": source}, "custom")
+    elif isinstance(source, dict):  # as ``TaskSequence.to_dict`` wrote it (a result file's specification)
+        tasks = _from_dict(source, "custom")
     elif resources.files("legmodel").joinpath(f"data/tasks-{source}.json").is_file():
         text = resources.files("legmodel").joinpath(f"data/tasks-{source}.json").read_text()
         tasks = _from_dict(json.loads(text), str(source))
@@ -123,7 +125,11 @@ def load_tasks(source: str | Path | list | TaskSequence, params: LegParams | Non
         path = Path(source)
         if not path.is_file():
             raise TaskError(f"task file {path} does not exist")
-        tasks = _from_dict(json.loads(path.read_text()), path.stem)
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise TaskError(f"task file {path}: not valid JSON ({err})") from None
+        tasks = _from_dict(data, path.stem)
     validate(tasks, params, theta2_min)
     return tasks
 

@@ -89,7 +89,7 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     q_lo = np.array([lp.q_min[0], min(lp.q_min[1], st.theta2_min), lp.q_min[2]])[:, None]
     viol = {"joint_limits_rad": float(np.max(np.maximum(q_lo - q, 0) + np.maximum(q - np.array(lp.q_max)[:, None], 0)))}
     n = grid["t"].size
-    zmp = np.array(problem._zmp_fn().map(n)(s, v, acc, grid["gamma"])).ravel()
+    zmp = np.array(problem.path.zmp.map(n)(s, v, acc, grid["gamma"])).ravel()
     lo, hi = st.zmp_bounds_rigid if problem.stage == "rigid" else st.zmp_bounds
     viol["zmp_m"] = float(np.max(np.maximum(lo - zmp, 0) + np.maximum(zmp - hi, 0)))
     if isinstance(sys_, ActuatedSystem):
@@ -103,7 +103,7 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     viol["waypoints_rad"] = float(np.max(np.abs(at - way.T)))
     viol["boundary"] = float(max(np.abs(sol.S[:, [0, -1]]).max(), np.abs(sol.V[:, [0, -1]]).max()))
     # dynamics between collocation points: interpolated acceleration against eq. (1)/(4)
-    scale = problem.scales.get("a", 10 * problem.scales["v"])[:, None]
+    scale = problem.path.scales.a[:, None]
     viol["dynamics_fine_grid_scaled"] = float(np.max(np.abs(grid["a"] - grid["a_dynamics"]) / scale))
     return viol
 
@@ -135,7 +135,7 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
     ``drift_deg`` degrees of the collocated joint angles (checked at the fine grid's times).
     """
     sys_ = problem.system if model is None else get_system(
-        None if problem.stage == "rigid" else problem.config.number, problem.leg_params, model)
+        None if problem.stage == "rigid" else problem.config, problem.leg_params, model)
     K, N = problem.K, problem.N
     gamma = np.zeros(0) if sol.gamma is None else sol.gamma
     t_knot = problem.time_grid(sol.T)
@@ -145,7 +145,7 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
     x0 = np.vstack([sol.S[:, :-1], sol.V[:, :-1]])
     ends = np.array(flow.map(K)(x0=x0, p=params)["xf"])[:, SUB - 1::SUB]  # each segment's end state
     ref = np.vstack([sol.S[:, 1:], sol.V[:, 1:]])
-    scale = np.concatenate([problem.scales["s"], problem.scales["v"]])[:, None]
+    scale = np.concatenate([problem.path.scales.s, problem.path.scales.v])[:, None]
     q_err = float(np.max(np.abs(ends[:3] - ref[:3])))
     s_err = float(np.max(np.abs(ends - ref) / scale))
     grid = grid or fine_grid(problem, sol)

@@ -2,9 +2,15 @@
 
 import pytest
 
+from legmodel import ipopt
 from legmodel.params import ActuatorParams, ProblemSettings
 from legmodel.pipeline import estimated_design, run_pipeline, starting_designs
+from legmodel.spec import RunSpec, Strategy
 from legmodel.tasks import short_tasks
+
+
+def spec(config, settings, mesh=None, starts=1):
+    return RunSpec(config, short_tasks(), settings=settings, strategy=Strategy(mesh=mesh, starts=starts))
 
 
 def test_starting_designs_start_from_table_iii_and_respect_bounds():
@@ -20,8 +26,7 @@ def test_starting_designs_start_from_table_iii_and_respect_bounds():
 
 @pytest.mark.slow
 def test_multistart_keeps_the_best_and_records_every_start():
-    r = run_pipeline(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=None,
-                     mesh=(6, 12), starts=2)
+    r = run_pipeline(spec(2, ProblemSettings(segments=12, T_max=9.0), (6, 12), 2), progress=None)
     assert len(r.starts) == 2
     chosen = [s for s in r.starts if s["chosen"]]
     assert len(chosen) == 1
@@ -32,12 +37,9 @@ def test_multistart_keeps_the_best_and_records_every_start():
 
 @pytest.mark.slow
 def test_refinement_alternates_attempts_and_counts_them_all(monkeypatch):
-    import legmodel.pipeline as pipeline
-
     lines = []
-    monkeypatch.setattr(pipeline, "APPROACH_ITER", 4)  # force the approach to stop early
-    r = run_pipeline(0, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), progress=lines.append,
-                     mesh=(6, 12))
+    monkeypatch.setattr(ipopt, "APPROACH_ITER", 4)  # force the approach to stop early
+    r = run_pipeline(spec(0, ProblemSettings(segments=12, T_max=9.0), (6, 12)), progress=lines.append)
     assert r.converged
     assert any("polish next" in line for line in lines)
     refined = r.stages[-1]
@@ -64,7 +66,7 @@ def test_actuator_guess_is_dynamically_consistent():
     for S, V, A, U in (inner, (*guess.mid, guess.UC)):
         res = np.array(sys_.residual.map(S.shape[1])(S, V, A, U, gamma))
         assert np.abs(res[:3]).max() < 1e-5  # the leg rows [N m] hold to the rigid solve's tolerance
-    f0 = float(fixed._functions["f"](fixed.pack(guess)))
+    f0 = float(fixed.nlp.objective(fixed.pack(guess), fixed.parameters()))
     assert f0 < 10 * r.objective
 
 
@@ -87,7 +89,7 @@ def test_refinement_holds_switched_off_muscles_then_releases_them(monkeypatch):
     monkeypatch.setattr(pipeline, "OFF_K_FACTOR", 1e4)  # on short tasks VAS ends near 6e3, GAS near 1.8e4
     lines = []
     settings = ProblemSettings(segments=12, T_max=9.0)
-    r = run_pipeline(2, short_tasks(), settings=settings, progress=lines.append, mesh=(6, 12))
+    r = run_pipeline(spec(2, settings, (6, 12)), progress=lines.append)
     coarse, held = r.stages[2], r.stages[3]
     assert (coarse.segments, held.segments, held.held) == (6, 12, ("VAS",))
     assert held.solution.gamma[0] == pytest.approx(coarse.solution.gamma[0])  # k_VAS as on the coarse mesh
@@ -108,18 +110,18 @@ def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
     from legmodel.problem import StageProblem
 
     settings = ProblemSettings(segments=6, T_max=9.0)
-    r = run_pipeline(2, short_tasks(), settings=settings, progress=None)
+    r = run_pipeline(spec(2, settings), progress=None)
     free = r.final
     gamma = free.solution.gamma  # (k_VAS, k_GAS, n_VAS, n_GAS)
     # GAS is held too, at its optimum: along its design a warm re-solve of this small case drifted
     # (k_GAS 9e3 -> 1.6 N/m for 1e-5 J), and the certificate was then read wherever the drift ended
     gas = (gamma[1], gamma[3])
     p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"VAS": (gamma[0], gamma[2]), "GAS": gas})
-    at_optimum = p.solve(free.solution, warm=True)
+    at_optimum = p.solve(free.solution, options=ipopt.warm(settings))
     assert at_optimum.success and at_optimum.held_gradient < 1e-4
     q = p.holding({"VAS": (2 * gamma[0], gamma[2]), "GAS": gas})
     start = free.solution.copy()
     start.gamma = np.array(gamma)
     start.gamma[0] = 2 * gamma[0]
-    elsewhere = q.solve(start, warm=True)
+    elsewhere = q.solve(start, options=ipopt.warm(settings))
     assert elsewhere.success and elsewhere.held_gradient > 1e3 * at_optimum.held_gradient  # measured 1.0

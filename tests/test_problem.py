@@ -138,7 +138,7 @@ def test_holding_shares_the_built_problem_and_changes_only_bounds():
     p = StageProblem("codesign", 2, short_tasks(), settings=settings, held={"GAS": (1.5, 2.0)})
     free = p.holding({})
     assert free.held == {} and p.held == {"GAS": (1.5, 2.0)}
-    assert free.g is p.g and free._derivatives is p._derivatives
+    assert free.nlp is p.nlp
     lb_free, lb_held = (q.layout.unpack(q.lbx)["log_gamma"] for q in (free, p))
     assert np.all(lb_free <= lb_held) and np.any(lb_free < lb_held)
     with pytest.raises(SolveError, match="has no muscle"):
@@ -147,7 +147,7 @@ def test_holding_shares_the_built_problem_and_changes_only_bounds():
 
 def test_slack_hull_is_the_bernstein_form():
     """Inner Bernstein coefficients of 1, sigma and sigma^4 (degree 4): known in closed form."""
-    from legmodel.problem import SLACK_SAMPLES, slack_hull
+    from legmodel.path import SLACK_SAMPLES, slack_hull
 
     s = SLACK_SAMPLES
     np.testing.assert_allclose(slack_hull(list(np.ones(5))), [1, 1, 1], atol=1e-12)
@@ -172,28 +172,31 @@ def test_slack_hull_is_the_bernstein_form():
 @pytest.mark.parametrize("formulation", ["separated", "compressed"])
 def test_muscle_slack_rows_at_knots_midpoints_and_between(formulation):
     """Eq. (44) rows: every knot, midpoint and inner Bernstein coefficient, per muscle (both transcriptions)."""
-    from legmodel.problem import SLACK_HULL, SLACK_HULL_M
+    from legmodel.params import Method
+    from legmodel.path import SLACK_HULL, SLACK_HULL_M
 
     p = StageProblem("fixed", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
-                     gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]), formulation=formulation)
-    at_points, between = (np.sum(np.isinf(p.ubg) & cond) for cond in (p.lbg == 0.0, p.lbg < 0.0))
+                     gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]), method=Method(formulation=formulation))
+    lbg, ubg = p.nlp.lbg, p.nlp.ubg
+    at_points, between = (np.sum(np.isinf(ubg) & cond) for cond in (lbg == 0.0, lbg < 0.0))
     assert at_points == len(p.config.muscles) * ((p.K + 1) + p.K)
     assert between == len(p.config.muscles) * len(SLACK_HULL) * p.K
-    assert np.all(p.lbg[np.isinf(p.ubg) & (p.lbg < 0.0)] == -SLACK_HULL_M / 0.01)
+    assert np.all(lbg[np.isinf(ubg) & (lbg < 0.0)] == -SLACK_HULL_M / 0.01)
 
 
 def test_muscle_slack_between_points_is_what_the_rows_see():
     """A dip of the interpolant below slack that knots and midpoint cannot see violates a row."""
     p = StageProblem("fixed", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
                      gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]))
-    g = ca.Function("g", [p.x], [p.g])
+    g = lambda x: ca.Function("g", [p.nlp.x, p.nlp.p], [p.nlp.g])(x, p.parameters())  # noqa: E731
+    lbg, ubg = p.nlp.lbg, p.nlp.ubg
     values = p.layout.unpack(np.zeros(p.layout.size))
     values["h"][:] = 0.2
-    slack = np.isinf(p.ubg)  # eq. (44) rows: only they have no upper bound
-    assert np.all(np.array(g(p.layout.pack(values))).ravel()[slack] >= p.lbg[slack])  # all at slack, exactly
+    slack = np.isinf(ubg)  # eq. (44) rows: only they have no upper bound
+    assert np.all(np.array(g(p.layout.pack(values))).ravel()[slack] >= lbg[slack])  # all at slack, exactly
     first_ma = 3 + [a.kind for a in p.system.actuators].index("MA")  # its motor coordinate in the state
     values["AC"][first_ma, 2] = -50.0  # the midpoint acceleration: knots and midpoint stay at slack
     dipped = np.array(g(p.layout.pack(values))).ravel()
-    violated = slack & (dipped < p.lbg - 1e-9)
+    violated = slack & (dipped < lbg - 1e-9)
     assert 1 <= np.sum(violated) <= 3  # rows of that segment ...
-    assert np.all(p.lbg[violated] < 0.0)  # ... between the points, not at them
+    assert np.all(lbg[violated] < 0.0)  # ... between the points, not at them

@@ -7,12 +7,19 @@ import pytest
 
 from legmodel.cli import main
 from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.reproduce import reproduce
-from legmodel.results import read_result, write_dataset
+from legmodel.reproduce import reproduce as _reproduce
+from legmodel.reproduce import specs_for
+from legmodel.results import ResultsFolder, read_result, write_dataset
 
 pytestmark = pytest.mark.slow
 
 SETTINGS = ProblemSettings(segments=10, T_max=9.0)
+
+
+def reproduce(configs, tasks, settings, out, progress, **kw):
+    """In this process (progress lines captured), keyed by configuration number."""
+    summary = _reproduce(specs_for(configs, tasks, settings=settings, **kw), out, progress, jobs=1)
+    return {int(k): v for k, v in summary.items()}
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +87,7 @@ def test_result_file_layout(small_run):
     assert int(ds.knot.sum()) == 31
     for name in ("p", "pd", "u", "power", "x_zmp", "x_com", "task", "k", "n", "r"):
         assert name in ds
-    for key in ("configuration", "weights", "tasks", "stages", "package_version", "git_commit", "cache_key"):
+    for key in ("configuration", "weights", "tasks", "stages", "package_version", "git_commit", "cache_key", "spec"):
         assert key in ds.attrs
     assert ds.attrs["stages"][-1]["stage"] == "codesign"
     # joint torques sum to what the dynamics used: tau = sum_a -r_a k_a Delta_a (eq. 12)
@@ -102,7 +109,7 @@ def test_unconverged_never_replaces_converged(small_run, tmp_path):
     out, _, _ = small_run
     ds = read_result(out / "config-0.nc")
     target = tmp_path / "config-0.nc"
-    for key in ("stages", "verification", "weights", "settings", "tasks", "options", "starts"):
+    for key in ("stages", "verification", "weights", "settings", "tasks", "starts", "spec"):
         ds.attrs[key] = json.dumps(ds.attrs[key])
     write_dataset(ds, target)
     bad = ds.copy()

@@ -3,7 +3,8 @@
 import pytest
 
 from legmodel.params import ProblemSettings
-from legmodel.reproduce import reproduce
+from legmodel.reproduce import reproduce, specs_for
+from legmodel.results import ResultsFolder
 from legmodel.sweep import energies_at, run_sweep, sweep_jobs
 
 pytestmark = pytest.mark.slow
@@ -12,13 +13,14 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    reproduce([0], "short", settings=ProblemSettings(segments=6, T_max=9.0), out=out, progress=None)
+    reproduce(specs_for([0], "short", settings=ProblemSettings(segments=6, T_max=9.0)), out, progress=None, jobs=1)
     return out
 
 
 def test_jobs_leave_out_the_base_point(base):
-    jobs = sweep_jobs(base, [0], ("w_time",), (0.5, 1.0, 2.0))
+    jobs = sweep_jobs({"0": ResultsFolder(base).read(0)}, ("w_time",), (0.5, 1.0, 2.0))
     assert [j["value"] for j in jobs] == [0.5, 2.0]
+    assert not any(isinstance(v, str) and v.endswith(".nc") for j in jobs for v in j.values())  # data, not paths
 
 
 def test_local_sweep_is_solved_then_cached(base):
@@ -27,7 +29,7 @@ def test_local_sweep_is_solved_then_cached(base):
     assert data["converged"]
     assert len(data["points"]) == 3
     e = energies_at(data, "w_time", 4.0)
-    assert e[0] != energies_at(data, "w_time", 1.0)[0]  # a heavier time weight changes the optimum
+    assert e["0"] != energies_at(data, "w_time", 1.0)["0"]  # a heavier time weight changes the optimum
     again = run_sweep(base, [0], swept=("w_time",), factors=(0.5, 1.0, 4.0), workers=1, progress=lines.append)
     assert any("cached" in line for line in lines)
     assert again["points"] == data["points"]

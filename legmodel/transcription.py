@@ -1,0 +1,241 @@
+"""Transcriptions: how the per-point model is mapped over the mesh (Section III-C).
+
+Each transcription turns a stage (its layout, per-point functions and collocation scheme) into
+``nlp.Piece``s: one per knot (dynamics and path constraints at the knot, its share of the cost
+quadrature and of the time cost) and one per segment (collocation defects, the midpoint, eq. (44)
+between the points). Linear rows (equal steps within a task, eq. (42), the design chain of
+eq. (25)) are the problem's own. The problem never asks which transcription it holds.
+
+- ``Separated``: accelerations (and midpoint states) are variables; the dynamics are implicit
+  residuals, eqs. (1) and (4) as force balances (the chosen form: sparse, well scaled).
+- ``Compressed``: accelerations from the explicit dynamics, midpoints implied (the textbook form,
+  kept for the benchmark).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .layout import Layout
+from .nlp import Piece
+from .path import SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
+
+__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather"]
+
+
+class Gather:
+    """The variables one piece instance uses: named parts of the layout, column by column."""
+
+    def __init__(self, layout: Layout, count: int) -> None:
+        self.layout, self.count, self.parts = layout, count, []
+
+    def add(self, key: str, block: str, cols: np.ndarray, rows: list[int] | None = None) -> None:
+        b = self.layout[block]
+        rows = list(range(b.shape[0])) if rows is None else list(rows)
+        self.parts.append((key, b, np.asarray(cols, int), rows))
+
+    def index(self) -> np.ndarray:
+        return np.vstack([b.columns(cols)[rows, :] for _, b, cols, rows in self.parts if rows])
+
+    def symbols(self) -> tuple[ca.SX, dict[str, ca.SX]]:
+        """z and the physical value of each part (decision value times the block's scale)."""
+        zs, views = [], {}
+        for key, b, _, rows in self.parts:
+            z = ca.SX.sym(key, len(rows))
+            zs.append(z)
+            views[key] = z * ca.DM(b.scale[rows, 0]) if rows else ca.SX(0, 1)
+        return ca.vertcat(*zs), views
+
+
+class _Transcription:
+    """What both transcriptions share: the design per instance, the knot piece's cost shares."""
+
+    name = ""
+    implicit = False
+
+    def __init__(self, problem) -> None:
+        self.pb = problem  # a StageProblem: layout, path, method, system, N, K, stage, ...
+
+    def _gamma(self, v: dict, p: ca.SX) -> ca.SX:
+        pb = self.pb
+        if pb.stage == "codesign":
+            return 10 ** v["log_gamma"]
+        return p[1 + len(WEIGHTS):]  # the fixed stage's design is an NLP parameter (empty if none)
+
+    def _knot_gather(self) -> Gather:
+        pb, K = self.pb, self.pb.K
+        k = np.arange(K + 1)
+        gat = Gather(pb.layout, K + 1)
+        gat.add("h_prev", "h", np.maximum(k - 1, 0))
+        gat.add("h_next", "h", np.minimum(k, K - 1))
+        for name in ("S", "V", "A", "W") if self.implicit else ("S", "V", "W"):
+            gat.add(name, name, k)
+        if pb.stage == "codesign":
+            gat.add("log_gamma", "log_gamma", k)
+        return gat
+
+    def _knot_data(self) -> np.ndarray:
+        """Per knot: its quadrature weight towards each neighbouring segment, and its time-cost factor."""
+        pb, K, N = self.pb, self.pb.K, self.pb.N
+        k = np.arange(K + 1)
+        w = pb.method.knot_weight
+        return np.vstack([np.where(k > 0, w, 0.0), np.where(k < K, w, 0.0),
+                          np.where((k % N == 0) & (k < K), float(N), 0.0)])  # T_i = N h at task i's first knot
+
+    def _knot_piece(self) -> Piece:
+        pb = self.pb
+        gat = self._knot_gather()
+        z, v = gat.symbols()
+        p, d = ca.SX.sym("p", pb.n_p), ca.SX.sym("d", 3)
+        g = self._gamma(v, p)
+        wt = p[1:1 + len(WEIGHTS)]
+        if self.implicit:
+            rows, L, c = pb.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
+            rows = ca.vertcat(rows, c)
+        else:
+            _, L, c = pb.path.explicit(v["S"], v["V"], v["W"], g, wt)
+            rows = c
+        f = (d[0] * v["h_prev"] + d[1] * v["h_next"]) * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
+        fn = ca.Function("knot", [z, p, d], [f, rows])
+        lo, hi = pb.path.bounds()
+        n_dyn = pb.system.n_s if self.implicit else 0
+        lb = np.concatenate([np.zeros(n_dyn), lo])[:, None].repeat(pb.K + 1, axis=1)
+        ub = np.concatenate([np.zeros(n_dyn), hi])[:, None].repeat(pb.K + 1, axis=1)
+        return Piece(fn, gat.index(), self._knot_data(), lb, ub)
+
+    def _segment_gather(self) -> Gather:
+        pb, K = self.pb, self.pb.K
+        k = np.arange(K)
+        gat = Gather(pb.layout, K)
+        gat.add("h", "h", k)
+        names = ("S", "V", "A") if self.implicit else ("S", "V")
+        for name in names:
+            gat.add(name + "0", name, k)
+        for name in names:
+            gat.add(name + "1", name, k + 1)
+        gat.add("W0", "W", k)
+        gat.add("W1", "W", k + 1)
+        if "WC" in pb.layout:
+            gat.add("WC", "WC", k)
+        if self.implicit and pb.method.has_midpoint:
+            for name in ("SC", "VC", "AC"):
+                gat.add(name, name, k)
+        if pb.stage == "codesign":
+            gat.add("log_gamma", "log_gamma", k)  # segment k uses the knot's copy k
+        return gat
+
+    def _midpoint_input(self, v: dict) -> ca.SX:
+        """Midpoint efforts: free rows from WC, the others the mean of the knots (piecewise linear)."""
+        mean = 0.5 * (v["W0"] + v["W1"])
+        free = {r: i for i, r in enumerate(self.pb.free_midpoint_rows)}
+        return ca.vertcat(*[v["WC"][free[r]] if r in free else mean[r] for r in range(self.pb.system.n_u)])
+
+    def _slack_rows(self, v: dict, a0, a1, ac) -> tuple[ca.SX, int]:
+        pb = self.pb
+        fn = pb.path.slack_between(pb.method) if pb.slack_between else None
+        if fn is None:
+            return ca.SX(0, 1), 0
+        rows = fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac)
+        return rows, rows.shape[0]
+
+    def pieces(self) -> list[Piece]:
+        return [self._knot_piece(), self._segment_piece()]
+
+    def _segment_piece(self) -> Piece:
+        raise NotImplementedError
+
+
+class Separated(_Transcription):
+    """Accelerations and midpoint states as variables: implicit dynamics at every point."""
+
+    name = "separated"
+    implicit = True
+
+    def _segment_piece(self) -> Piece:
+        pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
+        gat = self._segment_gather()
+        z, v = gat.symbols()
+        p = ca.SX.sym("p", pb.n_p)
+        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        knots = (v["h"], v["S0"], v["V0"], v["A0"], v["S1"], v["V1"], v["A1"])
+        rows, lo, hi, f = [], [], [], ca.SX(0)
+        if method.has_midpoint:
+            sc, vc = method.midpoint_state(*knots)
+            res, Lc, cc = pb.path.implicit(v["SC"], v["VC"], v["AC"], self._midpoint_input(v), g, wt)
+            c_lo, c_hi = pb.path.bounds()
+            n_s = pb.system.n_s
+            rows += [(v["SC"] - sc) / sc_.s, (v["VC"] - vc) / sc_.v, res]  # the interpolant's midpoint, eq. (20)
+            lo += [np.zeros(3 * n_s)]
+            hi += [np.zeros(3 * n_s)]
+            ds, dv = method.defects(*knots, v["AC"])
+            rows += [ds / sc_.s, dv / sc_.v, cc]  # collocation defects; eqs. (44), (45) at the midpoint
+            lo += [np.zeros(2 * n_s), c_lo]
+            hi += [np.zeros(2 * n_s), c_hi]
+            f = method.mid_weight * v["h"] * Lc
+            ac = v["AC"]
+        else:
+            ds, dv = method.defects(*knots, None)
+            rows += [ds / sc_.s, dv / sc_.v]
+            lo += [np.zeros(2 * pb.system.n_s)]
+            hi += [np.zeros(2 * pb.system.n_s)]
+            ac = v["A0"]  # trapezoidal: no midpoint acceleration
+        slack, n = self._slack_rows(v, v["A0"], v["A1"], ac)
+        rows.append(slack)
+        lo.append(np.full(n, -SLACK_HULL_M / SLACK_SCALE_M))  # eq. (44) between the points
+        hi.append(np.full(n, np.inf))
+        fn = ca.Function("segment", [z, p, ca.SX.sym("d", 0)], [f, ca.vertcat(*rows)])
+        rep = lambda b: np.concatenate(b)[:, None].repeat(pb.K, axis=1)  # noqa: E731
+        return Piece(fn, gat.index(), np.zeros((0, pb.K)), rep(lo), rep(hi))
+
+
+class Compressed(_Transcription):
+    """Accelerations from the explicit dynamics, midpoints implied by the knots."""
+
+    name = "compressed"
+    implicit = False
+
+    def _segment_piece(self) -> Piece:
+        pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
+        gat = self._segment_gather()
+        z, v = gat.symbols()
+        p = ca.SX.sym("p", pb.n_p)
+        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        a0 = pb.path.explicit(v["S0"], v["V0"], v["W0"], g, wt)[0]
+        a1 = pb.path.explicit(v["S1"], v["V1"], v["W1"], g, wt)[0]
+        knots = (v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1)
+        n_s = pb.system.n_s
+        rows, lo, hi, f = [], [], [], ca.SX(0)
+        if method.has_midpoint:
+            sc, vc = method.midpoint_state(*knots)
+            ac, Lc, cc = pb.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
+            ds, dv = method.defects(*knots, ac)
+            c_lo, c_hi = pb.path.bounds()
+            q_lo, q_hi = pb.q_bounds
+            rows += [ds / sc_.s, dv / sc_.v, cc, sc[:3]]  # eq. (20) collocated; (44), (45), (43) at the midpoint
+            lo += [np.zeros(2 * n_s), c_lo, q_lo]
+            hi += [np.zeros(2 * n_s), c_hi, q_hi]
+            f = method.mid_weight * v["h"] * Lc
+        else:
+            ds, dv = method.defects(*knots, None)
+            rows += [ds / sc_.s, dv / sc_.v]
+            lo += [np.zeros(2 * n_s)]
+            hi += [np.zeros(2 * n_s)]
+            ac = a0
+        slack, n = self._slack_rows(v, a0, a1, ac)
+        rows.append(slack)
+        lo.append(np.full(n, -SLACK_HULL_M / SLACK_SCALE_M))
+        hi.append(np.full(n, np.inf))
+        fn = ca.Function("segment", [z, p, ca.SX.sym("d", 0)], [f, ca.vertcat(*rows)])
+        rep = lambda b: np.concatenate(b)[:, None].repeat(pb.K, axis=1)  # noqa: E731
+        return Piece(fn, gat.index(), np.zeros((0, pb.K)), rep(lo), rep(hi))
+
+
+TRANSCRIPTIONS = {"separated": Separated, "compressed": Compressed}
+
+
+def transcription(name: str) -> type[_Transcription]:
+    try:
+        return TRANSCRIPTIONS[name]
+    except KeyError:
+        raise ValueError(f"unknown formulation {name!r}; choose {' or '.join(TRANSCRIPTIONS)}") from None
