@@ -317,7 +317,8 @@ class StageProblem:
             Path(log_file).parent.mkdir(parents=True, exist_ok=True)
             opts.update({"output_file": str(log_file), "file_print_level": 5})
         t_build = time.perf_counter()
-        solver = ca.nlpsol(f"{self.stage}_{self.config.label}", "ipopt", self.nlp.problem(),
+        name = "".join(ch if ch.isalnum() else "_" for ch in f"{self.stage}_{self.config.label}").replace("__", "_")
+        solver = ca.nlpsol(name, "ipopt", self.nlp.problem(),
                            {"ipopt": opts, "print_time": False, "expand": False, **self.nlp.derivative_options()})
         t0 = time.perf_counter()
         p = self.parameters(scale)

@@ -102,7 +102,8 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
     try:
         waypoints = tuple(tuple(float(v) for v in w) for w in data["waypoints"])
     except (KeyError, TypeError, ValueError) as err:
-        raise TaskError(f"{default_name}: a task file needs a list 'waypoints' of [theta1, theta2] pairs ({err})") from None
+        raise TaskError(f"{default_name}: a task file needs a list 'waypoints' of [theta1, theta2] pairs "
+                        f"({err})") from None
     return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""))
 
 

@@ -9,7 +9,7 @@ from legmodel.cli import main
 from legmodel.params import ActuatorParams, ProblemSettings
 from legmodel.reproduce import reproduce as _reproduce
 from legmodel.reproduce import specs_for
-from legmodel.results import ResultsFolder, read_result, write_dataset
+from legmodel.results import read_result, write_dataset
 
 pytestmark = pytest.mark.slow
 
