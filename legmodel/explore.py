@@ -18,7 +18,7 @@ from .plots import colour
 __all__ = ["slider_figure", "html", "live_explorer", "LABELS"]
 
 LABELS = {"w_time": "w_Time", "w_zmp": "w_ZMP", "w_delta_ma": "w_Delta_MA"}
-CONFIG_COLOURS = {0: colour("SEA1"), 1: colour("SOL"), 2: colour("GAS"), 3: colour("RF"), 4: colour("HAM")}
+CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "3": colour("RF"), "4": colour("HAM")}
 
 
 def slider_figure(data: dict, weight: str) -> go.Figure:
@@ -38,11 +38,12 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
     base = min(values, key=lambda v: abs(v - data["base_weights"][weight]))
     fig.add_trace(go.Bar(x=[f"config {c}" for c in configs], y=[by[(c, base)]["E_total"] for c in configs],
                          text=bar_text(base), textposition="outside",
-                         marker_color=[CONFIG_COLOURS[c] for c in configs], showlegend=False), row=1, col=1)
+                         marker_color=[CONFIG_COLOURS.get(c, "#8c564b") for c in configs], showlegend=False),
+                  row=1, col=1)
     for c in configs:
         p = by[(c, base)]
         fig.add_trace(go.Scatter(x=p["t"], y=np.array(p["q"])[:, 1], mode="lines", name=f"config {c}",
-                                 line={"color": CONFIG_COLOURS[c]}), row=1, col=2)
+                                 line={"color": CONFIG_COLOURS.get(c, "#8c564b")}), row=1, col=2)
     steps = []
     for v in values:
         ys = [[by[(c, v)]["E_total"] for c in configs]] + [np.array(by[(c, v)]["q"])[:, 1].tolist() for c in configs]
