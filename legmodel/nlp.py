@@ -29,7 +29,8 @@ class Piece:
     """``fn(z, p, d) -> (f, g)`` (SX) over ``index.shape[1]`` instances.
 
     index: decision-vector indices of z per instance (n_z, count); data: per-instance constants
-    (n_d, count); lbg, ubg: bounds of g per instance (n_g, count).
+    (n_d, count); lbg, ubg: bounds of g per instance (n_g, count); groups: (name, rows) of the
+    consecutive row groups of g, which the NLP stacks group by group.
     """
 
     fn: ca.Function
@@ -37,6 +38,7 @@ class Piece:
     data: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
+    groups: tuple[tuple[str, int], ...] = ()
 
     @property
     def count(self) -> int:
@@ -67,8 +69,26 @@ def _nonzeros(expr: ca.SX) -> tuple[ca.SX, np.ndarray, np.ndarray]:
     return ca.vertcat(*expr.nonzeros()) if sp.nnz() else ca.SX(0, 1), rows, cols
 
 
+def _row_order(pieces: list[Piece], order: tuple[str, ...], n_linear: int) -> np.ndarray:
+    """Rows of g grouped as ``order`` says, each group instance by instance, the linear rows last:
+    for each position of the NLP's g, the row of the pieces' natural stacking it takes."""
+    rows, row0 = {}, 0
+    for pc in pieces:
+        offset = 0
+        for name, size in pc.groups or ((pc.fn.name(), pc.n_g),):
+            inst = np.arange(pc.count)[:, None] * pc.n_g
+            rows[name] = (row0 + inst + offset + np.arange(size)[None, :]).ravel()
+            offset += size
+        row0 += pc.n_g * pc.count
+    missing = sorted(set(rows) - set(order)) if order else []
+    if missing:
+        raise ValueError(f"row groups {', '.join(missing)} have no place in the order {order}")
+    parts = [rows[name] for name in order if name in rows] if order else list(rows.values())
+    return np.concatenate(parts + [row0 + np.arange(n_linear)]).astype(int)
+
+
 class SeparableNLP:
-    """f(x, p) = p[0] * sum of the pieces' f; g(x, p) = [each piece's g, instance by instance; A x].
+    """f(x, p) = p[0] * sum of the pieces' f; g(x, p) = the pieces' rows (grouped by ``order``) and A x.
 
     ``functions()`` gives CasADi's NLP dictionary and the ``grad_f``, ``jac_g``, ``hess_lag``
     options for ``nlpsol``; the scale p[0] multiplies the objective so that its derivatives
@@ -76,10 +96,12 @@ class SeparableNLP:
     """
 
     def __init__(self, n_x: int, n_p: int, pieces: list[Piece], linear: ca.DM, lb_lin: np.ndarray,
-                 ub_lin: np.ndarray) -> None:
+                 ub_lin: np.ndarray, order: tuple[str, ...] = ()) -> None:
         self.n_x, self.n_p, self.pieces, self.linear = n_x, n_p, pieces, linear
-        self.lbg = np.concatenate([pc.lbg.ravel(order="F") for pc in pieces] + [lb_lin])
-        self.ubg = np.concatenate([pc.ubg.ravel(order="F") for pc in pieces] + [ub_lin])
+        self.perm = _row_order(pieces, order, lb_lin.size)  # position in g -> natural row
+        self.inv = np.argsort(self.perm)  # natural row -> position in g
+        self.lbg = np.concatenate([pc.lbg.ravel(order="F") for pc in pieces] + [lb_lin])[self.perm]
+        self.ubg = np.concatenate([pc.ubg.ravel(order="F") for pc in pieces] + [ub_lin])[self.perm]
         self.n_g = self.lbg.size
         self.x, self.p = ca.MX.sym("x", n_x), ca.MX.sym("p", n_p)
         self.lam_f, self.lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.n_g)
@@ -106,7 +128,7 @@ class SeparableNLP:
             F, G = pc.fn.map(count)(Z, p, D)
             f_terms.append(ca.sum2(F))
             g_terms.append(ca.vec(G))
-            LAM = ca.reshape(self.lam_g[row0:row0 + n_g * count], n_g, count)
+            LAM = ca.reshape(self.lam_g[self.inv[row0:row0 + n_g * count].tolist()], n_g, count)
             dG = ca.Function(f"grad_{name}", [z, pp, d], [grad_i]).map(count)(Z, p, D)
             dJ = ca.Function(f"jac_{name}", [z, pp, d], [jac_nz]).map(count)(Z, p, D)
             dH = ca.Function(f"hess_{name}", [z, pp, d, sigma, lam], [hess_nz]).map(count)(Z, p, D, self.lam_f * p[0],
@@ -127,12 +149,12 @@ class SeparableNLP:
         lin = self.linear
         lr, lc = (np.array(v, int) for v in lin.sparsity().get_triplet())
         self.f = p[0] * sum(f_terms[1:], f_terms[0])
-        self.g = ca.vertcat(*g_terms, ca.mtimes(lin, x))
+        self.g = ca.vertcat(*g_terms, ca.mtimes(lin, x))[self.perm.tolist()]
         # gradient of f: the pieces' gradients summed into x
         sp, A = _summation(np.concatenate(grad_rows), np.zeros(sum(r.size for r in grad_rows), int), self.n_x, 1)
         grad = ca.densify(ca.MX(sp, ca.mtimes(A, ca.vertcat(*grad_parts)))) * p[0]
         # Jacobian of g: piece entries, then the constant linear rows
-        rows = np.concatenate(jac_rows + [lr + row0])
+        rows = self.inv[np.concatenate(jac_rows + [lr + row0])]
         cols = np.concatenate(jac_cols + [lc])
         sp, A = _summation(rows, cols, self.n_g, self.n_x)
         jac = ca.MX(sp, ca.mtimes(A, ca.vertcat(*jac_parts, ca.DM(lin.nonzeros()))))

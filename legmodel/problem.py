@@ -218,9 +218,9 @@ class StageProblem:
         return A, np.array(lo), np.array(hi)
 
     def _assemble(self) -> SeparableNLP:
-        pieces = transcription(self.method_options.formulation)(self).pieces()
+        method = transcription(self.method_options.formulation)(self)
         A, lo, hi = self._linear_rows()
-        return SeparableNLP(self.layout.size, self.n_p, pieces, A, lo, hi)
+        return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:
         """The NLP parameters: the objective scale, the weights, the fixed stage's design."""

@@ -14,14 +14,38 @@ eq. (25)) are the problem's own. The problem never asks which transcription it h
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
 from .layout import Layout
 from .nlp import Piece
-from .path import SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
+from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
 
-__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather"]
+__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows"]
+
+
+@dataclasses.dataclass
+class Rows:
+    """A named group of constraint rows of one piece, with its bounds (scalars or per row)."""
+
+    name: str
+    expr: ca.SX
+    lo: float | np.ndarray
+    hi: float | np.ndarray
+
+
+def _piece(name: str, gat: Gather, z: ca.SX, p: ca.SX, d: ca.SX, data: np.ndarray, f: ca.SX,
+           rows: list[Rows]) -> Piece:
+    """The piece ``name`` of one instance's cost share ``f`` and its row groups ``rows``."""
+    fn = ca.Function(name, [z, p, d], [f, ca.vertcat(*(r.expr for r in rows))])
+    sizes = [r.expr.shape[0] for r in rows]
+    lo = np.concatenate([np.broadcast_to(r.lo, (n,)) for r, n in zip(rows, sizes, strict=True)] + [np.zeros(0)])
+    hi = np.concatenate([np.broadcast_to(r.hi, (n,)) for r, n in zip(rows, sizes, strict=True)] + [np.zeros(0)])
+    count = gat.count
+    return Piece(fn, gat.index(), data, lo[:, None].repeat(count, axis=1), hi[:, None].repeat(count, axis=1),
+                 tuple((r.name, n) for r, n in zip(rows, sizes, strict=True)))
 
 
 class Gather:
@@ -53,6 +77,7 @@ class _Transcription:
 
     name = ""
     implicit = False
+    order: tuple[str, ...] = ()  # row groups in the order the NLP stacks them
 
     def __init__(self, problem) -> None:
         self.pb = problem  # a StageProblem: layout, path, method, system, N, K, stage, ...
@@ -88,21 +113,17 @@ class _Transcription:
         gat = self._knot_gather()
         z, v = gat.symbols()
         p, d = ca.SX.sym("p", pb.n_p), ca.SX.sym("d", 3)
-        g = self._gamma(v, p)
-        wt = p[1:1 + len(WEIGHTS)]
+        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        c_lo, c_hi = pb.path.bounds()
         if self.implicit:
-            rows, L, c = pb.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
-            rows = ca.vertcat(rows, c)
+            res, L, c = pb.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
+            rows = [Rows("R", res, 0.0, 0.0)]  # eqs. (1), (4) at the knot, implicit
         else:
             _, L, c = pb.path.explicit(v["S"], v["V"], v["W"], g, wt)
-            rows = c
+            rows = []
+        rows.append(Rows("C", c, c_lo, c_hi))  # eqs. (44), (45) at the knot
         f = (d[0] * v["h_prev"] + d[1] * v["h_next"]) * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
-        fn = ca.Function("knot", [z, p, d], [f, rows])
-        lo, hi = pb.path.bounds()
-        n_dyn = pb.system.n_s if self.implicit else 0
-        lb = np.concatenate([np.zeros(n_dyn), lo])[:, None].repeat(pb.K + 1, axis=1)
-        ub = np.concatenate([np.zeros(n_dyn), hi])[:, None].repeat(pb.K + 1, axis=1)
-        return Piece(fn, gat.index(), self._knot_data(), lb, ub)
+        return _piece("knot", gat, z, p, d, self._knot_data(), f, rows)
 
     def _segment_gather(self) -> Gather:
         pb, K = self.pb, self.pb.K
@@ -131,13 +152,18 @@ class _Transcription:
         free = {r: i for i, r in enumerate(self.pb.free_midpoint_rows)}
         return ca.vertcat(*[v["WC"][free[r]] if r in free else mean[r] for r in range(self.pb.system.n_u)])
 
-    def _slack_rows(self, v: dict, a0, a1, ac) -> tuple[ca.SX, int]:
+    def _slack_rows(self, v: dict, a0, a1, ac, split: bool) -> list[Rows]:
+        """Eq. (44) between the points (``path.SLACK_HULL``): one group, or one per hull row (``split``)."""
         pb = self.pb
         fn = pb.path.slack_between(pb.method) if pb.slack_between else None
         if fn is None:
-            return ca.SX(0, 1), 0
+            return []
         rows = fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac)
-        return rows, rows.shape[0]
+        lo = -SLACK_HULL_M / SLACK_SCALE_M
+        if not split:
+            return [Rows("slack", rows, lo, np.inf)]
+        n = rows.shape[0] // len(SLACK_HULL)
+        return [Rows(f"slack{j}", rows[j * n:(j + 1) * n], lo, np.inf) for j in range(len(SLACK_HULL))]
 
     def pieces(self) -> list[Piece]:
         return [self._knot_piece(), self._segment_piece()]
@@ -151,6 +177,9 @@ class Separated(_Transcription):
 
     name = "separated"
     implicit = True
+    #: the rows in the order of the whole-NLP build before 0.5.0 (same KKT structure, so the same
+    #: pivoting in MUMPS: with rows in piece order the multi-start fell into other basins)
+    order = ("R", "SCdef", "VCdef", "Rc", "ds", "dv", "C", "Cc", "slack0", "slack1", "slack2")
 
     def _segment_piece(self) -> Piece:
         pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
@@ -159,34 +188,20 @@ class Separated(_Transcription):
         p = ca.SX.sym("p", pb.n_p)
         g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
         knots = (v["h"], v["S0"], v["V0"], v["A0"], v["S1"], v["V1"], v["A1"])
-        rows, lo, hi, f = [], [], [], ca.SX(0)
+        rows, f, ac = [], ca.SX(0), v["A0"]  # trapezoidal: no midpoint acceleration
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
             res, Lc, cc = pb.path.implicit(v["SC"], v["VC"], v["AC"], self._midpoint_input(v), g, wt)
-            c_lo, c_hi = pb.path.bounds()
-            n_s = pb.system.n_s
-            rows += [(v["SC"] - sc) / sc_.s, (v["VC"] - vc) / sc_.v, res]  # the interpolant's midpoint, eq. (20)
-            lo += [np.zeros(3 * n_s)]
-            hi += [np.zeros(3 * n_s)]
-            ds, dv = method.defects(*knots, v["AC"])
-            rows += [ds / sc_.s, dv / sc_.v, cc]  # collocation defects; eqs. (44), (45) at the midpoint
-            lo += [np.zeros(2 * n_s), c_lo]
-            hi += [np.zeros(2 * n_s), c_hi]
-            f = method.mid_weight * v["h"] * Lc
-            ac = v["AC"]
-        else:
-            ds, dv = method.defects(*knots, None)
-            rows += [ds / sc_.s, dv / sc_.v]
-            lo += [np.zeros(2 * pb.system.n_s)]
-            hi += [np.zeros(2 * pb.system.n_s)]
-            ac = v["A0"]  # trapezoidal: no midpoint acceleration
-        slack, n = self._slack_rows(v, v["A0"], v["A1"], ac)
-        rows.append(slack)
-        lo.append(np.full(n, -SLACK_HULL_M / SLACK_SCALE_M))  # eq. (44) between the points
-        hi.append(np.full(n, np.inf))
-        fn = ca.Function("segment", [z, p, ca.SX.sym("d", 0)], [f, ca.vertcat(*rows)])
-        rep = lambda b: np.concatenate(b)[:, None].repeat(pb.K, axis=1)  # noqa: E731
-        return Piece(fn, gat.index(), np.zeros((0, pb.K)), rep(lo), rep(hi))
+            rows += [Rows("SCdef", (v["SC"] - sc) / sc_.s, 0.0, 0.0),  # the interpolant's midpoint
+                     Rows("VCdef", (v["VC"] - vc) / sc_.v, 0.0, 0.0),
+                     Rows("Rc", res, 0.0, 0.0)]  # eqs. (1), (4) at the midpoint
+            f, ac = method.mid_weight * v["h"] * Lc, v["AC"]
+        ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
+        rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
+        if method.has_midpoint:
+            rows.append(Rows("Cc", cc, *pb.path.bounds()))  # eqs. (44), (45) at the midpoint
+        rows += self._slack_rows(v, v["A0"], v["A1"], ac, split=True)
+        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)
 
 
 class Compressed(_Transcription):
@@ -194,6 +209,7 @@ class Compressed(_Transcription):
 
     name = "compressed"
     implicit = False
+    order = ("ds", "dv", "slack", "C", "Cc", "Qc")
 
     def _segment_piece(self) -> Piece:
         pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
@@ -204,31 +220,17 @@ class Compressed(_Transcription):
         a0 = pb.path.explicit(v["S0"], v["V0"], v["W0"], g, wt)[0]
         a1 = pb.path.explicit(v["S1"], v["V1"], v["W1"], g, wt)[0]
         knots = (v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1)
-        n_s = pb.system.n_s
-        rows, lo, hi, f = [], [], [], ca.SX(0)
+        rows, f, ac = [], ca.SX(0), a0
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
             ac, Lc, cc = pb.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
-            ds, dv = method.defects(*knots, ac)
-            c_lo, c_hi = pb.path.bounds()
-            q_lo, q_hi = pb.q_bounds
-            rows += [ds / sc_.s, dv / sc_.v, cc, sc[:3]]  # eq. (20) collocated; (44), (45), (43) at the midpoint
-            lo += [np.zeros(2 * n_s), c_lo, q_lo]
-            hi += [np.zeros(2 * n_s), c_hi, q_hi]
             f = method.mid_weight * v["h"] * Lc
-        else:
-            ds, dv = method.defects(*knots, None)
-            rows += [ds / sc_.s, dv / sc_.v]
-            lo += [np.zeros(2 * n_s)]
-            hi += [np.zeros(2 * n_s)]
-            ac = a0
-        slack, n = self._slack_rows(v, a0, a1, ac)
-        rows.append(slack)
-        lo.append(np.full(n, -SLACK_HULL_M / SLACK_SCALE_M))
-        hi.append(np.full(n, np.inf))
-        fn = ca.Function("segment", [z, p, ca.SX.sym("d", 0)], [f, ca.vertcat(*rows)])
-        rep = lambda b: np.concatenate(b)[:, None].repeat(pb.K, axis=1)  # noqa: E731
-        return Piece(fn, gat.index(), np.zeros((0, pb.K)), rep(lo), rep(hi))
+        ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
+        rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
+        rows += self._slack_rows(v, a0, a1, ac, split=False)
+        if method.has_midpoint:  # eqs. (44), (45) and (43) at the midpoint
+            rows += [Rows("Cc", cc, *pb.path.bounds()), Rows("Qc", sc[:3], *pb.q_bounds)]
+        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)
 
 
 TRANSCRIPTIONS = {"separated": Separated, "compressed": Compressed}
