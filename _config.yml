@@ -28,6 +28,8 @@ sphinx:
       "../require-config.js": {}
       "../html-manager/embed-amd.js": {"data-jupyter-widgets-cdn-only": "false"}
     suppress_warnings: ["mystnb.unknown_mime_type"]
+    # text/markdown outputs (our tables) as GitHub-flavoured Markdown: CommonMark, the default, has no tables
+    nb_render_markdown_format: "gfm"
     html_theme_options:
       use_download_button: false
       use_fullscreen_button: false

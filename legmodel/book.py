@@ -185,8 +185,6 @@ def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, qu
     import papermill
 
     merged = check_parameters(name, params or {}, quick)
-    if name not in EXTRA:
-        merged = {k: v for k, v in merged.items() if k not in {x for e in EXTRA.values() for x in e}}
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"{name}.ipynb"
     papermill.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=merged,

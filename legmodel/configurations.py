@@ -13,10 +13,10 @@ with radii [m] on (ankle, knee, hip), signs as in Table II. Optional fields: "ti
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 from .actuators import Actuator, muscle, sea
+from .jsonfile import read_json
 from .params import ActuatorParams, ParameterError
 
 __all__ = ["Configuration", "ConfigurationError", "configuration", "CONFIGURATIONS"]
@@ -133,12 +133,7 @@ def configuration(key: int | str | dict | Path | Configuration, params: Actuator
         found = _from_dict(key, "configuration")
     elif isinstance(key, Path) or (isinstance(key, str) and key.endswith(".json")):
         path = Path(key)
-        if not path.is_file():
-            raise ConfigurationError(f"configuration file {path} does not exist")
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ConfigurationError(f"configuration file {path}: not valid JSON ({err})") from None
+        data = read_json(path, "configuration", ConfigurationError)
         found = _from_dict(data, f"configuration file {path}")
     else:
         found = next((c for c in CONFIGURATIONS

@@ -1,15 +1,13 @@
 """The decision vector as named, scaled blocks, and a trajectory in physical units.
 
-No index arithmetic in the problem code: the transcription asks the layout for a block's view
-(symbolic) or for the decision-vector indices of a block's columns (to gather the variables one
-segment uses).
+No index arithmetic in the problem code: the transcription asks the layout for the
+decision-vector indices of a block's columns (to gather the variables one knot or segment uses).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-import casadi as ca
 import numpy as np
 
 __all__ = ["Guess", "Layout", "Block"]
@@ -111,14 +109,3 @@ class Layout:
         x = np.asarray(x).ravel()
         return {name: x[b.offset:b.offset + b.size].reshape(b.shape, order="F") * b.scale
                 for name, b in self.blocks.items()}
-
-    def scale_vector(self) -> np.ndarray:
-        """Physical per decision unit, for every entry of the decision vector."""
-        return self._flatten({n: b.scale * b.scale for n, b in self.blocks.items()}, None)
-
-    def symbols(self) -> tuple[ca.MX, dict[str, ca.MX]]:
-        """The decision vector and physical-unit views of each block (for expressions written whole)."""
-        x = ca.MX.sym("x", self.size)
-        views = {name: ca.reshape(x[b.offset:b.offset + b.size], *b.shape) * ca.DM(np.asarray(b.scale))
-                 for name, b in self.blocks.items()}
-        return x, views

@@ -26,6 +26,7 @@ WEIGHTS = ("w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp")
 
 
 def weight_vector(weights: Weights) -> np.ndarray:
+    """The weights of eqs. (39)-(40) in ``WEIGHTS`` order (w_power [1/J], w_time [1/s], the rest as in ``Weights``)."""
     return np.array([getattr(weights, name) for name in WEIGHTS], float)
 
 

@@ -31,7 +31,8 @@ DEFAULT_K = 5000.0
 
 
 def estimated_design(config: Configuration | int | str, n_at_bound: float = 0.5) -> dict[str, tuple[float, float]]:
-    """Starting design of stage (b): the paper's Table III, n_max replaced by a fraction of it.
+    """Starting design of stage (b) per muscle, (k [N/m], n [rad/m]): the paper's Table III, n_max
+    replaced by a fraction of it.
 
     A configuration of your own takes each muscle's value from the first paper configuration
     that has it, else ``DEFAULT_K`` at the fraction of n_max.

@@ -213,9 +213,7 @@ class StageProblem:
             for k in range(K):
                 for j in range(g.shape[0]):
                     row([(g[j, k + 1], 1.0), (g[j, k], -1.0)], 0.0, 0.0)
-        A = ca.DM(ca.Sparsity.triplet(len(lo), lay.size, rows, cols), 0.0)
-        A = ca.DM.triplet(rows, cols, vals, len(lo), lay.size) if rows else A
-        return A, np.array(lo), np.array(hi)
+        return ca.DM.triplet(rows, cols, vals, len(lo), lay.size), np.array(lo), np.array(hi)
 
     def _assemble(self) -> SeparableNLP:
         method = transcription(self.method_options.formulation)(self)
@@ -223,7 +221,8 @@ class StageProblem:
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:
-        """The NLP parameters: the objective scale, the weights, the fixed stage's design."""
+        """The NLP parameters: the objective scale [-], the weights of eqs. (39)-(40) (``path.WEIGHTS``) and the
+        fixed stage's design (k [N/m]..., n [rad/m]...; eq. (46) is then not a decision)."""
         tail = [] if self.stage != "fixed" or self.gamma_fixed is None else list(self.gamma_fixed)
         return np.concatenate([[objective_scale], weight_vector(self.weights), tail])
 
@@ -260,7 +259,8 @@ class StageProblem:
         return other
 
     def with_values(self, weights: Weights | None = None, gamma_fixed: np.ndarray | None = None) -> StageProblem:
-        """This problem with other weights or another fixed design: only NLP parameters differ."""
+        """This problem with other weights (eqs. 39-40) or another fixed design (k [N/m]..., n [rad/m]...):
+        only NLP parameters differ, so the build is shared."""
         other = copy.copy(self)
         other._unbilled_build_s = 0.0
         if weights is not None:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .configurations import Configuration
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
-from .pipeline import run_pipeline, stage_problem
+from .pipeline import rigid_guess, run_pipeline, stage_problem
 from .results import ResultsFolder, read_result, summary_entry, to_dataset
 from .spec import RunSpec, Strategy
 from .tasks import TaskSequence
@@ -132,8 +132,6 @@ def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: C
         if rigid is None and not (use_cache and _cached(ResultsFolder(out), spec)):
             rigid_for = _rigid_key(spec)
             p = stage_problem(spec, "rigid", spec.mesh[0])
-            from .pipeline import rigid_guess
-
             rigid = (p, p.solve(rigid_guess(p), ResultsFolder(out).logs / f"rigid-{spec.mesh[0]}.log",
                                 progress=None if progress is None else (lambda line: progress(f"  {line}"))))
         run(spec, out, progress, use_cache, rigid)

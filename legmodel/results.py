@@ -248,7 +248,12 @@ class ResultsFolder:
 
     def file(self, config: object) -> Path:
         """The result file of a configuration (a number, name, label or ``Configuration``)."""
-        label = getattr(config, "label", None) or str(config)
+        from .configurations import ConfigurationError, configuration
+
+        try:
+            label = configuration(config).label  # "single-bi" and 2 name the same file
+        except (ConfigurationError, TypeError):
+            label = str(config)  # a configuration of your own, by its label
         return self.path / f"config-{label}.nc"
 
     @property
@@ -310,8 +315,8 @@ class ResultsFolder:
             except (OSError, ValueError):
                 data = self._rebuilt()
             for c in configs:
-                label = getattr(c, "label", None) or str(c)
-                if self.exists(label):
-                    data[label] = {**summary_entry(self.read(label)), "file": self.file(label).name}
+                if self.exists(c):
+                    label = self.file(c).name[len("config-"):-len(".nc")]
+                    data[label] = {**summary_entry(self.read(c)), "file": self.file(c).name}
             write_json(data, path)
         return data

@@ -62,9 +62,13 @@ def point_job(ds: xr.Dataset, weight: str | None, value: float | None, factor: f
               segments: int | None = None) -> dict:
     """A sweep point as data (the base's specification and solution, no file paths), so that it
     runs on any worker, a Dask cluster's included."""
+    return {**_base_data(ds, segments), "weight": weight, "value": value, "factor": factor}
+
+
+def _base_data(ds: xr.Dataset, segments: int | None) -> dict:
     return {"spec": spec_of(ds), "stage": ds.attrs["stages"][-1]["stage"], "guess": guess_from_dataset(ds, segments),
-            "config": str(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": factor,
-            "segments": segments, "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]}
+            "config": str(ds.attrs["configuration"]), "segments": segments,
+            "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]}
 
 
 def solve_point(job: dict) -> dict:
@@ -112,9 +116,11 @@ def sweep_jobs(bases: dict[str, xr.Dataset], swept: Sequence[str] = SWEPT, facto
     base = Weights()
     jobs = []
     for ds in bases.values():
+        data = _base_data(ds, segments)  # read once per base result
         if segments is not None:
-            jobs.append(point_job(ds, None, None, 1.0, segments))
-        jobs += [point_job(ds, w, getattr(base, w) * f, f, segments) for w in swept for f in factors if f != 1.0]
+            jobs.append({**data, "weight": None, "value": None, "factor": 1.0})
+        jobs += [{**data, "weight": w, "value": getattr(base, w) * f, "factor": f}
+                 for w in swept for f in factors if f != 1.0]
     return jobs
 
 
@@ -156,8 +162,7 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
         pool = pool or ProcessPoolExecutor(max_workers=workers)
         try:
             points = []
-            # one configuration's points after another: each worker reuses its build
-            for p in pool.map(solve_point, jobs, chunksize=max(1, len(jobs) // (2 * workers * len(configs)))):
+            for p in pool.map(solve_point, jobs):  # each worker builds a configuration once (cached_problem)
                 points.append(p)
                 if progress:
                     progress(f"  config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: {p['status']}, "

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .jsonfile import read_json
 from .leg import get_leg
 from .params import LegParams
 
@@ -124,13 +125,7 @@ def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParam
         tasks = _from_dict(json.loads(text), str(source))
     else:
         path = Path(source)
-        if not path.is_file():
-            raise TaskError(f"task file {path} does not exist")
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise TaskError(f"task file {path}: not valid JSON ({err})") from None
-        tasks = _from_dict(data, path.stem)
+        tasks = _from_dict(read_json(path, "task", TaskError), path.stem)
     validate(tasks, params, theta2_min)
     return tasks
 

@@ -37,6 +37,48 @@ def test_no_page_references_the_internet():
     assert not offenders, offenders
 
 
+#: A Markdown table row or separator left as text (CommonMark typesets "---" as an em dash).
+RAW_TABLE = re.compile(r"^\s*\|.*\|\s*$|\|\s*:?(?:-{3,}|\u2014|\u2013)", re.MULTILINE)
+
+
+def test_no_page_shows_a_markdown_table_as_text():
+    from html.parser import HTMLParser
+
+    class Text(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.skip, self.parts = 0, []
+
+        def handle_starttag(self, tag, attrs):
+            self.skip += tag in ("script", "style", "pre", "code")
+
+        def handle_endtag(self, tag):
+            self.skip -= tag in ("script", "style", "pre", "code") and self.skip > 0
+
+        def handle_data(self, data):
+            if not self.skip:
+                self.parts.append(data)
+
+    offenders = []
+    for p in pages():
+        t = Text()
+        t.feed(p.read_text())
+        text = "".join(t.parts)
+        if RAW_TABLE.search(text):
+            offenders.append((str(p.relative_to(HTML)), RAW_TABLE.search(text).group(0)[:80]))
+    assert not offenders, offenders
+
+
+@pytest.mark.parametrize(("page", "tables"), [
+    ("book/generated/results.html", 4),  # Tables III and IV, the change against config 0, verification
+    ("book/generated/modelling.html", 1),  # the muscles
+    ("book/generated/trajectory_optimisation.html", 1),  # the stages
+    ("book/generated/reproduction_notes.html", 2),  # the choices, the sensitivity
+])
+def test_pages_carry_their_tables(page, tables):
+    assert (HTML / page).read_text().count("<table") >= tables, page
+
+
 @pytest.fixture(scope="module")
 def server():
     handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(HTML))

@@ -47,7 +47,7 @@ def test_summary_is_rebuilt_when_missing_or_corrupt(two_at_once, damage):
 
 
 def test_folder_names_each_configuration_file(two_at_once):
-    assert two_at_once.file(2).name == "config-2.nc"
+    assert two_at_once.file(2).name == two_at_once.file("single-bi").name == "config-2.nc"
     with pytest.raises(FileNotFoundError, match="no result for configuration 4"):
         two_at_once.read(4)
 
