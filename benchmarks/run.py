@@ -73,10 +73,9 @@ def sweep_row(config: int, tasks: str, segments: int, points: int) -> dict:
     for mode in ("once", "per point"):
         t0, build, solve = time.perf_counter(), 0.0, 0.0
         shared = stage_problem(spec, stage, segments) if mode == "once" else None
-        build += shared.build_s if shared else 0.0
         for v in values:
             w = dataclasses.replace(Weights(), w_time=v)
-            # a new problem bills its build to its first solve (r.build_s); a shared one was billed above
+            # every build is billed to the first solve of the problem or of its first variant (r.build_s)
             p = stage_problem(spec.replace(weights=w), stage, segments) if shared is None else shared.with_values(w)
             r = p.solve(sol, options=ipopt.warm(p.settings, mu_max=ipopt.APPROACH_MU_MAX))
             solve += r.wall_s

@@ -250,19 +250,23 @@ class StageProblem:
                                                                       ub["log_gamma"][row, 0])
         self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
 
+    def _variant(self) -> StageProblem:
+        """A shallow copy sharing the built NLP; a build not yet billed to a solve goes with it (billed once)."""
+        other = copy.copy(self)
+        self._unbilled_build_s = 0.0
+        return other
+
     def holding(self, held: dict[str, tuple[float, float]]) -> StageProblem:
         """This problem with other muscles held (none: as posed): only the bounds differ."""
         self._check_held(held)
-        other = copy.copy(self)  # shallow: the built NLP is shared
-        other._unbilled_build_s = 0.0
+        other = self._variant()
         other._hold(held)
         return other
 
     def with_values(self, weights: Weights | None = None, gamma_fixed: np.ndarray | None = None) -> StageProblem:
         """This problem with other weights (eqs. 39-40) or another fixed design (k [N/m]..., n [rad/m]...):
         only NLP parameters differ, so the build is shared."""
-        other = copy.copy(self)
-        other._unbilled_build_s = 0.0
+        other = self._variant()
         if weights is not None:
             if (weights.beta_zmp, weights.eps_power) != (self.weights.beta_zmp, self.weights.eps_power):
                 raise SolveError("beta_zmp and eps_power shape the NLP: build a new problem for them")

@@ -103,3 +103,19 @@ def test_weights_and_fixed_design_are_parameters_of_one_build():
 
     with pytest.raises(SolveError, match="beta_zmp"):
         p.with_values(weights=Weights(beta_zmp=50.0))
+
+
+def test_a_shared_build_is_billed_once():
+    """The NLP build is billed to the first solve of a problem or of its first variant, and never again."""
+    from legmodel import ipopt
+    from legmodel.params import Weights
+    from legmodel.pipeline import rigid_guess, stage_problem
+
+    spec = RunSpec(0, "short", settings=SMALL)
+    p = stage_problem(spec, "rigid", 6)
+    first, second = p.with_values(weights=Weights(w_time=2.0)), p.with_values(weights=Weights(w_time=0.5))
+    guess = rigid_guess(p)
+    a = first.solve(guess, options=ipopt.cold(SMALL))
+    b = second.solve(guess, options=ipopt.cold(SMALL))
+    assert a.build_s >= p.build_s > 0
+    assert b.build_s < a.build_s - p.build_s + 1e-3 + 0.5 * p.build_s  # only its nlpsol set-up
