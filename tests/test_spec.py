@@ -118,4 +118,4 @@ def test_a_shared_build_is_billed_once():
     a = first.solve(guess, options=ipopt.cold(SMALL))
     b = second.solve(guess, options=ipopt.cold(SMALL))
     assert a.build_s >= p.build_s > 0
-    assert b.build_s < a.build_s - p.build_s + 1e-3 + 0.5 * p.build_s  # only its nlpsol set-up
+    assert b.build_s <= a.build_s - p.build_s + 0.05  # only its own nlpsol set-up (tens of ms at most)
