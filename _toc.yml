@@ -4,6 +4,7 @@ chapters:
   - file: book/generated/modelling
   - file: book/generated/trajectory_optimisation
   - file: book/generated/results
+  - file: book/generated/search
   - file: book/generated/explore
   - file: book/generated/reproduction_notes
   - file: book/how_to_rerun

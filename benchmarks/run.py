@@ -33,7 +33,7 @@ FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mean
 def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> dict:
     """One pipeline run in this process; returns its measurements."""
     from legmodel.params import Method, ProblemSettings
-    from legmodel.pipeline import run_pipeline
+    from legmodel.search import run_pipeline
     from legmodel.spec import RunSpec, Strategy
     from legmodel.tasks import load_tasks
 
@@ -62,7 +62,8 @@ def sweep_row(config: int, tasks: str, segments: int, points: int) -> dict:
 
     from legmodel import ipopt
     from legmodel.params import ProblemSettings, Weights
-    from legmodel.pipeline import run_pipeline, stage_problem
+    from legmodel.pipeline import stage_problem
+    from legmodel.search import run_pipeline
     from legmodel.spec import RunSpec, Strategy
 
     spec = RunSpec(config, tasks, settings=ProblemSettings(segments=segments, T_max=30.0), strategy=Strategy(starts=1))

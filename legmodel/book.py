@@ -17,7 +17,7 @@ __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", 
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters"]
 
 ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "explore", "reproduction_notes")
+NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "search", "explore", "reproduction_notes")
 GENERATED = ROOT / "book" / "generated"
 VENDOR = ROOT / "book" / "_vendor"
 
@@ -38,7 +38,7 @@ def defaults(quick: bool = False) -> dict:
 
 
 #: Parameters of some notebooks only, with their defaults.
-EXTRA = {"explore": {"sweep_segments": None}}
+EXTRA = {"explore": {"sweep_segments": None}, "search": {"landscape_size": None}}
 
 
 def specs(params: dict, configs: list | None = None, tasks: str | None = None, **changes: object) -> list:
@@ -125,27 +125,45 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     ``with_variants``, the reproduction-notes variants.
 
     Everything runs on one pool of ``jobs`` processes (default: the cores): the variants are
-    queued behind the reproduction and the sweep behind them, so no core idles while one long
-    solve finishes.
+    searched together with the reproduction (each step of the search maps over all of them), the
+    sweep after them.
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from .reproduce import default_jobs, submit, summarise
+    from .reproduce import Group, default_jobs, reproduce_groups
     from .sweep import run_sweep
 
     jobs = jobs or default_jobs()
     out = results_dir(params)
     main = specs(params)
+    groups = [Group(main, out)] + [Group(v["specs"], v["out"])
+                                   for v in (list(variants(params, out).values())[1:] if with_variants else [])]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = submit(pool, main, out, progress is not None)
-        queued = [(v["out"], v["specs"], submit(pool, v["specs"], v["out"], progress is not None))
-                  for v in (list(variants(params, out).values())[1:] if with_variants else [])]
-        summarise(out, main, futures)
+        reproduce_groups(groups, pool, progress)
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
-        for where, vspecs, vfutures in queued:
-            summarise(where, vspecs, vfutures)
+        landscapes(params, pool, progress)
     return out
+
+
+#: The landscapes of the search chapter: configuration and its muscles.
+LANDSCAPES = ("2", ("GAS", "VAS"))
+
+
+def landscapes(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict:
+    """Config 2's design landscapes (``landscape.landscape``), cached beside its result; grid
+    ``landscape_size`` (default 8, 4 in the quick book)."""
+    from .landscape import landscape
+    from .results import ResultsFolder
+
+    config, muscles = LANDSCAPES
+    if int(config) not in params["configs"]:
+        return {}
+    out = results_dir(params)
+    size = params.get("landscape_size") or (4 if params.get("quick") else 8)
+    ds = ResultsFolder(out).read(config)
+    return {m: landscape(ds, m, out / f"landscape-{config}-{m}.json", size=size, pool=pool, progress=progress)
+            for m in muscles}
 
 
 def sweep_mesh(params: dict) -> int:
@@ -169,7 +187,7 @@ def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
                              f"valid parameters are {', '.join(base)}")
     kinds = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), "w_time": (int, float),
              "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
-             "sweep_segments": (int, type(None))}
+             "sweep_segments": (int, type(None)), "landscape_size": (int, type(None))}
     for key, value in params.items():
         kind = kinds.get(key)
         if kind is not None and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):

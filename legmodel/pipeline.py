@@ -8,7 +8,6 @@ next; configuration 0 has nothing to co-design and stops after (c).
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -18,13 +17,17 @@ from . import ipopt
 from .configurations import Configuration, configuration
 from .leg import get_leg
 from .mesh import resample
+from .nesting import OFF_K_FACTOR
 from .paper import TABLE_III
 from .problem import Guess, StageProblem, StageResult
 from .spec import RunSpec
 from .tasks import holding_hip_angle
 
-__all__ = ["PipelineResult", "run_pipeline", "refine", "release", "switched_off", "rigid_guess", "actuator_guess",
-           "estimated_design", "stage_problem", "TABLE_III"]
+__all__ = ["PipelineResult", "refine", "release", "switched_off", "rigid_guess", "actuator_guess", "retimed",
+           "estimated_design", "stage_problem", "fixed_stage", "continue_mesh", "scale_from", "TABLE_III", "Log"]
+
+#: Where a solve writes its IPOPT log: a name suffix -> a path, or None for no log.
+Log = Callable[[str], "Path | None"]
 
 #: Starting stiffness of a muscle that Table III does not list (a configuration of your own) [N/m].
 DEFAULT_K = 5000.0
@@ -52,22 +55,6 @@ def stage_problem(spec: RunSpec, stage: str, segments: int, **kwargs) -> StagePr
     """One stage of ``spec`` on ``segments`` segments per task."""
     settings = dataclasses.replace(spec.settings, segments=segments)
     return StageProblem(stage, spec.config, spec.tasks, spec.weights, settings, spec.leg, spec.method, **kwargs)
-
-
-#: Factors on (k, n) of every muscle for the starting designs of a multi-start, Table III first.
-START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (0.25, 0.25), (4.0, 4.0),
-                 (0.25, 4.0), (4.0, 0.25))
-
-
-def starting_designs(config: Configuration | int | str, count: int) -> list[dict[str, tuple[float, float]]]:
-    """``count`` starting designs around the estimate of stage (b), clipped to the bounds (eq. 46)."""
-    ap = configuration(config).params
-    base = estimated_design(config)
-    out = []
-    for fk, fn in START_FACTORS[:count]:
-        out.append({m: (float(np.clip(k * fk, ap.k_min, ap.k_max)), float(np.clip(n * fn, ap.n_min, ap.n_max)))
-                    for m, (k, n) in base.items()})
-    return out
 
 
 def _smoothstep(sigma: np.ndarray) -> np.ndarray:
@@ -158,7 +145,7 @@ class PipelineResult:
         return all(s.success for s in self.stages)
 
 
-def _scale_from(previous: StageResult) -> float:
+def scale_from(previous: StageResult) -> float:
     """Objective scale of a warm-started stage: the previous stage's converged objective.
 
     The objective at an interpolated or re-designed start can be orders of magnitude above the
@@ -210,11 +197,6 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     return result
 
 
-#: A muscle whose stiffness ends within this factor of k_min on the coarse mesh is switched off:
-#: at most ~1e-1 N of spring force within its elongation bound of 1 cm (eq. 44).
-OFF_K_FACTOR = 10.0
-
-
 def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, tuple[float, float]]:
     """The muscles a co-design solution has switched off (k near k_min), with their (k, n).
 
@@ -250,86 +232,45 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
                   before=r, converged_start=True)
 
 
-def run_pipeline(spec: RunSpec, design0: dict[str, tuple[float, float]] | None = None,
-                 log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
-                 rigid: tuple[StageProblem, StageResult] | None = None) -> PipelineResult:
-    """Stages (a)-(d) of Fig. 5 for one configuration, as ``spec`` says.
-
-    ``rigid`` reuses a solved stage (a) on the first mesh. With a mesh sequence (e.g. ``(10, 25,
-    50)``) stages (a)-(d) run on its first size and the last stage is then re-solved,
-    warm-started from the interpolated solution, on each further size. ``strategy.starts`` > 1
-    runs stage (d) on the first mesh from that many starting designs (each from the trajectory
-    of stage (c)) and refines only the best converged one; every start is recorded with its
-    objective, status and time.
-    """
-    t0 = time.perf_counter()
-    settings, sizes, cfg = spec.settings, list(spec.mesh), spec.config
-    label = cfg.label
-    log = (lambda name: None) if log_dir is None else (lambda name: Path(log_dir) / f"config-{label}-{name}.log")
-    stages: list[StageResult] = []
-    if rigid is None or rigid[0].N != sizes[0]:
-        p_rigid = stage_problem(spec, "rigid", sizes[0])
-        r_rigid = p_rigid.solve(rigid_guess(p_rigid), log(f"rigid-{sizes[0]}"), progress=progress)
-    else:
-        p_rigid, r_rigid = rigid
-    stages.append(r_rigid)
-
-    designs = [design0 if design0 is not None else estimated_design(cfg)]
-    if cfg.codesigned and spec.strategy.starts > 1:
-        designs = starting_designs(cfg, spec.strategy.starts)
-    tried = []
-
-    def gamma_of(design: dict) -> np.ndarray | None:
-        if not cfg.codesigned:
-            return None
-        return np.array([design[m][0] for m in cfg.muscles] + [design[m][1] for m in cfg.muscles], float)
-
-    # stages (b) and (c) once, at the first starting design (the estimate of Table III) ...
-    gamma0 = gamma_of(designs[0])
-    coarse = {"slack_between": len(sizes) == 1}  # eq. (44) between points once refined
-    p_fixed = stage_problem(spec, "fixed", sizes[0], gamma_fixed=gamma0, **coarse)
-    guess = actuator_guess(p_rigid, r_rigid.solution, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    r_fixed = p_fixed.solve(guess, log(f"fixed-{sizes[0]}"), progress=progress)
+def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: np.ndarray | None,
+                log: Log, progress: Callable[[str], None] | None, slack_between: bool,
+                start: Guess | None = None) -> tuple[StageProblem, StageResult]:
+    """Stages (b) and (c) on the first mesh: actuator states from the rigid motion (or ``start``,
+    a retimed one), then the trajectory optimised with the design held at ``gamma0``."""
+    p_rigid, r_rigid = rigid
+    n0 = spec.mesh[0]
+    p_fixed = stage_problem(spec, "fixed", n0, gamma_fixed=gamma0, slack_between=slack_between)
+    motion = r_rigid.solution if start is None else start
+    guess = actuator_guess(p_rigid, motion, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
+    r_fixed = p_fixed.solve(guess, log(f"fixed-{n0}"), progress=progress)
     if not r_fixed.success:  # the cold start crept: continue from where it stopped
-        name = f"fixed-{sizes[0]}-again"
-        r_fixed = refine(p_fixed, r_fixed.solution, _scale_from(r_fixed), lambda tag, name=name: log(name + tag),
-                         progress, before=r_fixed)
-    if not cfg.codesigned:
-        tried.append({"design0": designs[0], "stages": [r_fixed], "problem": p_fixed, "gamma0": None})
-    else:  # ... and stage (d) from every starting design: the trajectory of (c), the design replaced
-        p_cd = stage_problem(spec, "codesign", sizes[0], **coarse)
-        for i, design in enumerate(designs):
-            start = r_fixed.solution.copy()
-            start.gamma = gamma_of(design)
-            tag = "" if len(designs) == 1 else f"-start{i}"
-            opts = ipopt.warm(settings, **({"max_iter": min(ipopt.START_ITER, settings.max_iter)}
-                                           if len(designs) > 1 else {}))
-            r_cd = p_cd.solve(start, log(f"codesign-{sizes[0]}{tag}"), progress=progress,
-                              objective_scale=_scale_from(r_fixed), options=opts)
-            tried.append({"design0": design, "stages": [r_fixed, r_cd], "problem": p_cd, "gamma0": start.gamma})
-    ok = [r for r in tried if all(s.success for s in r["stages"])] or tried
-    best = min(ok, key=lambda r: r["stages"][-1].objective)
-    if len(tried) > 1 and progress is not None:
-        progress(f"  {len(tried)} starts on {sizes[0]} segments: "
-                 + ", ".join(f"{r['stages'][-1].objective:.4g} ({r['stages'][-1].status}, "
-                             f"{r['stages'][-1].wall_s + r['stages'][-1].build_s:.0f} s)" for r in tried)
-                 + f"; refining start {tried.index(best)}")
-    stages.extend(best["stages"])
-    r_last, problem, gamma0 = best["stages"][-1], best["problem"], best["gamma0"]
-    start_log = [{"design0": r["design0"], "objective": r["stages"][-1].objective, "status": r["stages"][-1].status,
-                  "chosen": r is best, "wall_s": r["stages"][-1].wall_s + r["stages"][-1].build_s} for r in tried]
-    # mesh continuation of the last stage, the switched-off muscles held at their coarse design
-    held = switched_off(problem, r_last.solution.gamma) if len(sizes) > 1 else {}
-    if held and progress is not None:
-        progress(f"  holding the switched-off {', '.join(held)} during refinement")
-    for n_seg in sizes[1:]:
+        name = f"fixed-{n0}-again"
+        r_fixed = refine(p_fixed, r_fixed.solution, scale_from(r_fixed), lambda tag: log(name + tag), progress,
+                         before=r_fixed)
+    return p_fixed, r_fixed
+
+
+def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: Log,
+                  progress: Callable[[str], None] | None, upto: int | None = None,
+                  held: dict[str, tuple[float, float]] | None = None) -> tuple[StageProblem, list[StageResult]]:
+    """The last stage re-solved on each further mesh size up to ``upto`` (default: the last), the
+    switched-off muscles held at their coarse design (``held``, default ``switched_off`` on the
+    first mesh), then, on the last size, released. Returns the final problem and the new stages."""
+    sizes, settings = list(spec.mesh), spec.settings
+    upto = sizes[-1] if upto is None else upto
+    if held is None:
+        held = switched_off(problem, r_last.solution.gamma) if len(sizes) > 1 and problem.N == sizes[0] else {}
+        if held and progress is not None:
+            progress(f"  holding the switched-off {', '.join(held)} during refinement")
+    stages: list[StageResult] = []
+    for n_seg in (n for n in sizes if problem.N < n <= upto):
         finer = stage_problem(spec, problem.stage, n_seg, gamma_fixed=problem.gamma_fixed, held=held)
         start = resample(problem, r_last.solution, n_seg)
         name = f"{problem.stage}-{n_seg}"
-        r_last = refine(finer, start, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
+        r_last = refine(finer, start, scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
         stages.append(r_last)
         problem = finer
-    if held:  # the problem as posed: every design value free
+    if held and upto == sizes[-1]:  # the problem as posed: every design value free
         full = problem.holding({})
         if r_last.success and r_last.held_gradient <= settings.tol:
             if progress is not None:  # nothing to release: the held point solves the full problem
@@ -337,7 +278,24 @@ def run_pipeline(spec: RunSpec, design0: dict[str, tuple[float, float]] | None =
                          f"free hold (dual infeasibility {r_last.held_gradient:.1e} <= tol {settings.tol:g})")
         else:
             name = f"{problem.stage}-{sizes[-1]}"
-            r_last = release(full, r_last, _scale_from(r_last), lambda tag, name=name: log(name + tag), progress)
-            stages.append(r_last)
+            stages.append(release(full, r_last, scale_from(r_last), lambda tag: log(name + tag), progress))
         problem = full
-    return PipelineResult(cfg.label, stages, problem, gamma0, time.perf_counter() - t0, start_log)
+    return problem, stages
+
+
+def retimed(guess: Guess, factors: np.ndarray, N: int) -> Guess:
+    """The same path with task i taking ``factors[i]`` times as long: rates divided by the factor,
+    accelerations by its square, motor torques kept (a start for the motion's other basins)."""
+    f = np.asarray(factors, float)
+    out = guess.copy()
+    out.T = guess.T * f
+    K = guess.S.shape[1] - 1
+    knot = f[np.minimum(np.arange(K + 1) // N, f.size - 1)]
+    mid = f[np.arange(K) // N]
+    out.V = guess.V / knot
+    if out.A is not None:
+        out.A = guess.A / knot**2
+    if out.mid is not None:
+        sc, vc, ac = out.mid
+        out.mid = (sc, vc / mid, ac / mid**2)
+    return out

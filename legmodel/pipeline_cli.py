@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .params import METHOD_CHOICES, ProblemSettings, Weights
+from .spec import Strategy
 
 __all__ = ["add_commands"]
 
@@ -17,7 +18,6 @@ def _list(text: str) -> list[str]:
 def _reproduce(args: argparse.Namespace) -> int:
     from .params import Method
     from .reproduce import reproduce, specs_for
-    from .spec import Strategy
 
     weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
@@ -26,14 +26,20 @@ def _reproduce(args: argparse.Namespace) -> int:
     method = Method(scheme=args.scheme, formulation=args.formulation, model=args.model,
                     midpoint_control=args.midpoint_control, zmp=args.zmp)
     specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
-                      strategy=Strategy(mesh=mesh, starts=args.starts), overrides=args.set)
-    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs)
+                      strategy=Strategy(mesh=mesh, starts=args.starts, seed=args.seed), overrides=args.set)
+    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs, scheduler=args.scheduler)
+    status = 0
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
         print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
               file=sys.stderr)
-        return 1
-    return 0
+        status = 1
+    broken = [p for e in summary.values() for p in e.get("nesting", []) if not p["holds"]]
+    for p in broken:
+        print(f"NESTING CERTIFICATE FAILED: config {p['to']} ends at objective {p['objective_to']:.6g}, above "
+              f"config {p['from']}'s {p['objective_from']:.6g}, whose result is a point of config {p['to']}",
+              file=sys.stderr)
+    return 1 if broken else status
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -54,7 +60,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--" + name.replace("_", "-"), dest=name, default=choices[0], choices=choices)
     p.add_argument("--mesh", default=None,
                    help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
-    p.add_argument("--starts", type=int, default=3, help="starting designs tried on the coarse mesh (multi-start)")
+    p.add_argument("--starts", type=int, default=Strategy().starts,
+                   help="starts of the co-design stage per configuration on the coarse mesh (global search)")
+    p.add_argument("--seed", type=int, default=Strategy().seed, help="seed of the drawn starts")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the search's solves on this Dask scheduler instead of local processes")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                    help="override any parameter, e.g. --set actuators.sea_k=800 --set leg.m4=12 "
                         "(sections: actuators, leg, weights, settings, method, strategy)")

@@ -33,9 +33,9 @@ from .params import LegParams, Method, ProblemSettings, Weights
 from .path import WEIGHTS, PathFunctions, weight_vector
 from .system import ActuatedSystem, RigidSystem, get_system
 from .tasks import TaskSequence
-from .transcription import transcription
+from .transcription import linear_rows, transcription
 
-__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError"]
+__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient"]
 
 Stage = Literal["rigid", "fixed", "codesign"]
 
@@ -189,35 +189,9 @@ class StageProblem:
             lay.add("log_gamma", (2 * m, K + 1), 1.0, lo[:, None], hi[:, None])  # eq. (46)
         self.layout = lay
 
-    def _linear_rows(self) -> tuple[ca.DM, np.ndarray, np.ndarray]:
-        """Equal steps within a task, eq. (42) on T_total, and the design chain of eq. (25)."""
-        lay, K, N = self.layout, self.K, self.N
-        h = lay["h"]
-        rows, cols, vals, lo, hi = [], [], [], [], []
-
-        def row(entries: list[tuple[int, float]], lb: float, ub: float) -> None:
-            r = len(lo)
-            for c, v in entries:
-                rows.append(r)
-                cols.append(int(c))
-                vals.append(v)
-            lo.append(lb)
-            hi.append(ub)
-
-        hc = h.columns()[0]
-        for k in (k for k in range(K - 1) if (k + 1) % N):
-            row([(hc[k], h.scale[0, k]), (hc[k + 1], -h.scale[0, k + 1])], 0.0, 0.0)
-        row([(hc[i * N], N * h.scale[0, i * N]) for i in range(self.tasks.n_tasks)], 0.0, self.settings.T_max)
-        if "log_gamma" in lay:
-            g = lay["log_gamma"].columns()
-            for k in range(K):
-                for j in range(g.shape[0]):
-                    row([(g[j, k + 1], 1.0), (g[j, k], -1.0)], 0.0, 0.0)
-        return ca.DM.triplet(rows, cols, vals, len(lo), lay.size), np.array(lo), np.array(hi)
-
     def _assemble(self) -> SeparableNLP:
         method = transcription(self.method_options.formulation)(self)
-        A, lo, hi = self._linear_rows()
+        A, lo, hi = linear_rows(self.layout, self.N, self.tasks.n_tasks, self.settings.T_max)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:
@@ -278,32 +252,9 @@ class StageProblem:
         return other
 
     def held_gradient(self, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:
-        """Dual infeasibility of the problem with every design value free, at a solution with some held.
-
-        A held value has K + 1 copies chained equal (eq. 25). The chain's multipliers can move the
-        gradient of the Lagrangian between copies but not change its sum, so the smallest largest
-        residual is that sum spread evenly: |sum| / (K + 1), which is what IPOPT would measure on
-        the full problem. A value held at a bound of eq. (46) may keep a gradient pointing out of
-        the box (its bound multiplier).
-        """
-        p = self.parameters(objective_scale)
-        _, grad_f = self.nlp.grad_f(x, p)
-        _, jac = self.nlp.jac_g(x, p)
-        grad = np.array(grad_f).ravel() + np.array(ca.mtimes(jac.T, ca.DM(lam_g))).ravel()
-        g = self.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
-        lo, hi = (self.layout.unpack(b)["log_gamma"][:, 0] for b in self.layout.bounds())  # eq. (46)
-        value = self.layout.unpack(x)["log_gamma"][:, 0]
-        m, worst = len(self.config.muscles), 0.0
-        for name in self.held:
-            i = self.config.muscles.index(name)
-            for row in (i, m + i):
-                r = g[row]
-                if value[row] <= lo[row] + 1e-12:
-                    r = min(r, 0.0)  # at the lower bound a positive gradient is the bound's multiplier
-                elif value[row] >= hi[row] - 1e-12:
-                    r = max(r, 0.0)
-                worst = max(worst, abs(r))
-        return worst / (self.K + 1)
+        """Dual infeasibility of the problem with every design value free, at a solution with some
+        held (``held_gradient`` of this module)."""
+        return held_gradient(self, x, lam_g, objective_scale)
 
     # ---- solve ----------------------------------------------------------------------------
     def solve(self, guess: Guess, log_file: str | Path | None = None, options: dict | None = None,
@@ -364,3 +315,32 @@ class StageProblem:
         """Knot times [s] for task durations T."""
         h = np.repeat(np.asarray(T, float) / self.N, self.N)
         return np.concatenate([[0.0], np.cumsum(h)])
+
+
+def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:
+    """Dual infeasibility of the problem with every design value free, at a solution with some held.
+
+    A held value has K + 1 copies chained equal (eq. 25). The chain's multipliers can move the
+    gradient of the Lagrangian between copies but not change its sum, so the smallest largest
+    residual is that sum spread evenly: |sum| / (K + 1), which is what IPOPT would measure on
+    the full problem. A value held at a bound of eq. (46) may keep a gradient pointing out of
+    the box (its bound multiplier).
+    """
+    p = problem.parameters(objective_scale)
+    _, grad_f = problem.nlp.grad_f(x, p)
+    _, jac = problem.nlp.jac_g(x, p)
+    grad = np.array(grad_f).ravel() + np.array(ca.mtimes(jac.T, ca.DM(lam_g))).ravel()
+    g = problem.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
+    lo, hi = (problem.layout.unpack(b)["log_gamma"][:, 0] for b in problem.layout.bounds())  # eq. (46)
+    value = problem.layout.unpack(x)["log_gamma"][:, 0]
+    m, worst = len(problem.config.muscles), 0.0
+    for name in problem.held:
+        i = problem.config.muscles.index(name)
+        for row in (i, m + i):
+            r = g[row]
+            if value[row] <= lo[row] + 1e-12:
+                r = min(r, 0.0)  # at the lower bound a positive gradient is the bound's multiplier
+            elif value[row] >= hi[row] - 1e-12:
+                r = max(r, 0.0)
+            worst = max(worst, abs(r))
+    return worst / (problem.K + 1)

@@ -1,28 +1,34 @@
 """Solve, verify and save configurations: the ``reproduce`` command's engine.
 
 Each configuration's run is one ``RunSpec``; its key (stored in the result file) decides whether
-a rerun loads the file instead of solving.
+a rerun loads the file instead of solving. The configurations of one reproduction are searched
+together (``search``): each is seeded from the others' results, and the nesting certificate is
+checked, and repaired where it fails, on the final results (cached ones included).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 
+from . import search
 from .configurations import Configuration
+from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
-from .pipeline import rigid_guess, run_pipeline, stage_problem
-from .results import ResultsFolder, read_result, summary_entry, to_dataset
+from .results import ResultsFolder, read_result
 from .spec import RunSpec, Strategy
 from .tasks import TaskSequence
-from .verify import verify
 
-__all__ = ["reproduce", "run", "submit", "summarise", "specs_for", "default_jobs", "INFEASIBLE"]
+__all__ = ["reproduce", "reproduce_groups", "Group", "specs_for", "default_jobs", "INFEASIBLE", "REPAIR_ROUNDS"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
+#: Rounds of the certificate's repair (a repaired configuration may in turn seed another).
+REPAIR_ROUNDS = 2
 
 
 def default_jobs() -> int:
@@ -58,81 +64,269 @@ def _cached(folder: ResultsFolder, spec: RunSpec) -> bool:
     return ds.attrs.get("cache_key") == spec.key() and bool(ds.attrs.get("converged"))
 
 
-def run(spec: RunSpec, out: str | Path = "results", progress: Callable[[str], None] | None = print,
-        use_cache: bool = True, rigid=None) -> dict:
-    """One configuration: the pipeline of Fig. 5, verification, the result file. Returns its summary entry."""
-    folder = ResultsFolder(out)
-    say = progress or (lambda _: None)
-    c, path = spec.config.label, folder.file(spec.config)
-    if use_cache and _cached(folder, spec):
-        say(f"config {c}: cached result {path} (key {spec.key()})")
-        return summary_entry(read_result(path))
-    say(f"config {c}: {spec.config.title or spec.config.name}, {spec.tasks.n_tasks} tasks x "
-        f"{spec.settings.segments} segments")
-    t0 = time.perf_counter()
-    result = run_pipeline(spec, log_dir=folder.logs, progress=lambda line: say(f"  {line}"), rigid=rigid)
-    for st in result.stages:
-        if st.status in INFEASIBLE:
-            say(f"  config {c}: IPOPT reports the {st.stage} stage infeasible ({st.status}); "
-                f"check T_max = {spec.settings.T_max:g} s, the waypoints and the ZMP bounds")
-    t_verify = time.perf_counter()
-    ver = verify(result.problem, result.final.solution)
-    t_verify = time.perf_counter() - t_verify
-    ds = to_dataset(result, ver, spec)
-    ds.attrs["verify_s"] = t_verify
-    ds.attrs["total_s"] = time.perf_counter() - t0
-    written = folder.write(ds)
-    e = summary_entry(ds)
-    stages = e["stages"]
-    flag = "converged" if e["converged"] else "NOT CONVERGED"
-    say(f"config {c}: {flag} in {time.perf_counter() - t0:.1f} s (IPOPT {sum(x['wall_s'] for x in stages):.1f} s, "
-        f"building {sum(x['build_s'] for x in stages):.1f} s, verification {t_verify:.1f} s), "
-        f"E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s -> {written}")
-    return e
+@dataclasses.dataclass
+class Group:
+    """The configurations of one reproduction (one problem, one results folder), searched together."""
+
+    specs: list[RunSpec]
+    out: Path
+    todo: list[RunSpec] = dataclasses.field(default_factory=list)
+
+    @property
+    def folder(self) -> ResultsFolder:
+        return ResultsFolder(self.out)
 
 
-def submit(pool: Executor, specs: Sequence[RunSpec], out: str | Path = "results", progress: bool = True,
-           use_cache: bool = True) -> list[Future]:
-    """Queue one ``run`` per specification on a pool; ``summarise`` collects them. Lets several
-    reproductions (the book's and its variants') share one pool, so that no core idles."""
-    return [pool.submit(run, s, out, print if progress else None, use_cache) for s in specs]
-
-
-def summarise(out: str | Path, specs: Sequence[RunSpec], futures: Sequence[Future] = ()) -> dict:
-    """Wait for ``futures``, then refresh ``summary.json`` for ``specs``; returns their entries by label."""
-    for f in futures:
-        f.result()
-    labels = [s.config.label for s in specs]
-    data = ResultsFolder(out).update_summary(labels)
-    return {label: data[label] for label in labels if label in data}
-
-
-def _rigid_key(spec: RunSpec) -> tuple:
+def _rigid_key(spec: RunSpec) -> str:
     """What stage (a) depends on: all but the muscles."""
-    ap = spec.config.params
-    return (spec.tasks, spec.weights, spec.settings, spec.leg, spec.method, spec.strategy.mesh_for(
-        spec.settings.segments)[0], ap.sea_n, ap.sea_motor)
+    return spec.replace(config=Configuration("rigid", (), spec.config.params)).key()
+
+
+@dataclasses.dataclass
+class _Slot:
+    """One configuration to solve: its group, specification and the starts found so far."""
+
+    group: Group
+    spec: RunSpec
+    starts: list[dict] = dataclasses.field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        return self.spec.config.label
+
+    def best(self) -> dict | None:
+        ok = [r for r in self.starts if r["stages"][-1].success]
+        return min(ok, key=lambda r: r["stages"][-1].objective, default=None)
+
+
+def _line(r: dict) -> str:
+    last = r["stages"][-1]
+    return (f"config {r['label']} start {r['index']} ({r['kind']}): {last.objective:.6g} {last.status}, "
+            f"{last.wall_s:.0f} s")
+
+
+def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
+    """Stages (a)-(c) and every start of stage (d) on the first mesh."""
+    rigid: dict[str, object] = {}
+    for sl in slots:
+        key = _rigid_key(sl.spec)
+        if key not in rigid:
+            rigid[key] = search.rigid_job(sl.spec, str(sl.group.folder.logs))
+    base = [{**common(sl.spec), "rigid": rigid[_rigid_key(sl.spec)]} for sl in slots]
+    plans = [search.start_plan(sl.spec) for sl in slots]
+    jobs, owner = [], []
+    for i, sl in enumerate(slots):
+        starts = [plans[i][0]] if sl.spec.config.codesigned else plans[i]
+        jobs += [{**base[i], "start": p, "index": j} for j, p in enumerate(starts)]
+        owner += [i] * len(starts)
+    say(f"search: stages (a)-(c) on the first mesh, {len(jobs)} solves")
+    fixed: dict[int, dict] = {}
+    for i, r in zip(owner, search.run_map(search.fixed_job, jobs, pool), strict=True):
+        if slots[i].spec.config.codesigned:
+            fixed[i] = r
+        else:
+            slots[i].starts.append(r)
+            say(_line(r))
+    jobs, owner = [], []
+    for i, f in fixed.items():
+        jobs += [{**base[i], "start": p, "index": j, "fixed": f["stages"][-1], "before": f["stages"]}
+                 for j, p in enumerate(plans[i])]
+        owner += [i] * len(plans[i])
+    say(f"search: {len(jobs)} starts of stage (d) on the first mesh")
+    for i, r in zip(owner, search.run_map(search.start_job, jobs, pool, lambda r: say(_line(r))), strict=True):
+        slots[i].starts.append(r)
+
+
+def _seeds(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
+    """Every configuration from each other's best coarse optimum, where that is a point of it."""
+    jobs, owner = [], []
+    best = [sl.best() for sl in slots]
+    for a, ra in zip(slots, best, strict=True):
+        if ra is None:
+            continue
+        gamma = ra["stages"][-1].solution.gamma
+        k = {} if gamma is None else dict(zip(a.spec.config.muscles, gamma[:len(a.spec.config.muscles)], strict=True))
+        used = used_muscles(a.spec.config, k)
+        for i, b in enumerate(slots):
+            own = b.best()
+            # a seed above b's best start could only find b's best again by luck: from the baseline
+            # (all muscles entering switched off) the starts stayed there, 480 against 49, in 33-87 s each
+            useful = own is None or ra["stages"][-1].objective < own["stages"][-1].objective
+            if (b.group is a.group and b.spec.config.codesigned and useful
+                    and maps_into(a.spec.config, used, b.spec.config)):
+                jobs.append({**common(b.spec), "source_spec": a.spec, "source": ra["stages"][-1], "from": a.label,
+                             "index": len(b.starts) + owner.count(i), "before": b.starts[0]["stages"][:-1]})
+                owner.append(i)
+    say(f"search: {len(jobs)} cross-configuration seeds on the first mesh")
+    for i, r in zip(owner, search.run_map(search.seed_job, jobs, pool, lambda r: say(_line(r))), strict=True):
+        slots[i].starts.append(r)
+
+
+def _middle(slots: list[_Slot], pool, common: Callable[[RunSpec], dict],
+            say: Callable[[str], None]) -> tuple[dict[int, list[dict]], dict[int, dict[int, float]]]:
+    """Each configuration's candidates: the best few coarse optima, compared again on the middle
+    mesh where there is one (the best there goes on). Returns them and the middle objectives."""
+    chosen, middle, jobs, owner = {}, {}, [], []
+    for i, sl in enumerate(slots):
+        cands = search.candidates(sl.starts)
+        if len(sl.spec.mesh) > 2 and len(cands) > 1:
+            jobs += [{**common(sl.spec), "candidate": c, "max_iter": search.MIDDLE_ITER if j else None}
+                     for j, c in enumerate(cands)]
+            owner += [i] * len(cands)
+        else:  # on a single mesh the candidates are final already: the best is the answer
+            chosen[i] = cands if len(sl.spec.mesh) > 1 else cands[:1]
+    if jobs:
+        say(f"search: {len(jobs)} candidates compared on {slots[owner[0]].spec.mesh[-2]} segments")
+        results = search.run_map(search.middle_job, jobs, pool, lambda r: say(
+            f"config {r['label']} candidate {r['index']}: {r['stages'][-1].objective:.6g} {r['stages'][-1].status}"))
+        for i in sorted(set(owner)):
+            mine = [r for j, r in zip(owner, results, strict=True) if j == i]
+            middle[i] = {r["index"]: r["stages"][-1].objective for r in mine}
+            chosen[i] = [search.best_candidate(mine)]
+    return chosen, middle
+
+
+def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
+    """The candidates refined to the final mesh and verified; the best refined one written."""
+    chosen, middle = _middle(slots, pool, common, say)
+    jobs, owner = [], []
+    for i, sl in enumerate(slots):
+        records = search.start_records(sl.starts, {}, -1)
+        jobs += [{**common(sl.spec), "candidate": c, "starts": records} for c in chosen[i]]
+        owner += [i] * len(chosen[i])
+    say(f"search: {len(jobs)} candidates refined to the final mesh")
+    results = search.run_map(search.refine_job, jobs, pool, lambda ds: say(
+        f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
+        f"{_objective(ds):.6g} {ds.attrs['status']}"))
+    for i, sl in enumerate(slots):
+        mine = [ds for j, ds in zip(owner, results, strict=True) if j == i]
+        best = mine[0]
+        for ds in mine[1:]:
+            best = ds if _better(ds, best) else best
+        _record_refined(best, {int(d.attrs["candidate"]): d for d in mine}, middle.get(i, {}))
+        sl.group.folder.write(best)
+
+
+def _attr(ds, name: str):
+    value = ds.attrs[name]
+    return json.loads(value) if isinstance(value, str) else value
+
+
+def _objective(ds) -> float:
+    return float(_attr(ds, "stages")[-1]["objective"])
+
+
+def _passed(ds) -> bool:
+    return bool(ds.attrs["converged"]) and bool(_attr(ds, "verification").get("passed"))
+
+
+def _better(ds, than) -> bool:
+    """Converged and verified first, then the lower objective."""
+    return (_passed(ds), -_objective(ds)) > (_passed(than), -_objective(than))
+
+
+def _record_refined(ds, refined: dict, middle: dict[int, float]) -> None:
+    """Each start's middle-mesh and refined objectives in the chosen result's start records."""
+    starts = _attr(ds, "starts")
+    for rec in starts:
+        d = refined.get(rec["index"])
+        rec["chosen"] = d is ds
+        if rec["index"] in middle:
+            rec["middle_objective"] = middle[rec["index"]]
+        if d is not None:
+            rec.update(refined_objective=_objective(d), refined_converged=bool(d.attrs["converged"]))
+    ds.attrs["starts"] = json.dumps(starts)
+
+
+def _repair(groups: list[Group], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
+    """Where the nesting certificate fails, the contained configuration solved from the result of
+    the one it contains; kept when it converges, verifies and is better."""
+    for _ in range(REPAIR_ROUNDS):
+        jobs = []
+        for g in groups:
+            labels = [s.config.label for s in g.specs]
+            entries = {label: e for label, e in g.folder.update_summary(labels).items() if label in labels}
+            worst: dict[str, dict] = {}
+            for v in violations(entries):
+                if v["to"] not in worst or v["objective_from"] < worst[v["to"]]["objective_from"]:
+                    worst[v["to"]] = v
+            for v in worst.values():
+                spec = next(s for s in g.specs if s.config.label == v["to"])
+                src = g.folder.read(v["from"])
+                starts = g.folder.read(v["to"]).attrs["starts"]
+                jobs.append({**common(spec), "source": src, "from": v["from"], "objective_from": v["objective_from"],
+                             "starts": starts, "group": str(g.out)})
+                say(f"certificate: config {v['to']} ({v['objective_to']:.6g}) is worse than config {v['from']} "
+                    f"({v['objective_from']:.6g}), whose result is a point of it: solving {v['to']} from it")
+        if not jobs:
+            return
+        for job, ds in zip(jobs, search.run_map(search.repair_job, [{k: v for k, v in j.items() if k != "group"}
+                                                                    for j in jobs], pool), strict=True):
+            g = next(g for g in groups if str(g.out) == job["group"])
+            current = g.folder.read(job["spec"].config)
+            better = _passed(ds) and _objective(ds) < _objective(current)
+            say(f"  config {job['spec'].config.label} from {job['from']}: {_objective(ds):.6g} {ds.attrs['status']}"
+                f" -> {'kept' if better else 'not better, discarded'}")
+            if better:
+                g.folder.write(ds)
+
+
+def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
+                     progress: Callable[[str], None] | None = print, use_cache: bool = True) -> list[dict]:
+    """Search every group's configurations (``search``), write their results and summaries.
+
+    Returns one summary (label -> entry) per group. Cached results are not re-solved, but take
+    part in the certificate (and may be replaced by a better repaired one).
+    """
+    say = progress or (lambda _: None)
+    t0 = time.perf_counter()
+    for g in groups:
+        g.out = Path(g.out)
+        g.todo = [s for s in g.specs if not (use_cache and _cached(g.folder, s))]
+        for s in g.specs:
+            if s not in g.todo:
+                say(f"config {s.config.label}: cached result {g.folder.file(s.config)} (key {s.key()})")
+
+    def common(spec: RunSpec) -> dict:
+        g = next(g for g in groups if spec in g.specs)
+        job = {"spec": spec, "log_dir": None if hasattr(pool, "gather") else str(g.folder.logs),
+               "verbose": progress is not None}
+        return {**job, "progress": progress} if pool is None else job
+
+    slots = [_Slot(g, s) for g in groups for s in g.todo]
+    if slots:
+        _coarse(slots, pool, common, say)
+        _seeds(slots, pool, common, say)
+        _refine(slots, pool, common, say)
+    _repair(groups, pool, common, say)
+    out = []
+    for g in groups:
+        labels = [s.config.label for s in g.specs]
+        data = g.folder.update_summary(labels)
+        out.append({label: data[label] for label in labels if label in data})
+        for label in labels:
+            e = data.get(label)
+            if e is not None and any(s.config.label == label for s in g.todo):
+                say(f"config {label}: {'converged' if e['converged'] else 'NOT CONVERGED'}, objective "
+                    f"{e['objective']:.6g}, E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s")
+    say(f"search: {time.perf_counter() - t0:.0f} s")
+    return out
 
 
 def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: Callable[[str], None] | None = print,
-              use_cache: bool = True, jobs: int | None = None) -> dict:
+              use_cache: bool = True, jobs: int | None = None, scheduler: str | None = None) -> dict:
     """Solve, verify and save every specification; returns the summary entries by configuration label.
 
-    ``jobs`` (default: the cores available) solves configurations in parallel processes; with one
-    job they share the rigid stage (a), which does not depend on the configuration's muscles.
+    ``jobs`` (default: the cores available) local processes, or the Dask cluster at ``scheduler``.
     """
     jobs = default_jobs() if jobs is None else jobs
-    if jobs > 1 and len(specs) > 1:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(specs))) as pool:
-            return summarise(out, specs, submit(pool, specs, out, progress is not None, use_cache))
-    rigid, rigid_for = None, None
-    for spec in specs:
-        if _rigid_key(spec) != rigid_for:
-            rigid = None
-        if rigid is None and not (use_cache and _cached(ResultsFolder(out), spec)):
-            rigid_for = _rigid_key(spec)
-            p = stage_problem(spec, "rigid", spec.mesh[0])
-            rigid = (p, p.solve(rigid_guess(p), ResultsFolder(out).logs / f"rigid-{spec.mesh[0]}.log",
-                                progress=None if progress is None else (lambda line: progress(f"  {line}"))))
-        run(spec, out, progress, use_cache, rigid)
-    return summarise(out, specs)
+    group = Group(list(specs), Path(out))
+    if scheduler:
+        from distributed import Client
+
+        with Client(scheduler) as client:
+            return reproduce_groups([group], client, progress, use_cache)[0]
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            return reproduce_groups([group], pool, progress, use_cache)[0]
+    return reproduce_groups([group], None, progress, use_cache)[0]

@@ -24,6 +24,7 @@ import xarray as xr
 
 from .leg import JOINTS
 from .pipeline import PipelineResult
+from .spec import digest
 from .system import ActuatedSystem
 
 __all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit",
@@ -185,8 +186,15 @@ def summary_entry(ds: xr.Dataset) -> dict:
     stages = ds.attrs["stages"] if isinstance(ds.attrs["stages"], list) else json.loads(ds.attrs["stages"])
     e = ver.get("energies", {})
     ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
+    spec = ds.attrs.get("spec", {})
+    spec = spec if isinstance(spec, dict) else json.loads(spec)
     return {
         "configuration": str(ds.attrs["configuration"]),
+        "objective": float(stages[-1]["objective"]),
+        "config": spec.get("config"),
+        # what the certificate compares across configurations: the same problem but for the muscles
+        "problem_key": digest({k: v for k, v in spec.items() if k != "config"}),
+        "seeded_from": ds.attrs.get("seeded_from"),
         "name": str(ds.attrs.get("configuration_name", "")),
         "converged": bool(ds.attrs["converged"]),
         "status": ds.attrs["status"],
@@ -233,6 +241,20 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
     return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),
                              ds.u.values.T, gamma)
+
+
+def _certify(data: dict) -> None:
+    """Each entry's nesting pairs (as the contained configuration): those of the same problem."""
+    from .nesting import certificate
+
+    by_problem: dict[str, dict] = {}
+    for label, e in data.items():
+        e["nesting"] = []
+        if e.get("config") is not None:
+            by_problem.setdefault(e.get("problem_key"), {})[label] = e
+    for entries in by_problem.values():
+        for pair in certificate(entries):
+            data[pair["to"]]["nesting"].append(pair)
 
 
 class ResultsFolder:
@@ -289,7 +311,9 @@ class ResultsFolder:
                 fcntl.flock(lock, fcntl.LOCK_UN)
 
     def _rebuilt(self) -> dict:
-        return {label: {**summary_entry(self.read(label)), "file": self.file(label).name} for label in self.labels()}
+        data = {label: {**summary_entry(self.read(label)), "file": self.file(label).name} for label in self.labels()}
+        _certify(data)
+        return data
 
     def summary(self) -> dict:
         """Every configuration's summary entry, keyed by label; rebuilt from the files when the
@@ -318,5 +342,10 @@ class ResultsFolder:
                 if self.exists(c):
                     label = self.file(c).name[len("config-"):-len(".nc")]
                     data[label] = {**summary_entry(self.read(c)), "file": self.file(c).name}
+            _certify(data)
             write_json(data, path)
         return data
+
+    def certificate(self) -> list[dict]:
+        """The nesting certificate of the folder's results (``nesting.certificate``)."""
+        return [p for e in self.summary().values() for p in e.get("nesting", [])]

@@ -26,11 +26,13 @@ class Strategy:
     """How the pipeline of Fig. 5 searches (the README's basin strategy).
 
     mesh: mesh-continuation sizes ending at the settings' segments (None: 10 -> 25 -> segments
-    above 25 segments, else direct); starts: starting designs tried on the first mesh.
+    above 25 segments, else direct); starts: starts of stage (d) per configuration on the first
+    mesh (``search.start_plan``); seed: the generator of the drawn starts (another seed, other starts).
     """
 
     mesh: tuple[int, ...] | None = None
-    starts: int = 3
+    starts: int = 6
+    seed: int = 0
 
     def __post_init__(self) -> None:
         if self.mesh is not None:
@@ -39,6 +41,8 @@ class Strategy:
                 raise ParameterError(f"Strategy.mesh = {self.mesh!r}: needs sizes >= 1")
         if not (isinstance(self.starts, int) and self.starts >= 1):
             raise ParameterError(f"Strategy.starts = {self.starts!r}: must be a whole number >= 1")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ParameterError(f"Strategy.seed = {self.seed!r}: must be a whole number >= 0")
 
     def mesh_for(self, segments: int) -> tuple[int, ...]:
         """The mesh sequence used for ``segments``: by default 10 -> 25 -> segments when above 25."""

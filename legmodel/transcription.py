@@ -23,7 +23,7 @@ from .layout import Layout
 from .nlp import Piece
 from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
 
-__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows"]
+__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows", "linear_rows"]
 
 
 @dataclasses.dataclass
@@ -241,3 +241,30 @@ def transcription(name: str) -> type[_Transcription]:
         return TRANSCRIPTIONS[name]
     except KeyError:
         raise ValueError(f"unknown formulation {name!r}; choose {' or '.join(TRANSCRIPTIONS)}") from None
+
+
+def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float) -> tuple[ca.DM, np.ndarray, np.ndarray]:
+    """Equal steps within a task, eq. (42) on T_total, and the design chain of eq. (25)."""
+    K = lay["h"].shape[1]
+    h = lay["h"]
+    rows, cols, vals, lo, hi = [], [], [], [], []
+
+    def row(entries: list[tuple[int, float]], lb: float, ub: float) -> None:
+        r = len(lo)
+        for c, v in entries:
+            rows.append(r)
+            cols.append(int(c))
+            vals.append(v)
+        lo.append(lb)
+        hi.append(ub)
+
+    hc = h.columns()[0]
+    for k in (k for k in range(K - 1) if (k + 1) % N):
+        row([(hc[k], h.scale[0, k]), (hc[k + 1], -h.scale[0, k + 1])], 0.0, 0.0)
+    row([(hc[i * N], N * h.scale[0, i * N]) for i in range(n_tasks)], 0.0, T_max)
+    if "log_gamma" in lay:
+        g = lay["log_gamma"].columns()
+        for k in range(K):
+            for j in range(g.shape[0]):
+                row([(g[j, k + 1], 1.0), (g[j, k], -1.0)], 0.0, 0.0)
+    return ca.DM.triplet(rows, cols, vals, len(lo), lay.size), np.array(lo), np.array(hi)

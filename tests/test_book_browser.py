@@ -70,7 +70,8 @@ def test_no_page_shows_a_markdown_table_as_text():
 
 
 @pytest.mark.parametrize(("page", "tables"), [
-    ("book/generated/results.html", 4),  # Tables III and IV, the change against config 0, verification
+    ("book/generated/results.html", 5),  # Tables III and IV, the change against config 0, findings, verification
+    ("book/generated/search.html", 3),  # the optima per configuration, the certificate, the cost
     ("book/generated/modelling.html", 1),  # the muscles
     ("book/generated/trajectory_optimisation.html", 1),  # the stages
     ("book/generated/reproduction_notes.html", 2),  # the choices, the sensitivity
@@ -122,6 +123,16 @@ def test_every_page_loads_cleanly(server, browser):
         page.close()
         assert not errors, (rel, errors)
         assert not failed, (rel, failed)
+
+
+def test_search_page_shows_its_evidence(server, browser):
+    page, errors, _ = open_page(browser, f"{server}/book/generated/search.html")
+    text = page.inner_text("main")
+    assert "nesting certificate" in text.lower()
+    assert "Certificate" in text or "Nesting certificate violated" in text  # the box says which
+    assert page.locator("main img").count() >= 3  # the optima and two landscapes
+    assert not errors
+    page.close()
 
 
 def test_results_page_shows_tables_and_math(server, browser):

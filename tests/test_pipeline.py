@@ -1,10 +1,11 @@
-"""The Fig. 5 pipeline: starting designs, multi-start, mesh continuation."""
+"""The Fig. 5 pipeline and one configuration's search: starting designs, starts, mesh continuation."""
 
 import pytest
 
 from legmodel import ipopt
 from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.pipeline import estimated_design, run_pipeline, starting_designs
+from legmodel.pipeline import estimated_design
+from legmodel.search import run_pipeline, starting_designs
 from legmodel.spec import RunSpec, Strategy
 from legmodel.tasks import short_tasks
 
@@ -30,7 +31,11 @@ def test_multistart_keeps_the_best_and_records_every_start():
     assert len(r.starts) == 2
     chosen = [s for s in r.starts if s["chosen"]]
     assert len(chosen) == 1
-    assert chosen[0]["objective"] == min(s["objective"] for s in r.starts if s["status"] == "Solve_Succeeded")
+    refined = [s for s in r.starts if "refined_objective" in s]
+    assert chosen[0]["refined_objective"] == min(s["refined_objective"] for s in refined) == r.final.objective
+    best_coarse = min(s["objective"] for s in r.starts if s["converged"])
+    assert any(s["objective"] == best_coarse for s in refined)  # the best coarse optimum is among the refined
+    assert all({"kind", "design0", "T_total", "k", "n", "wall_s"} <= set(s) for s in r.starts)
     assert [s.segments for s in r.stages] == [6, 6, 6, 12]  # rigid, fixed, codesign, then refined
     assert r.converged
 
@@ -41,7 +46,7 @@ def test_refinement_alternates_attempts_and_counts_them_all(monkeypatch):
     monkeypatch.setattr(ipopt, "APPROACH_ITER", 4)  # force the approach to stop early
     r = run_pipeline(spec(0, ProblemSettings(segments=12, T_max=9.0), (6, 12)), progress=lines.append)
     assert r.converged
-    assert any("polish next" in line for line in lines)
+    assert any("polish next" in line for line in lines), lines
     refined = r.stages[-1]
     assert refined.segments == 12 and refined.iterations >= 4  # the approach's iterations are counted
 

@@ -26,19 +26,38 @@ def reproduce(configs, tasks, settings, out, progress, **kw):
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("results")
     lines = []
-    summary = reproduce([0, 2], "short", settings=SETTINGS, out=out, progress=lines.append)
+    summary = reproduce([0, 1, 2], "short", settings=SETTINGS, out=out, progress=lines.append)
     return out, summary, lines
 
 
 def test_every_stage_converges(small_run):
     _, summary, lines = small_run
-    for c in (0, 2):
+    for c in (0, 1, 2):
         assert summary[c]["converged"]
         assert all(s["status"] == "Solve_Succeeded" for s in summary[c]["stages"])
     assert [s["stage"] for s in summary[2]["stages"]] == ["rigid", "fixed", "codesign"]
     assert [s["stage"] for s in summary[0]["stages"]] == ["rigid", "fixed"]
-    assert sum("[codesign" in line for line in lines) == 3  # one progress line per stage and start
-    assert any("3 starts on 10 segments" in line and "refining start" in line for line in lines)
+    assert sum(line.startswith("config 2 start") for line in lines) >= 6  # a line per start
+    assert any(line.startswith("search: ") and "starts of stage (d)" in line for line in lines)
+
+
+def test_every_start_is_recorded(small_run):
+    out, summary, _ = small_run
+    starts = read_result(out / "config-2.nc").attrs["starts"]
+    assert len(starts) >= 6 and sum(s["chosen"] for s in starts) == 1
+    kinds = {s["kind"] for s in starts}
+    assert {"paper", "design", "motion"} <= kinds  # seeds only where another result is below its best
+    for s in starts:
+        assert {"objective", "E_total", "T_total", "k", "n", "design0", "status"} <= set(s)
+    chosen = next(s for s in starts if s["chosen"])
+    assert chosen["refined_objective"] == pytest.approx(summary[2]["objective"])
+
+
+def test_the_certificate_holds_and_names_its_pairs(small_run):
+    _, summary, _ = small_run
+    pairs = {(p["from"], p["to"]): p["holds"] for c in summary for p in summary[c]["nesting"]}
+    assert ("0", "1") in pairs and ("0", "2") in pairs
+    assert all(pairs.values())
 
 
 def test_design_within_bounds(small_run):
@@ -57,7 +76,7 @@ def test_codesign_saves_energy(small_run):
 
 def test_verification_within_tolerance(small_run):
     _, summary, _ = small_run
-    for c in (0, 2):
+    for c in (0, 1, 2):
         v = summary[c]["verification"]
         assert v["passed"], v["failed_checks"]
         for name, tol in v["tolerances"].items():
@@ -136,3 +155,47 @@ def test_cli_refuses_bad_input_before_solving(argv, message, capsys, tmp_path):
     assert message in err
     assert "Traceback" not in err
     assert not (tmp_path / "logs").exists()  # no solve started
+
+
+def worse_on_purpose(folder, spec):
+    """Config 2's result replaced by a converged point of it with both muscles held switched off
+    (the baseline's machine): feasible, verified, and worse than config 1's result."""
+    from legmodel.pipeline import PipelineResult, stage_problem
+    from legmodel.results import ResultsFolder, to_dataset
+    from legmodel.search import transfer_dataset
+    from legmodel.verify import verify
+
+    f = ResultsFolder(folder)
+    ap = spec.config.params
+    problem = stage_problem(spec, "codesign", 10).holding({m: (ap.k_min, ap.n_min) for m in spec.config.muscles})
+    r = problem.solve(transfer_dataset(f.read(0), spec.config))
+    assert r.success
+    ds = to_dataset(PipelineResult("2", [r], problem, None, r.wall_s, []), verify(problem, r.solution), spec)
+    f.write(ds)
+    return r.objective
+
+
+def test_a_worse_result_fails_the_certificate_and_reproduce_repairs_it(small_run, tmp_path, monkeypatch, capsys):
+    import shutil
+
+    import legmodel.reproduce as rep
+    from legmodel.results import ResultsFolder
+
+    out, summary, _ = small_run
+    folder = tmp_path / "results"
+    shutil.copytree(out, folder)
+    spec = specs_for([2], "short", settings=SETTINGS)[0]
+    bad = worse_on_purpose(folder, spec)
+    assert bad > summary[1]["objective"]
+    data = ResultsFolder(folder).update_summary(["0", "1", "2"])
+    assert any(p["from"] == "1" and not p["holds"] for p in data["2"]["nesting"])
+    argv = ["reproduce", "--configs", "0,1,2", "--tasks", "short", "--segments", "10", "--t-max", "9",
+            "--out", str(folder), "--jobs", "1"]
+    monkeypatch.setattr(rep, "REPAIR_ROUNDS", 0)  # no repair: the failure is reported
+    assert main(argv) == 1
+    assert "NESTING CERTIFICATE FAILED: config 2" in capsys.readouterr().err
+    monkeypatch.setattr(rep, "REPAIR_ROUNDS", 2)
+    assert main(argv) == 0  # repaired: config 2 solved from config 1's result
+    fixed = ResultsFolder(folder).summary()["2"]
+    assert fixed["objective"] <= summary[1]["objective"] * (1 + 5e-4)
+    assert fixed["seeded_from"] == "1" and fixed["converged"]

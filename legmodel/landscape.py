@@ -1,0 +1,100 @@
+"""Design-space landscapes: the optimal objective over a grid of one muscle's design (k, n).
+
+At each grid point the muscle is held at (k, n) and everything else (the trajectory, the other
+muscles' designs) re-optimised: a co-design solve with part of the design held (eq. 46 with
+lb = ub), on the coarse mesh. Each row of the grid (one k) is a job: its points are solved in
+order of n, each warm-started from its neighbour, the first from the configuration's result.
+Rows run as a map over local processes or a Dask cluster (``search.run_map``). A landscape
+answers whether another basin of the design exists (the paper's stiff GAS) and what separates it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import ipopt
+from .results import guess_from_dataset, spec_of, write_json
+from .search import run_map
+from .spec import digest
+from .sweep import cached_problem
+from .verify import energies
+
+__all__ = ["GRID", "grid", "row_job", "landscape", "LANDSCAPE_SEGMENTS"]
+
+#: Grid points per axis (log-spaced over the bounds of eq. 46).
+GRID = 8
+#: Segments per task of a landscape (the coarse mesh of the search).
+LANDSCAPE_SEGMENTS = 10
+
+
+def grid(params, size: int = GRID) -> tuple[np.ndarray, np.ndarray]:
+    """k [N/m] and n [rad/m] values, log-spaced over [k_min, k_max] and [n_min, n_max] (eq. 46)."""
+    return (np.geomspace(params.k_min, params.k_max, size), np.geomspace(params.n_min, params.n_max, size))
+
+
+def row_job(job: dict) -> list[dict]:
+    """One k of the grid: the points at every n, each from its neighbour (``job``: spec, muscle, k,
+    n values, start guess, segments)."""
+    spec, muscle, segments = job["spec"], job["muscle"], job["segments"]
+    cfg = spec.config
+    i, m = cfg.muscles.index(muscle), len(cfg.muscles)
+    base = cached_problem(spec, "codesign", segments, segments == spec.settings.segments)
+    guess, out = job["start"].copy(), []
+    for n in job["n_values"]:
+        problem = base.holding({muscle: (job["k"], n)})
+        guess.gamma = np.array(guess.gamma, float)
+        guess.gamma[i], guess.gamma[m + i] = job["k"], n
+        t0 = time.perf_counter()
+        r = problem.solve(guess, options=ipopt.warm(problem.settings, mu_max=ipopt.APPROACH_MU_MAX))
+        e = energies(problem, r.solution)
+        g = r.solution.gamma
+        out.append({"k": float(job["k"]), "n": float(n), "objective": r.objective, "converged": r.success,
+                    "status": r.status, "iterations": r.iterations, "wall_s": time.perf_counter() - t0,
+                    "E_total": e["E_total"], "T_total": e["T_total"],
+                    "design": {name: [float(g[j]), float(g[m + j])] for j, name in enumerate(cfg.muscles)}})
+        if r.success:  # the next point starts from this one; else from the last converged point
+            guess = r.solution.copy()
+    return out
+
+
+def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, segments: int = LANDSCAPE_SEGMENTS,
+              pool: Executor | object | None = None, progress: Callable[[str], None] | None = print,
+              use_cache: bool = True) -> dict:
+    """The landscape of ``muscle`` around the result ``ds`` (cached in the JSON file ``out``)."""
+    spec = spec_of(ds)
+    cfg = spec.config
+    if muscle not in cfg.muscles:
+        raise ValueError(f"configuration {cfg.label} has no muscle {muscle}; its muscles are {', '.join(cfg.muscles)}")
+    stored = int(ds.attrs["settings"]["segments"])
+    segments = min(segments, stored) if stored % min(segments, stored) == 0 else stored
+    out = Path(out)
+    key = digest([ds.attrs.get("cache_key"), muscle, size, segments])
+    if use_cache and out.exists():
+        cached = json.loads(out.read_text())
+        if cached.get("key") == key:
+            return cached
+    k_values, n_values = grid(cfg.params, size)
+    start = guess_from_dataset(ds, segments)
+    jobs = [{"spec": spec, "muscle": muscle, "k": float(k), "n_values": n_values.tolist(), "start": start,
+             "segments": segments} for k in k_values]
+    if progress:
+        progress(f"landscape of config {cfg.label}'s {muscle}: {size} x {size} held-design solves on {segments} "
+                 f"segments per task")
+    t0 = time.perf_counter()
+    rows = run_map(row_job, jobs, pool, (lambda r: progress(
+        f"  k = {r[0]['k']:.3g} N/m: {sum(p['converged'] for p in r)}/{len(r)} converged")) if progress else None)
+    points = [p for r in rows for p in r]
+    data = {"key": key, "config": cfg.label, "muscle": muscle, "segments": segments, "size": size,
+            "k": k_values.tolist(), "n": n_values.tolist(), "points": points, "wall_s": time.perf_counter() - t0,
+            "cpu_s": float(sum(p["wall_s"] for p in points)),
+            "result_design": {m: [float(ds.k.sel(actuator=m)), float(ds.n.sel(actuator=m))] for m in cfg.muscles},
+            "result_objective": float(ds.attrs["stages"][-1]["objective"])}
+    write_json(data, out)
+    return data

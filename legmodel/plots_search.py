@@ -1,0 +1,91 @@
+"""Figures of the global search: the local optima per configuration and the design landscapes.
+
+Like ``plots``, they take data and draw; they never solve or write files.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.colors import LogNorm
+
+__all__ = ["plot_basins", "plot_landscape", "KIND_STYLE"]
+
+#: Marker and colour per kind of start.
+KIND_STYLE = {"paper": ("o", "#4c4c4c"), "design": ("s", "#1f77b4"), "motion": ("^", "#ff7f0e"),
+              "seed": ("D", "#2ca02c")}
+
+
+def _style(kind: str) -> tuple[str, str]:
+    return KIND_STYLE["seed"] if kind.startswith("from") else KIND_STYLE.get(kind, ("o", "grey"))
+
+
+def plot_basins(table: pd.DataFrame) -> plt.Figure:
+    """Every converged coarse optimum per configuration (objective and E_total, log scale), the
+    refined ones circled, the reported one starred."""
+    configs = sorted(table.config.unique(), key=str)
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
+    rng = np.random.default_rng(0)
+    for ax, col, label in ((axes[0], "objective", "objective (coarse mesh)"),
+                           (axes[1], "E_total", "E_total on the coarse mesh [J]")):
+        for x, c in enumerate(configs):
+            g = table[(table.config == c) & table.converged]
+            jitter = rng.uniform(-0.18, 0.18, len(g))
+            for (_, r), dx in zip(g.iterrows(), jitter, strict=True):
+                marker, colour = _style(r["kind"])
+                ax.plot(x + dx, r[col], marker, color=colour, ms=5, alpha=0.8, mec="none")
+                if r["refined_objective"] == r["refined_objective"]:  # refined (not NaN)
+                    ax.plot(x + dx, r[col], "o", ms=10, mfc="none", mec="black", mew=1.0)
+                if r["chosen"]:
+                    ax.plot(x + dx, r[col], "*", ms=14, color="gold", mec="black", mew=0.8)
+        ax.set_xticks(range(len(configs)), [f"config {c}" for c in configs])
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    handles = [plt.Line2D([], [], ls="", marker=m, color=c, label=k if k != "seed" else "from another config")
+               for k, (m, c) in KIND_STYLE.items()]
+    handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined"),
+                plt.Line2D([], [], ls="", marker="*", color="gold", mec="black", ms=14, label="reported")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=8, frameon=False)
+    return fig
+
+
+def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) -> plt.Figure:
+    """The optimal objective over the held muscle's (k, n), with our result and the paper's
+    Table III design marked; unconverged points crossed out."""
+    k, n = np.array(data["k"]), np.array(data["n"])
+    f = np.full((k.size, n.size), np.nan)
+    bad = []
+    for p in data["points"]:
+        i, j = int(np.argmin(abs(np.log(k / p["k"])))), int(np.argmin(abs(np.log(n / p["n"]))))
+        if p["converged"]:
+            f[i, j] = p["objective"]
+        else:
+            bad.append((p["n"], p["k"]))
+    fig, ax = plt.subplots(figsize=(5.2, 4.2), layout="constrained")
+    edges = lambda v: np.geomspace(v[0] / np.sqrt(v[1] / v[0]), v[-1] * np.sqrt(v[1] / v[0]), v.size + 1)  # noqa: E731
+    finite = f[np.isfinite(f)]
+    # relative to the best cell, capped at 3x: the far corners (objective ~20x) would flatten the rest
+    rel = f / finite.min() if finite.size else f
+    norm = LogNorm(vmin=1.0, vmax=min(3.0, np.nanmax(rel))) if finite.size and np.nanmax(rel) > 1 else None
+    mesh = ax.pcolormesh(edges(n), edges(k), rel, norm=norm, cmap="viridis_r", shading="flat")
+    fig.colorbar(mesh, ax=ax, extend="max", label="optimal objective / best cell (coarse mesh)")
+    if bad:
+        ax.plot(*zip(*bad, strict=True), "x", color="red", ms=8, label="not converged")
+    ours = data["result_design"][data["muscle"]]
+    ax.plot(ours[1], ours[0], "*", ms=16, color="white", mec="black", label="our result")
+    if paper is not None:
+        nk = paper[1] if paper[1] is not None else n[-1]
+        ax.plot(nk, paper[0], "P", ms=12, color="magenta", mec="black", label="paper, Table III")
+    best = int(np.nanargmin(f)) if finite.size else None
+    if best is not None:
+        i, j = np.unravel_index(best, f.shape)
+        ax.plot(n[j], k[i], "o", ms=12, mfc="none", mec="red", mew=2, label="best grid point")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"n of {data['muscle']} [rad/m]")
+    ax.set_ylabel(f"k of {data['muscle']} [N/m]")
+    ax.set_title(f"config {data['config']}: {data['muscle']} held, the rest re-optimised", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.8)
+    return fig

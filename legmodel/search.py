@@ -1,0 +1,417 @@
+"""The global search over the basins of the co-design problem (the README's search strategy).
+
+A converged solve is a local optimum, and on this problem the spread between basins is as large
+as the differences between configurations. So each configuration is searched, not solved once:
+
+1. stages (a)-(c) of Fig. 5 on the coarse mesh (``pipeline``), then stage (d) from many starts:
+   the Table III design on the motion of (c), other designs, and the motion of (c) retimed task by
+   task (``start_plan``: seeded, so a search can be rerun with its starts drawn differently);
+2. every other configuration's best coarse result that is a point of this one (``nesting``);
+3. the best few distinct coarse optima refined to the final mesh, the choice made there;
+4. the nesting certificate on the final results, repaired where it fails by solving the
+   contained configuration from the containing one's result (``repair_job``).
+
+Every step is a map of independent jobs that carry their data (specification and starting
+point, no file paths), over local processes or a Dask cluster (``run_map``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import zlib
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from . import ipopt
+from .configurations import Configuration, configuration
+from .nesting import transfer
+from .pipeline import (
+    Log,
+    PipelineResult,
+    continue_mesh,
+    estimated_design,
+    fixed_stage,
+    refine,
+    release,
+    retimed,
+    rigid_guess,
+    scale_from,
+    stage_problem,
+    switched_off,
+)
+from .problem import Guess, StageProblem, StageResult
+from .spec import RunSpec
+
+__all__ = ["START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "REFINE_WITHIN", "MIDDLE_ITER", "starting_designs",
+           "start_plan",
+           "gamma_of", "run_map", "rigid_job", "fixed_job", "start_job", "seed_job", "refine_job", "repair_job",
+           "candidates", "best_candidate", "middle_job", "run_pipeline", "start_records", "transfer_solution",
+           "transfer_dataset"]
+
+#: Factors on (k, n) of every muscle for the first starting designs, Table III first.
+START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (0.25, 0.25), (4.0, 4.0),
+                 (0.25, 4.0), (4.0, 0.25))
+#: Range of the per-task time factors of a retimed start (log-uniform).
+RETIME_RANGE = (0.6, 1.7)
+#: Range of the factors on each k and n of a drawn starting design (log-uniform).
+DESIGN_RANGE = (0.25, 4.0)
+#: Coarse optima refined: those within this fraction of the best coarse objective, at most
+#: ``REFINE_MAX``, through the middle mesh sizes; the best there goes on to the final mesh.
+REFINE_WITHIN, REFINE_MAX = 0.03, 3
+#: Iteration budget on the middle mesh of every candidate but the best coarse one: one that has
+#: not converged by then is dropped (config 3's second candidate crept for 650 s at 25 and 50).
+MIDDLE_ITER = 400
+#: Starts of the baseline (no design: only the motion is searched).
+BASELINE_STARTS = 3
+
+
+def starting_designs(config: Configuration | int | str, count: int) -> list[dict[str, tuple[float, float]]]:
+    """``count`` starting designs around the estimate of stage (b), clipped to the bounds (eq. 46)."""
+    ap = configuration(config).params
+    base = estimated_design(config)
+    return [_clipped(base, ap, fk, fn) for fk, fn in START_FACTORS[:count]]
+
+
+def _clipped(base: dict, ap, fk: float | dict, fn: float | dict) -> dict[str, tuple[float, float]]:
+    get = lambda f, m: f[m] if isinstance(f, dict) else f  # noqa: E731
+    return {m: (float(np.clip(k * get(fk, m), ap.k_min, ap.k_max)), float(np.clip(n * get(fn, m), ap.n_min, ap.n_max)))
+            for m, (k, n) in base.items()}
+
+
+def _log_uniform(rng: np.random.Generator, lo_hi: tuple[float, float], size: int) -> np.ndarray:
+    return np.exp(rng.uniform(np.log(lo_hi[0]), np.log(lo_hi[1]), size))
+
+
+def start_plan(spec: RunSpec) -> list[dict]:
+    """The starts of one configuration: kind, starting design and per-task time factors.
+
+    Start 0 is the pipeline of Fig. 5 as the paper runs it (Table III's design on the motion of
+    stage (c)); starts 1-2 vary the design only (as ``START_FACTORS``); the rest retime the motion
+    task by task and draw the design, from a generator seeded by ``strategy.seed`` and the
+    configuration. The baseline has no design: its starts are retimed rigid motions for stage (c).
+    """
+    cfg, count = spec.config, spec.strategy.starts
+    rng = np.random.default_rng([spec.strategy.seed, zlib.crc32(cfg.label.encode())])
+    nt = spec.tasks.n_tasks
+    if not cfg.codesigned:
+        plan = [{"kind": "paper", "design0": {}, "retime": None}]
+        plan += [{"kind": "motion", "design0": {}, "retime": _log_uniform(rng, RETIME_RANGE, nt).tolist()}
+                 for _ in range(min(count, BASELINE_STARTS) - 1)]
+        return plan
+    ap, base = cfg.params, estimated_design(cfg)
+    plan = [{"kind": "paper" if i == 0 else "design", "design0": d, "retime": None}
+            for i, d in enumerate(starting_designs(cfg, min(count, 3)))]
+    for _ in range(count - len(plan)):
+        fk = dict(zip(cfg.muscles, _log_uniform(rng, DESIGN_RANGE, len(cfg.muscles)), strict=True))
+        fn = dict(zip(cfg.muscles, _log_uniform(rng, DESIGN_RANGE, len(cfg.muscles)), strict=True))
+        plan.append({"kind": "motion", "design0": _clipped(base, ap, fk, fn),
+                     "retime": _log_uniform(rng, RETIME_RANGE, nt).tolist()})
+    return plan
+
+
+def gamma_of(config: Configuration, design: dict) -> np.ndarray | None:
+    """The design vector (k..., n...) of a muscle -> (k, n) mapping, None for the baseline."""
+    if not config.codesigned:
+        return None
+    return np.array([design[m][0] for m in config.muscles] + [design[m][1] for m in config.muscles], float)
+
+
+def _fit_time(spec: RunSpec, T: np.ndarray, factors: Sequence[float]) -> np.ndarray:
+    """Time factors shrunk where needed so that the retimed durations respect eqs. (40)-(41)."""
+    f = np.asarray(factors, float)
+    st = spec.settings
+    total = float(T @ f)
+    if total > 0.95 * st.T_max:
+        f = f * 0.95 * st.T_max / total
+    return np.maximum(f, 1.05 * st.T_task_min / np.maximum(T, 1e-9))
+
+
+def run_map(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | object | None,
+            done: Callable[[object], None] | None = None) -> list:
+    """``fn`` over ``jobs``, results in the jobs' order: in this process (``pool`` None), on a
+    process pool, or on a Dask ``Client``; ``done`` sees each result as it arrives. A pool gets the
+    jobs with the most muscles first (the longest solves), so that no core idles at the end."""
+    if not jobs:
+        return []
+    if pool is None:
+        out = []
+        for j in jobs:
+            out.append(fn(j))
+            if done:
+                done(out[-1])
+        return out
+    if hasattr(pool, "gather"):  # a Dask client
+        results = pool.gather(pool.map(fn, jobs, pure=False))
+        for r in results if done else ():
+            done(r)
+        return results
+    order = sorted(range(len(jobs)), key=lambda i: -len(jobs[i]["spec"].config.muscles) if "spec" in jobs[i] else 0)
+    submitted = {i: pool.submit(fn, jobs[i]) for i in order}
+    futures = [submitted[i] for i in range(len(jobs))]
+    for f in as_completed(futures):
+        if done:
+            done(f.result())
+    return [f.result() for f in futures]
+
+
+def _log(job: dict) -> Log:
+    folder, label = job.get("log_dir"), job["spec"].config.label
+    return (lambda name: None) if folder is None else (lambda name: Path(folder) / f"config-{label}-{name}.log")
+
+
+def _say(job: dict) -> Callable[[str], None] | None:
+    """Progress lines of a job: to ``job["progress"]`` in this process, else printed by the worker."""
+    if not job.get("verbose"):
+        return None
+    label, out = job["spec"].config.label, job.get("progress") or (lambda line: print(line, flush=True))
+    return lambda line: out(f"config {label}: {line.strip()}")
+
+
+def rigid_job(spec: RunSpec, log_dir: str | None = None) -> StageResult:
+    """Stage (a) on the first mesh (shared by every configuration of one problem)."""
+    p = stage_problem(spec, "rigid", spec.mesh[0])
+    return p.solve(rigid_guess(p), None if log_dir is None else Path(log_dir) / f"rigid-{spec.mesh[0]}.log",
+                   progress=None)
+
+
+def _rigid(job: dict) -> tuple[StageProblem, StageResult]:
+    return stage_problem(job["spec"], "rigid", job["spec"].mesh[0]), job["rigid"]
+
+
+def fixed_job(job: dict) -> dict:
+    """Stages (b)-(c) at the starting design of Table III: the motion every design start uses, and
+    for the baseline its answer (``retime``: the rigid motion retimed first)."""
+    spec, start = job["spec"], job.get("start", {"kind": "paper", "design0": {}, "retime": None})
+    p_rigid, r_rigid = _rigid(job)
+    motion = None
+    if start["retime"] is not None:
+        motion = retimed(r_rigid.solution, _fit_time(spec, r_rigid.solution.T, start["retime"]), p_rigid.N)
+    cfg = spec.config
+    gamma0 = gamma_of(cfg, estimated_design(cfg))
+    tag = "" if job.get("index", 0) == 0 else f"-start{job['index']}"
+    p, r = fixed_stage(spec, (p_rigid, r_rigid), gamma0, lambda name: _log(job)(name + tag), _say(job),
+                       len(spec.mesh) == 1, motion)
+    return {"label": cfg.label, "index": job.get("index", 0), **start, "stages": [r_rigid, r],
+            "E_total": _energy(p, r)}
+
+
+def _energy(problem: StageProblem, r: StageResult) -> float:
+    from .verify import energies
+
+    return float(energies(problem, r.solution)["E_total"])
+
+
+def start_job(job: dict) -> dict:
+    """Stage (d) on the first mesh from the motion of stage (c), retimed, at a starting design."""
+    spec, start, fixed = job["spec"], job["start"], job["fixed"]
+    cfg, st = spec.config, spec.settings
+    guess = fixed.solution.copy()
+    if start["retime"] is not None:
+        guess = retimed(guess, _fit_time(spec, guess.T, start["retime"]), spec.mesh[0])
+    guess.gamma = gamma_of(cfg, start["design0"])
+    problem = stage_problem(spec, "codesign", spec.mesh[0], slack_between=len(spec.mesh) == 1)
+    r = problem.solve(guess, _log(job)(f"codesign-{spec.mesh[0]}-start{job['index']}"), progress=_say(job),
+                      objective_scale=scale_from(fixed), options=ipopt.warm(st, max_iter=min(ipopt.START_ITER,
+                                                                                              st.max_iter)))
+    return {"label": cfg.label, "index": job["index"], **start, "stages": [*job["before"], r],
+            "E_total": _energy(problem, r)}
+
+
+def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) -> Guess:
+    """A solution of ``problem`` as a point of configuration ``target`` (``nesting.transfer``)."""
+    pts = problem.points(sol)
+    names = [a.name for a in problem.system.actuators]
+    acts = {n: (pts["s"][3 + i], pts["v"][3 + i], pts["a"][3 + i], pts["u"][i]) for i, n in enumerate(names)}
+    m = problem.config.muscles
+    design = {} if sol.gamma is None else {name: (sol.gamma[i], sol.gamma[len(m) + i]) for i, name in enumerate(m)}
+    return transfer(sol.T, (pts["s"][:3], pts["v"][:3], pts["a"][:3]), acts, design, target)
+
+
+def transfer_dataset(ds, target: Configuration) -> Guess:
+    """A result file's solution as a point of configuration ``target``."""
+    names = [str(a) for a in ds.actuator.values]
+    acts = {n: (ds.p.values[:, i], ds.pd.values[:, i], ds.pdd.values[:, i], ds.u.values[:, i])
+            for i, n in enumerate(names)}
+    design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not n.startswith("SEA")}
+    return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target)
+
+
+def _source_problem(job: dict) -> StageProblem:
+    src: RunSpec = job["source_spec"]
+    stage = "codesign" if src.config.codesigned else "fixed"
+    gamma = None if src.config.codesigned else np.zeros(0)
+    return stage_problem(src, stage, src.mesh[0], slack_between=len(src.mesh) == 1,
+                         gamma_fixed=gamma if stage == "fixed" else None)
+
+
+def seed_job(job: dict) -> dict:
+    """Stage (d) on the first mesh from another configuration's coarse optimum (a point of this one)."""
+    spec, source = job["spec"], job["source"]
+    cfg, st = spec.config, spec.settings
+    guess = transfer_solution(_source_problem(job), source.solution, cfg)
+    problem = stage_problem(spec, "codesign", spec.mesh[0], slack_between=len(spec.mesh) == 1)
+    r = problem.solve(guess, _log(job)(f"codesign-{spec.mesh[0]}-from-{job['from']}"), progress=_say(job),
+                      objective_scale=scale_from(source),
+                      options=ipopt.warm(st, max_iter=min(ipopt.START_ITER, st.max_iter)))
+    return {"label": cfg.label, "index": job["index"], "kind": f"from config {job['from']}", "design0": {},
+            "retime": None, "stages": [*job["before"], r], "E_total": _energy(problem, r)}
+
+
+def candidates(starts: list[dict]) -> list[dict]:
+    """The coarse optima worth refining: converged, distinct, within ``REFINE_WITHIN`` of the best."""
+    ok = sorted((s for s in starts if s["stages"][-1].success), key=lambda s: s["stages"][-1].objective)
+    if not ok:  # nothing converged: refine the best end, loudly unconverged
+        return sorted(starts, key=lambda s: s["stages"][-1].objective)[:1]
+    best, out = ok[0]["stages"][-1].objective, []
+    for s in ok:
+        f = s["stages"][-1].objective
+        if f > best + REFINE_WITHIN * abs(best) or len(out) == REFINE_MAX:
+            break
+        if all(abs(f - c["stages"][-1].objective) > 1e-4 * abs(best) for c in out):
+            out.append(s)
+    return out
+
+
+def _problem_at(spec: RunSpec, last: StageResult) -> StageProblem:
+    """The problem ``last`` solved, rebuilt (a job carries results, not built problems)."""
+    coarse = last.segments == spec.mesh[0] and len(spec.mesh) > 1
+    gamma = None
+    if last.stage == "fixed":
+        gamma = last.solution.gamma if last.solution.gamma is not None else np.zeros(0)
+    base = stage_problem(spec, last.stage, last.segments, slack_between=not coarse, gamma_fixed=gamma)
+    return base.holding(_held_values(base, last)) if last.held else base
+
+
+def _held_values(problem: StageProblem, last: StageResult) -> dict[str, tuple[float, float]]:
+    g, m = last.solution.gamma, len(problem.config.muscles)
+    return {name: (float(g[i]), float(g[m + i])) for i, name in enumerate(problem.config.muscles) if name in last.held}
+
+
+def middle_job(job: dict) -> dict:
+    """A coarse candidate refined through the middle sizes of the mesh sequence (say 25), where
+    the candidates are compared again: the coarse ranking of optima within 1 % did not survive
+    refinement (config 4: 207.66 coarse ended at 202.9, 206.99 at 207.3)."""
+    spec, cand = job["spec"], job["candidate"]
+    if job.get("max_iter"):
+        spec = spec.replace(settings=dataclasses.replace(spec.settings, max_iter=job["max_iter"]))
+    last = cand["stages"][-1]
+    _, more = continue_mesh(spec, _problem_at(spec, last), last, _log(job), _say(job), upto=spec.mesh[-2])
+    return {**cand, "stages": [*cand["stages"], *more]}
+
+
+def refine_job(job: dict):
+    """A candidate refined to the final mesh, verified, as a result Dataset."""
+
+    t0 = time.perf_counter()
+    spec, cand = job["spec"], job["candidate"]
+    last = cand["stages"][-1]
+    problem = _problem_at(spec, last)
+    held = _held_values(problem, last) if last.held else None
+    problem, more = continue_mesh(spec, problem, last, _log(job), _say(job), held=held)
+    stages = [*cand["stages"], *more]
+    return _dataset(spec, stages, problem, t0, job["starts"], candidate=int(cand["index"]))
+
+
+def _dataset(spec: RunSpec, stages: list[StageResult], problem: StageProblem, t0: float, starts: list[dict],
+             **attrs: object):
+    """The verified result as a Dataset; total_s counts every start of the search and this job."""
+    from .results import to_dataset
+    from .verify import verify
+
+    t_verify = time.perf_counter()
+    ver = verify(problem, stages[-1].solution)
+    now = time.perf_counter()
+    result = PipelineResult(spec.config.label, stages, problem, None, now - t0, starts)
+    ds = to_dataset(result, ver, spec)
+    ds.attrs.update(verify_s=now - t_verify, total_s=now - t0 + sum(float(s.get("wall_s", 0.0)) for s in starts),
+                    **attrs)
+    return ds
+
+
+def repair_job(job: dict):
+    """The final mesh solved from another configuration's final result (a point of this one), the
+    switched-off muscles held first and then released; a result Dataset, or None if it failed."""
+
+    t0 = time.perf_counter()
+    spec, ds_from = job["spec"], job["source"]
+    cfg, n = spec.config, spec.settings.segments
+    start = transfer_dataset(ds_from, cfg)
+    stage = "codesign" if cfg.codesigned else "fixed"
+    base = stage_problem(spec, stage, n, gamma_fixed=None if cfg.codesigned else np.zeros(0))
+    held = switched_off(base, start.gamma)
+    problem = base.holding(held) if held else base
+    scale = 1.0 / max(1.0, abs(job["objective_from"]))
+    log = lambda tag: _log(job)(f"{stage}-{n}-from-{job['from']}" + tag)  # noqa: E731
+    r = refine(problem, start, scale, log, _say(job), converged_start=True)
+    stages = [r]
+    if held:
+        if not (r.success and r.held_gradient <= spec.settings.tol):
+            stages.append(release(base, r, scale, lambda tag: log("-release" + tag), _say(job)))
+        problem = base
+    return _dataset(spec, stages, problem, t0, job["starts"], seeded_from=job["from"])
+
+
+def run_pipeline(spec: RunSpec, log_dir: str | Path | None = None, progress: Callable[[str], None] | None = print,
+                 rigid: StageResult | None = None) -> PipelineResult:
+    """One configuration searched on its own (no other configuration's results): its starts on the
+    first mesh, the best few refined, the best refined one returned (``starts`` records them all)."""
+    t0 = time.perf_counter()
+    common = {"spec": spec, "log_dir": None if log_dir is None else str(log_dir), "verbose": progress is not None,
+              "progress": progress, "rigid": rigid if rigid is not None else rigid_job(spec, log_dir)}
+    say = progress or (lambda _: None)
+    plan = start_plan(spec)
+    if spec.config.codesigned:
+        fixed = fixed_job(common)
+        starts = [start_job({**common, "start": s, "index": i, "fixed": fixed["stages"][-1],
+                             "before": fixed["stages"]}) for i, s in enumerate(plan)]
+    else:
+        starts = [fixed_job({**common, "start": s, "index": i}) for i, s in enumerate(plan)]
+    for s in starts:
+        say(f"start {s['index']} ({s['kind']}): {s['stages'][-1].line()}")
+    chosen = candidates(starts)
+    if len(spec.mesh) == 1:  # on a single mesh the candidates are final already
+        chosen = chosen[:1]
+    if len(spec.mesh) > 2 and len(chosen) > 1:  # compared again on the middle mesh
+        chosen = [best_candidate([middle_job({**common, "candidate": c, "max_iter": MIDDLE_ITER if i else None})
+                                  for i, c in enumerate(chosen)])]
+    results = []
+    for c in chosen:
+        last = c["stages"][-1]
+        problem = _problem_at(spec, last)
+        problem, more = continue_mesh(spec, problem, last, _log(common), progress,
+                                      held=_held_values(problem, last) if last.held else None)
+        results.append((c, problem, [*c["stages"], *more]))
+    ok = [r for r in results if all(s.success for s in r[2])] or results
+    c, problem, stages = min(ok, key=lambda r: r[2][-1].objective)
+    records = start_records(starts, {r[0]["index"]: r[2][-1] for r in results}, c["index"])
+    return PipelineResult(spec.config.label, stages, problem, None, time.perf_counter() - t0, records)
+
+
+def best_candidate(cands: list[dict]) -> dict:
+    """Converged first, then the lowest objective of the last stage."""
+    return min(cands, key=lambda c: (not c["stages"][-1].success, c["stages"][-1].objective))
+
+
+def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: int) -> list[dict]:
+    """What a result file records of every start: kind, starting design, the coarse optimum (its
+    objective, status, motion T_total and design) and, when refined, the refined objective."""
+    out = []
+    for s in starts:
+        r = s["stages"][-1]
+        g = r.solution.gamma
+        m = 0 if g is None else g.size // 2
+        rec = {"index": s["index"], "kind": s["kind"], "design0": s["design0"], "retime": s["retime"],
+               "objective": r.objective, "status": r.status, "converged": r.success,
+               "T_total": float(np.sum(r.solution.T)), "E_total": s.get("E_total"),
+               "wall_s": r.wall_s + r.build_s, "chosen": s["index"] == chosen,
+               "k": [] if g is None else g[:m].tolist(), "n": [] if g is None else g[m:].tolist()}
+        if s["index"] in refined:
+            f = refined[s["index"]]
+            rec.update(refined_objective=f.objective, refined_converged=f.success)
+        out.append(rec)
+    return out
+

@@ -1,0 +1,84 @@
+"""The global search's parts: the starts, retiming, the choice of candidates, the job map."""
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from legmodel.params import ActuatorParams, ParameterError, ProblemSettings
+from legmodel.pipeline import retimed
+from legmodel.problem import Guess, StageResult
+from legmodel.search import REFINE_MAX, candidates, run_map, start_plan
+from legmodel.spec import RunSpec, Strategy
+from legmodel.tasks import short_tasks
+
+
+def spec(config, starts=8, seed=0):
+    return RunSpec(config, short_tasks(), settings=ProblemSettings(segments=10, T_max=9.0),
+                   strategy=Strategy(starts=starts, seed=seed))
+
+
+def test_start_plan_explores_designs_and_motions_reproducibly():
+    plan = start_plan(spec(2))
+    assert len(plan) == 8
+    assert [p["kind"] for p in plan[:3]] == ["paper", "design", "design"]
+    assert all(p["kind"] == "motion" and len(p["retime"]) == 3 for p in plan[3:])
+    b = ActuatorParams()
+    for p in plan:
+        for k, n in p["design0"].values():
+            assert b.k_min <= k <= b.k_max and b.n_min <= n <= b.n_max
+    assert start_plan(spec(2)) == plan  # the same seed, the same starts
+    other = start_plan(spec(2, seed=1))
+    assert other[:3] == plan[:3] and other[3:] != plan[3:]
+    assert start_plan(spec(1))[3:] != plan[3:]  # each configuration draws its own
+
+
+def test_the_baseline_searches_the_motion_only():
+    plan = start_plan(spec(0))
+    assert [p["kind"] for p in plan] == ["paper", "motion", "motion"]
+    assert all(p["design0"] == {} for p in plan)
+
+
+def test_strategy_refuses_a_bad_seed():
+    with pytest.raises(ParameterError, match="Strategy.seed"):
+        Strategy(seed=-1)
+
+
+def test_retimed_scales_rates_and_accelerations_per_task():
+    K, N = 6, 2
+    g = Guess(np.array([1.0, 2.0, 3.0]), np.ones((4, K + 1)), np.ones((4, K + 1)), np.zeros((3, K + 1)),
+              np.zeros((3, K)), A=np.ones((4, K + 1)), mid=(np.ones((4, K)), np.ones((4, K)), np.ones((4, K))))
+    r = retimed(g, np.array([2.0, 1.0, 0.5]), N)
+    np.testing.assert_allclose(r.T, [2.0, 2.0, 1.5])
+    np.testing.assert_allclose(r.V[0], [0.5, 0.5, 1, 1, 2, 2, 2])
+    np.testing.assert_allclose(r.A[0], [0.25, 0.25, 1, 1, 4, 4, 4])
+    np.testing.assert_allclose(r.mid[1][0], [0.5, 0.5, 1, 1, 2, 2])
+    np.testing.assert_allclose(r.S, g.S)  # the path is kept
+
+
+def start(index, objective, success=True):
+    r = StageResult("codesign", "Solve_Succeeded" if success else "Maximum_Iterations_Exceeded", success, 10, 1.0,
+                    objective, 0.0, 0.0, None)
+    return {"index": index, "stages": [r]}
+
+
+def test_candidates_are_the_best_few_distinct_converged_optima():
+    starts = [start(0, 10.0), start(1, 10.0000001), start(2, 10.2), start(3, 9.0, success=False), start(4, 10.25),
+              start(5, 11.0)]
+    chosen = candidates(starts)
+    assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; 11 is > 3 % away
+    assert [c["index"] for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
+
+
+def square(job):
+    return job["x"] ** 2
+
+
+def test_run_map_keeps_the_order_of_the_jobs():
+    jobs = [{"x": x} for x in range(6)]
+    seen = []
+    assert run_map(square, jobs, None, seen.append) == [0, 1, 4, 9, 16, 25] == seen
+    with ThreadPoolExecutor(2) as pool:
+        seen = []
+        assert run_map(square, jobs, pool, seen.append) == [0, 1, 4, 9, 16, 25]
+        assert sorted(seen) == [0, 1, 4, 9, 16, 25]
