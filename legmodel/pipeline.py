@@ -157,7 +157,7 @@ def scale_from(previous: StageResult) -> float:
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
            progress: Callable[[str], None] | None = None, before: StageResult | None = None,
-           converged_start: bool = False) -> StageResult:
+           converged_start: bool = False, budget: int | None = None) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -173,7 +173,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     nearby problem to the tolerance (a release), so the first approach is already a continued
     one (barrier parameter ``CONTINUE_MU``: the warm start's 1e-4 threw such a start away).
     """
-    budget, st = problem.settings.max_iter, problem.settings
+    budget, st = budget or problem.settings.max_iter, problem.settings
     spent, iters, result = 0.0, 0, None
     k = k0 = 2 if converged_start else 0
     base: StageResult | None = None  # where the next attempt starts (None: at ``start``)
@@ -220,7 +220,10 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
 
     The held solution is close to a solution of the full problem (the held muscles carry
     almost nothing), so the polish alone often converges in 1-40 iterations; if it does not,
-    the refinement loop continues from the held solution, as from a converged point.
+    the refinement loop continues from the held solution, as from a converged point, for at most
+    ``RELEASE_ITER`` iterations: a release that creeps beyond that has wandered off (config 4,
+    seed 1: 1300 iterations, the objective rising from 203.2 to 204.1) and the search falls back
+    on its next candidate.
     """
     r = problem.solve(held.solution, log("-release"), options=ipopt.polish(problem.settings),
                       objective_scale=objective_scale, progress=progress)
@@ -229,7 +232,11 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
     if progress is not None:
         progress(f"  {r.status} (release); refining the full problem")
     return refine(problem, held.solution, objective_scale, lambda tag: log("-release-again" + tag), progress,
-                  before=r, converged_start=True)
+                  before=r, converged_start=True, budget=RELEASE_ITER)
+
+
+#: Iteration budget of a release's refinement loop (after its first polish).
+RELEASE_ITER = 800
 
 
 def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: np.ndarray | None,

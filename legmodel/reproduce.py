@@ -182,24 +182,34 @@ def _middle(slots: list[_Slot], pool, common: Callable[[RunSpec], dict],
         for i in sorted(set(owner)):
             mine = [r for j, r in zip(owner, results, strict=True) if j == i]
             middle[i] = {r["index"]: r["stages"][-1].objective for r in mine}
-            chosen[i] = [search.best_candidate(mine)]
+            chosen[i] = sorted(mine, key=lambda c: (not c["stages"][-1].success, c["stages"][-1].objective))
     return chosen, middle
 
 
 def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
     """The candidates refined to the final mesh and verified; the best refined one written."""
     chosen, middle = _middle(slots, pool, common, say)
-    jobs, owner = [], []
+    ranked = {i: chosen[i][1:] for i in chosen if i in middle}  # the middle mesh's runners-up
+    chosen = {i: c[:1] if i in middle else c for i, c in chosen.items()}
+    done: dict[int, list] = {i: [] for i in range(len(slots))}
+    for round_ in range(2):  # the best, then (where it did not converge) the runner-up of the middle mesh
+        jobs, owner = [], []
+        for i, sl in enumerate(slots):
+            records = search.start_records(sl.starts, {}, -1)
+            jobs += [{**common(sl.spec), "candidate": c, "starts": records} for c in chosen.get(i, [])]
+            owner += [i] * len(chosen.get(i, []))
+        if not jobs:
+            break
+        say(f"search: {len(jobs)} candidate(s) refined to the final mesh" + (" (runners-up)" if round_ else ""))
+        results = search.run_map(search.refine_job, jobs, pool, lambda ds: say(
+            f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
+            f"{_objective(ds):.6g} {ds.attrs['status']}"))
+        for i, ds in zip(owner, results, strict=True):
+            done[i].append(ds)
+        chosen = {i: ranked.pop(i)[:1] for i in list(ranked)
+                  if ranked[i] and not any(d.attrs["converged"] for d in done[i])}
     for i, sl in enumerate(slots):
-        records = search.start_records(sl.starts, {}, -1)
-        jobs += [{**common(sl.spec), "candidate": c, "starts": records} for c in chosen[i]]
-        owner += [i] * len(chosen[i])
-    say(f"search: {len(jobs)} candidates refined to the final mesh")
-    results = search.run_map(search.refine_job, jobs, pool, lambda ds: say(
-        f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
-        f"{_objective(ds):.6g} {ds.attrs['status']}"))
-    for i, sl in enumerate(slots):
-        mine = [ds for j, ds in zip(owner, results, strict=True) if j == i]
+        mine = done[i]
         best = mine[0]
         for ds in mine[1:]:
             best = ds if _better(ds, best) else best

@@ -82,3 +82,40 @@ def test_run_map_keeps_the_order_of_the_jobs():
         seen = []
         assert run_map(square, jobs, pool, seen.append) == [0, 1, 4, 9, 16, 25]
         assert sorted(seen) == [0, 1, 4, 9, 16, 25]
+
+
+def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monkeypatch):
+    """On three meshes the best candidate of the middle mesh goes on; if its final solve fails,
+    the runner-up is refined and written instead (never the unconverged one)."""
+    import json
+
+    import xarray as xr
+
+    import legmodel.reproduce as rep
+    from legmodel import search
+
+    s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), strategy=Strategy(mesh=(4, 8, 12)))
+    slot = rep._Slot(rep.Group([s], tmp_path), s, [start(0, 10.0), start(1, 10.1), start(2, 10.2)])
+    refined = []
+
+    def middle(job):  # candidate 1 is the best on the middle mesh, then 0, then 2
+        c = job["candidate"]
+        return {**c, "label": "2", "stages": [start(c["index"], {0: 9.6, 1: 9.5, 2: 9.7}[c["index"]])["stages"][0]]}
+
+    def final(job):
+        i = job["candidate"]["index"]
+        refined.append(i)
+        ok = i != 1  # the middle mesh's best fails on the final one
+        status = "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded"
+        stages = [{"stage": "codesign", "objective": 9.0 + i, "status": status}]
+        return xr.Dataset(attrs={"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
+                                 "stages": json.dumps(stages), "verification": json.dumps({"passed": ok}),
+                                 "starts": json.dumps([{"index": j} for j in range(3)])})
+
+    monkeypatch.setattr(search, "middle_job", middle)
+    monkeypatch.setattr(search, "refine_job", final)
+    monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen: [])
+    rep._refine([slot], None, lambda spec: {"spec": spec}, lambda line: None)
+    assert refined == [1, 0]  # the best of the middle mesh, then the runner-up
+    written = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
+    assert int(written.attrs["candidate"]) == 0 and written.attrs["converged"] == 1
