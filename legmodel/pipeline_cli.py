@@ -72,6 +72,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=int, default=None, help="configurations solved in parallel (default: the cores)")
     p.set_defaults(run=_reproduce)
 
+    lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
+    lp.add_argument("--results", required=True, help="results folder of a reproduction")
+    lp.add_argument("--config", default="2", help="configuration (number or name)")
+    lp.add_argument("--muscle", default="GAS", help="the muscle whose (k, n) is held on the grid")
+    lp.add_argument("--size", type=int, default=8, help="grid points per axis")
+    lp.add_argument("--segments", type=int, default=10, help="segments per task of the held solves")
+    lp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
+    lp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the rows on this Dask scheduler")
+    lp.set_defaults(run=_landscape)
+
     b = sub.add_parser("book", help="compute what is not cached, execute the notebooks, build the HTML book")
     b.add_argument("--quick", action="store_true", help="small sizes (3 tasks x 10 segments)")
     b.add_argument("--jobs", type=int, default=None, help="parallel solves (default: the cores)")
@@ -85,6 +95,29 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     n.add_argument("--quick", action="store_true", help="start from the quick defaults")
     n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated)")
     n.set_defaults(run=_notebook)
+
+
+def _landscape(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .landscape import landscape
+    from .reproduce import default_jobs
+    from .results import ResultsFolder
+
+    folder = ResultsFolder(args.results)
+    ds = folder.read(args.config)
+    out = folder.path / f"landscape-{ds.attrs['configuration']}-{args.muscle}.json"
+    if args.scheduler:
+        from distributed import Client
+
+        with Client(args.scheduler) as client:
+            data = landscape(ds, args.muscle, out, args.size, args.segments, client)
+    else:
+        with ProcessPoolExecutor(max_workers=args.jobs or default_jobs()) as pool:
+            data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
+    bad = sum(not p["converged"] for p in data["points"])
+    print(f"{out}: {len(data['points'])} points, {bad} not converged, {data['wall_s']:.0f} s")
+    return 1 if bad else 0
 
 
 def _book(args: argparse.Namespace) -> int:

@@ -44,3 +44,20 @@ def test_landscape_refuses_a_muscle_the_configuration_lacks(config2):
     out, ds = config2
     with pytest.raises(ValueError, match="has no muscle SOL"):
         landscape(ds, "SOL", out / "x.json", size=2, segments=6, progress=None)
+
+
+def test_landscape_and_search_run_on_a_dask_cluster(config2, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from legmodel.cli import main
+
+    out, _ = config2
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)
+    with cluster:
+        argv = ["landscape", "--results", str(out), "--muscle", "VAS", "--size", "2", "--segments", "6",
+                "--scheduler", cluster.scheduler_address]
+        assert main(argv) in (0, 1)  # 1: a point did not converge (counted, never dropped)
+        spec = RunSpec(0, "short", settings=ProblemSettings(segments=6, T_max=9.0), strategy=Strategy(starts=2))
+        summary = reproduce([spec], tmp_path, progress=None, scheduler=cluster.scheduler_address)
+    data = ResultsFolder(out).path / "landscape-2-VAS.json"
+    assert data.exists()
+    assert summary["0"]["converged"] and len(ResultsFolder(tmp_path).read(0).attrs["starts"]) == 2
