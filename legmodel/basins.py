@@ -39,6 +39,7 @@ def starts_table(starts: Mapping[str, list[dict]]) -> pd.DataFrame:
         for r in recs:
             rows.append({"config": label, "start": r["index"], "kind": r["kind"], "converged": r["converged"],
                          "objective": r["objective"], "E_total": r.get("E_total"), "T_total": r["T_total"],
+                         "middle_objective": r.get("middle_objective"),
                          "refined_objective": r.get("refined_objective"), "chosen": r["chosen"],
                          "wall_s": r["wall_s"]})
     return pd.DataFrame(rows)
@@ -53,19 +54,19 @@ def _distinct(values: np.ndarray, rtol: float = 1e-3) -> int:
     return len(out)
 
 
-def basin_summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per configuration: starts, converged, distinct coarse optima, their range, and the refined best."""
+def basin_summary(table: pd.DataFrame, reported: Mapping[str, float] | None = None) -> pd.DataFrame:
+    """Per configuration: starts, converged, distinct coarse optima, their range, how many went on
+    to the middle mesh, and the reported objective (``reported``: label -> objective)."""
     rows = []
     for label, g in table.groupby("config", sort=True):
         ok = g[g.converged]
         obj = ok.objective.to_numpy(float)
-        ref = g.refined_objective.dropna()
         rows.append({"config": label, "starts": len(g), "converged": len(ok), "distinct optima": _distinct(obj),
                      "best (coarse)": obj.min() if obj.size else np.nan,
-                     "median (coarse)": np.median(obj) if obj.size else np.nan,
                      "worst (coarse)": obj.max() if obj.size else np.nan,
-                     "refined": len(ref), "best (refined)": ref.min() if len(ref) else np.nan,
-                     "search [core s]": g.wall_s.sum()})
+                     "spread [%]": 100 * (obj.max() / obj.min() - 1) if obj.size else np.nan,
+                     "compared further": int(g.middle_objective.notna().sum() or g.refined_objective.notna().sum()),
+                     "reported (final mesh)": (reported or {}).get(label, np.nan)})
     return pd.DataFrame(rows).set_index("config")
 
 

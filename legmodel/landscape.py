@@ -1,9 +1,11 @@
 """Design-space landscapes: the optimal objective over a grid of one muscle's design (k, n).
 
-At each grid point the muscle is held at (k, n) and everything else (the trajectory, the other
-muscles' designs) re-optimised: a co-design solve with part of the design held (eq. 46 with
-lb = ub), on the coarse mesh. Each row of the grid (one k) is a job: its points are solved in
-order of n, each warm-started from its neighbour, the first from the configuration's result.
+The grid is log-spaced over the bounds, with the result's own k and n added (on a grid of
+factor 5 steps the valley floor of a passive spring is easily missed). At each grid point the
+muscle is held at (k, n) and everything else (the trajectory, the other muscles' designs)
+re-optimised: a co-design solve with part of the design held (eq. 46 with
+lb = ub), on the coarse mesh. Each row of the grid (one k) is a job: its points are solved
+outwards from the result's n, each warm-started from its neighbour, the first from the result.
 Rows run as a map over local processes or a Dask cluster (``search.run_map``). A landscape
 answers whether another basin of the design exists (the paper's stiff GAS) and what separates it.
 """
@@ -39,15 +41,36 @@ def grid(params, size: int = GRID) -> tuple[np.ndarray, np.ndarray]:
     return (np.geomspace(params.k_min, params.k_max, size), np.geomspace(params.n_min, params.n_max, size))
 
 
+def _outward(values: list[float], centre: float) -> list[list[float]]:
+    """The values as two chains from the one nearest ``centre`` (log distance) outwards."""
+    j = int(np.argmin(np.abs(np.log(np.asarray(values) / centre))))
+    return [values[j:], values[:j][::-1]]
+
+
+def _with(values: np.ndarray, x: float) -> np.ndarray:
+    """``values`` with ``x`` added, unless one is within 20 % of it."""
+    return values if np.min(np.abs(np.log(values / x))) < np.log(1.2) else np.sort(np.append(values, x))
+
+
 def row_job(job: dict) -> list[dict]:
-    """One k of the grid: the points at every n, each from its neighbour (``job``: spec, muscle, k,
-    n values, start guess, segments)."""
+    """One k of the grid: the points at every n, in two chains outwards from the result's n, each
+    point warm-started from its neighbour (``job``: spec, muscle, k, n values, start, segments).
+    A chain from the far end started from a transmission 1e5 times off the result's and carried
+    that basin along the row (config 2's VAS: best cell 126 against 44.7)."""
+    cfg = job["spec"].config
+    i, m = cfg.muscles.index(job["muscle"]), len(cfg.muscles)
+    out = []
+    for chain in _outward(job["n_values"], job["start"].gamma[m + i]):
+        out += _chain(job, chain, i, m)
+    return sorted(out, key=lambda p: p["n"])
+
+
+def _chain(job: dict, n_values: list[float], i: int, m: int) -> list[dict]:
     spec, muscle, segments = job["spec"], job["muscle"], job["segments"]
     cfg = spec.config
-    i, m = cfg.muscles.index(muscle), len(cfg.muscles)
     base = cached_problem(spec, "codesign", segments, segments == spec.settings.segments)
     guess, out = job["start"].copy(), []
-    for n in job["n_values"]:
+    for n in n_values:
         problem = base.holding({muscle: (job["k"], n)})
         guess.gamma = np.array(guess.gamma, float)
         guess.gamma[i], guess.gamma[m + i] = job["k"], n
@@ -75,12 +98,13 @@ def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, se
     stored = int(ds.attrs["settings"]["segments"])
     segments = min(segments, stored) if stored % min(segments, stored) == 0 else stored
     out = Path(out)
-    key = digest([ds.attrs.get("cache_key"), muscle, size, segments])
+    key = digest([ds.attrs.get("cache_key"), muscle, size, segments, "grid and the result's design, outwards"])
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
             return cached
-    k_values, n_values = grid(cfg.params, size)
+    own = (float(ds.k.sel(actuator=muscle)), float(ds.n.sel(actuator=muscle)))
+    k_values, n_values = (_with(v, x) for v, x in zip(grid(cfg.params, size), own, strict=True))
     start = guess_from_dataset(ds, segments)
     jobs = [{"spec": spec, "muscle": muscle, "k": float(k), "n_values": n_values.tolist(), "start": start,
              "segments": segments} for k in k_values]

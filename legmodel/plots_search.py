@@ -22,30 +22,31 @@ def _style(kind: str) -> tuple[str, str]:
 
 
 def plot_basins(table: pd.DataFrame) -> plt.Figure:
-    """Every converged coarse optimum per configuration (objective and E_total, log scale), the
-    refined ones circled, the reported one starred."""
+    """Every converged coarse optimum per configuration, as % above the configuration's best
+    (objective and E_total): the ones compared on the middle mesh ringed, the reported one starred."""
     configs = sorted(table.config.unique(), key=str)
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), layout="constrained")
     rng = np.random.default_rng(0)
-    for ax, col, label in ((axes[0], "objective", "objective (coarse mesh)"),
-                           (axes[1], "E_total", "E_total on the coarse mesh [J]")):
+    for ax, col, label in ((axes[0], "objective", "objective above the best start [%]"),
+                           (axes[1], "E_total", "E_total above the lowest start [%]")):
         for x, c in enumerate(configs):
             g = table[(table.config == c) & table.converged]
-            jitter = rng.uniform(-0.18, 0.18, len(g))
+            best = g[col].min()
+            jitter = rng.uniform(-0.2, 0.2, len(g))
             for (_, r), dx in zip(g.iterrows(), jitter, strict=True):
                 marker, colour = _style(r["kind"])
-                ax.plot(x + dx, r[col], marker, color=colour, ms=5, alpha=0.8, mec="none")
-                if r["refined_objective"] == r["refined_objective"]:  # refined (not NaN)
-                    ax.plot(x + dx, r[col], "o", ms=10, mfc="none", mec="black", mew=1.0)
+                y = 100 * (r[col] / best - 1)
+                ax.plot(x + dx, y, marker, color=colour, ms=6, alpha=0.85, mec="none")
+                if r["middle_objective"] == r["middle_objective"] or r["refined_objective"] == r["refined_objective"]:
+                    ax.plot(x + dx, y, "o", ms=11, mfc="none", mec="black", mew=1.0)
                 if r["chosen"]:
-                    ax.plot(x + dx, r[col], "*", ms=14, color="gold", mec="black", mew=0.8)
+                    ax.plot(x + dx, y, "*", ms=15, color="gold", mec="black", mew=0.8)
         ax.set_xticks(range(len(configs)), [f"config {c}" for c in configs])
-        ax.set_yscale("log")
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
     handles = [plt.Line2D([], [], ls="", marker=m, color=c, label=k if k != "seed" else "from another config")
                for k, (m, c) in KIND_STYLE.items()]
-    handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined"),
+    handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined further"),
                 plt.Line2D([], [], ls="", marker="*", color="gold", mec="black", ms=14, label="reported")]
     fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=8, frameon=False)
     return fig
@@ -63,13 +64,12 @@ def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) 
             f[i, j] = p["objective"]
         else:
             bad.append((p["n"], p["k"]))
-    fig, ax = plt.subplots(figsize=(5.2, 4.2), layout="constrained")
-    edges = lambda v: np.geomspace(v[0] / np.sqrt(v[1] / v[0]), v[-1] * np.sqrt(v[1] / v[0]), v.size + 1)  # noqa: E731
+    fig, ax = plt.subplots(figsize=(5.6, 5.0), layout="constrained")
     finite = f[np.isfinite(f)]
     # relative to the best cell, capped at 3x: the far corners (objective ~20x) would flatten the rest
     rel = f / finite.min() if finite.size else f
     norm = LogNorm(vmin=1.0, vmax=min(3.0, np.nanmax(rel))) if finite.size and np.nanmax(rel) > 1 else None
-    mesh = ax.pcolormesh(edges(n), edges(k), rel, norm=norm, cmap="viridis_r", shading="flat")
+    mesh = ax.pcolormesh(_edges(n), _edges(k), rel, norm=norm, cmap="viridis_r", shading="flat")
     fig.colorbar(mesh, ax=ax, extend="max", label="optimal objective / best cell (coarse mesh)")
     if bad:
         ax.plot(*zip(*bad, strict=True), "x", color="red", ms=8, label="not converged")
@@ -87,5 +87,11 @@ def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) 
     ax.set_xlabel(f"n of {data['muscle']} [rad/m]")
     ax.set_ylabel(f"k of {data['muscle']} [N/m]")
     ax.set_title(f"config {data['config']}: {data['muscle']} held, the rest re-optimised", fontsize=10)
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.8)
+    fig.legend(loc="outside lower center", ncol=4, fontsize=8, frameon=False)
     return fig
+
+
+def _edges(v: np.ndarray) -> np.ndarray:
+    """Cell edges of a log grid, not necessarily even: geometric midpoints, the ends mirrored."""
+    mid = np.sqrt(v[:-1] * v[1:])
+    return np.concatenate([[v[0] ** 2 / mid[0]], mid, [v[-1] ** 2 / mid[-1]]])

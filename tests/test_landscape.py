@@ -29,8 +29,11 @@ def test_grid_spans_the_bounds_in_log_steps():
 def test_landscape_holds_the_muscle_and_reoptimises_the_rest(config2):
     out, ds = config2
     data = landscape(ds, "GAS", out / "l.json", size=2, segments=6, progress=None)
-    assert len(data["points"]) == 4 and data["config"] == "2"
-    assert sum(p["converged"] for p in data["points"]) >= 3
+    assert len(data["points"]) == len(data["k"]) * len(data["n"]) and data["config"] == "2"
+    own = data["result_design"]["GAS"]  # the result's own design is a grid point (unless one is within 20 %)
+    assert min(abs(np.log(np.array(data["k"]) / own[0]))) < np.log(1.2)
+    assert min(abs(np.log(np.array(data["n"]) / own[1]))) < np.log(1.2)
+    assert sum(p["converged"] for p in data["points"]) >= len(data["points"]) - 1
     for p in data["points"]:
         k, n = p["design"]["GAS"]
         assert k == pytest.approx(p["k"], rel=1e-6) and n == pytest.approx(p["n"], rel=1e-6)  # held
