@@ -70,7 +70,10 @@ def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) 
     rel = f / finite.min() if finite.size else f
     norm = LogNorm(vmin=1.0, vmax=min(3.0, np.nanmax(rel))) if finite.size and np.nanmax(rel) > 1 else None
     mesh = ax.pcolormesh(_edges(n), _edges(k), rel, norm=norm, cmap="viridis_r", shading="flat")
-    fig.colorbar(mesh, ax=ax, extend="max", label="optimal objective / best cell (coarse mesh)")
+    bar = fig.colorbar(mesh, ax=ax, extend="max", label="optimal objective / best cell (coarse mesh)")
+    ticks = [t for t in (1.0, 1.1, 1.25, 1.5, 2.0, 3.0) if norm is None or t <= norm.vmax]
+    bar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+    bar.minorticks_off()
     if bad:
         ax.plot(*zip(*bad, strict=True), "x", color="red", ms=8, label="not converged")
     ours = data["result_design"][data["muscle"]]
