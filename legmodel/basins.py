@@ -70,6 +70,12 @@ def basin_summary(table: pd.DataFrame, reported: Mapping[str, float] | None = No
     return pd.DataFrame(rows).set_index("config")
 
 
+def _percent(d: float) -> str:
+    """A difference in %, one decimal below 10 % (no "-0 %")."""
+    text = f"{d:+.1f} %" if abs(d) < 10 else f"{d:+.0f} %"
+    return text.replace("-0.0 %", "0.0 %").replace("+0.0 %", "0.0 %")
+
+
 def findings(summary: Mapping[str, Mapping], table: pd.DataFrame) -> pd.DataFrame:
     """Each of the paper's ranking claims: in the paper, at our best optima, across basins, verdict."""
     rows = []
@@ -89,7 +95,7 @@ def findings(summary: Mapping[str, Mapping], table: pd.DataFrame) -> pd.DataFram
         else:
             verdict = "depends on the basin"
         rows.append({"finding": words, "paper [J]": f"{paper[a]:g} < {paper[b]:g}",
-                     "ours, best optima [J]": f"{ea:.4g} vs {eb:.4g}", "difference": f"{100 * (ea / eb - 1):+.0f} %",
+                     "ours, best optima [J]": f"{ea:.4g} vs {eb:.4g}", "difference": _percent(100 * (ea / eb - 1)),
                      "basin pairs where it holds": f"{share:.0%} of {ta.size * tb.size}" if ta.size and tb.size
                      else "-", "verdict": verdict})
     return pd.DataFrame(rows)
