@@ -252,7 +252,7 @@ def _repair(groups: list[Group], pool, common: Callable[[RunSpec], dict], say: C
     """Where the nesting certificate fails, the contained configuration solved from the result of
     the one it contains; kept when it converges, verifies and is better."""
     for _ in range(REPAIR_ROUNDS):
-        jobs = []
+        jobs, owner = [], []
         for g in groups:
             labels = [s.config.label for s in g.specs]
             entries = {label: e for label, e in g.folder.update_summary(labels).items() if label in labels}
@@ -265,14 +265,13 @@ def _repair(groups: list[Group], pool, common: Callable[[RunSpec], dict], say: C
                 src = g.folder.read(v["from"])
                 starts = g.folder.read(v["to"]).attrs["starts"]
                 jobs.append({**common(spec), "source": src, "from": v["from"], "objective_from": v["objective_from"],
-                             "starts": starts, "group": str(g.out)})
+                             "starts": starts})
+                owner.append(g)
                 say(f"certificate: config {v['to']} ({v['objective_to']:.6g}) is worse than config {v['from']} "
                     f"({v['objective_from']:.6g}), whose result is a point of it: solving {v['to']} from it")
         if not jobs:
             return
-        for job, ds in zip(jobs, search.run_map(search.repair_job, [{k: v for k, v in j.items() if k != "group"}
-                                                                    for j in jobs], pool), strict=True):
-            g = next(g for g in groups if str(g.out) == job["group"])
+        for g, job, ds in zip(owner, jobs, search.run_map(search.repair_job, jobs, pool), strict=True):
             current = g.folder.read(job["spec"].config)
             better = _passed(ds) and _objective(ds) < _objective(current)
             say(f"  config {job['spec'].config.label} from {job['from']}: {_objective(ds):.6g} {ds.attrs['status']}"
@@ -316,6 +315,10 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
         out.append({label: data[label] for label in labels if label in data})
         for label in labels:
             e = data.get(label)
+            for st in (e or {}).get("stages", []):
+                if st["status"] in INFEASIBLE:
+                    say(f"config {label}: IPOPT reports the {st['stage']} stage infeasible ({st['status']}); check "
+                        f"T_max, the waypoints and the ZMP bounds")
             if e is not None and any(s.config.label == label for s in g.todo):
                 say(f"config {label}: {'converged' if e['converged'] else 'NOT CONVERGED'}, objective "
                     f"{e['objective']:.6g}, E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s")

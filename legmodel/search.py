@@ -240,19 +240,11 @@ def transfer_dataset(ds, target: Configuration) -> Guess:
     return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target)
 
 
-def _source_problem(job: dict) -> StageProblem:
-    src: RunSpec = job["source_spec"]
-    stage = "codesign" if src.config.codesigned else "fixed"
-    gamma = None if src.config.codesigned else np.zeros(0)
-    return stage_problem(src, stage, src.mesh[0], slack_between=len(src.mesh) == 1,
-                         gamma_fixed=gamma if stage == "fixed" else None)
-
-
 def seed_job(job: dict) -> dict:
     """Stage (d) on the first mesh from another configuration's coarse optimum (a point of this one)."""
     spec, source = job["spec"], job["source"]
     cfg, st = spec.config, spec.settings
-    guess = transfer_solution(_source_problem(job), source.solution, cfg)
+    guess = transfer_solution(_problem_at(job["source_spec"], source), source.solution, cfg)
     problem = stage_problem(spec, "codesign", spec.mesh[0], slack_between=len(spec.mesh) == 1)
     r = problem.solve(guess, _log(job)(f"codesign-{spec.mesh[0]}-from-{job['from']}"), progress=_say(job),
                       objective_scale=scale_from(source),

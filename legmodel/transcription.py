@@ -125,6 +125,14 @@ class _Transcription:
         f = (d[0] * v["h_prev"] + d[1] * v["h_next"]) * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
         return _piece("knot", gat, z, p, d, self._knot_data(), f, rows)
 
+    def _segment_symbols(self) -> tuple:
+        """A segment's gather, its variables (z, by name v), the NLP parameters p, the design g and
+        the weights: what both transcriptions' segment pieces start from."""
+        gat = self._segment_gather()
+        z, v = gat.symbols()
+        p = ca.SX.sym("p", self.pb.n_p)
+        return gat, z, v, p, self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+
     def _segment_gather(self) -> Gather:
         pb, K = self.pb, self.pb.K
         k = np.arange(K)
@@ -183,10 +191,7 @@ class Separated(_Transcription):
 
     def _segment_piece(self) -> Piece:
         pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
-        gat = self._segment_gather()
-        z, v = gat.symbols()
-        p = ca.SX.sym("p", pb.n_p)
-        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        gat, z, v, p, g, wt = self._segment_symbols()
         knots = (v["h"], v["S0"], v["V0"], v["A0"], v["S1"], v["V1"], v["A1"])
         rows, f, ac = [], ca.SX(0), v["A0"]  # trapezoidal: no midpoint acceleration
         if method.has_midpoint:
@@ -213,10 +218,7 @@ class Compressed(_Transcription):
 
     def _segment_piece(self) -> Piece:
         pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
-        gat = self._segment_gather()
-        z, v = gat.symbols()
-        p = ca.SX.sym("p", pb.n_p)
-        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        gat, z, v, p, g, wt = self._segment_symbols()
         a0 = pb.path.explicit(v["S0"], v["V0"], v["W0"], g, wt)[0]
         a1 = pb.path.explicit(v["S1"], v["V1"], v["W1"], g, wt)[0]
         knots = (v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1)
