@@ -212,14 +212,17 @@ def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, qu
 
 
 def _fold_parameters(path: Path) -> None:
-    """Show the parameter cells (default and injected) folded, behind a toggle."""
+    """The notebook's default parameters folded behind a toggle; papermill's injected cell removed
+    (it holds paths of the build machine): each page shows its parameters as a table instead
+    (``page.header``)."""
     import nbformat
 
     nb = nbformat.read(path, as_version=4)
     for cell in nb.cells:
         tags = cell.metadata.setdefault("tags", [])
-        if ("parameters" in tags or "injected-parameters" in tags) and "hide-cell" not in tags:
-            tags.append("hide-cell")
+        tag = "remove-cell" if "injected-parameters" in tags else "hide-cell" if "parameters" in tags else None
+        if tag and tag not in tags:
+            tags.append(tag)
     nbformat.write(nb, path)
 
 

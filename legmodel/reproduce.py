@@ -105,6 +105,23 @@ def _line(r: dict) -> str:
             f"{last.wall_s:.0f} s")
 
 
+def _clock(seconds: float) -> str:
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m}:{s:02d}"
+
+
+def _ticker(total: int) -> Callable[[], str]:
+    """The prefix of each finished job's line in one step of the search: jobs done of planned and
+    an estimate of the step's remaining wall time (from the mean so far)."""
+    t0, done = time.perf_counter(), [0]
+
+    def tick() -> str:
+        done[0] += 1
+        left = (time.perf_counter() - t0) / done[0] * (total - done[0])
+        return f"[{done[0]}/{total}" + (f", ~{_clock(left)} left in this step] " if done[0] < total else "] ")
+    return tick
+
+
 def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
     """Stages (a)-(c) and every start of stage (d) on the first mesh."""
     rigid: dict[str, object] = {}
@@ -121,7 +138,9 @@ def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
         owner += [i] * len(starts)
     say(f"search: stages (a)-(c) on the first mesh, {len(jobs)} solves")
     fixed: dict[int, dict] = {}
-    for i, r in zip(owner, search.run_map(search.fixed_job, jobs, pool), strict=True):
+    tick = _ticker(len(jobs))
+    done = lambda r: say(tick() + f"config {r['label']} stage (c) done")  # noqa: E731
+    for i, r in zip(owner, search.run_map(search.fixed_job, jobs, pool, done), strict=True):
         if slots[i].spec.config.codesigned:
             fixed[i] = r
         else:
@@ -133,7 +152,8 @@ def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
                  for j, p in enumerate(plans[i])]
         owner += [i] * len(plans[i])
     say(f"search: {len(jobs)} starts of stage (d) on the first mesh")
-    for i, r in zip(owner, search.run_map(search.start_job, jobs, pool, lambda r: say(_line(r))), strict=True):
+    tick = _ticker(len(jobs))
+    for i, r in zip(owner, search.run_map(search.start_job, jobs, pool, lambda r: say(tick() + _line(r))), strict=True):
         slots[i].starts.append(r)
 
 
@@ -158,7 +178,8 @@ def _seeds(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Cal
                              "index": len(b.starts) + owner.count(i), "before": b.starts[0]["stages"][:-1]})
                 owner.append(i)
     say(f"search: {len(jobs)} cross-configuration seeds on the first mesh")
-    for i, r in zip(owner, search.run_map(search.seed_job, jobs, pool, lambda r: say(_line(r))), strict=True):
+    tick = _ticker(len(jobs))
+    for i, r in zip(owner, search.run_map(search.seed_job, jobs, pool, lambda r: say(tick() + _line(r))), strict=True):
         slots[i].starts.append(r)
 
 
@@ -177,8 +198,10 @@ def _middle(slots: list[_Slot], pool, common: Callable[[RunSpec], dict],
             chosen[i] = cands if len(sl.spec.mesh) > 1 else cands[:1]
     if jobs:
         say(f"search: {len(jobs)} candidates compared on {slots[owner[0]].spec.mesh[-2]} segments")
+        tick = _ticker(len(jobs))
         results = search.run_map(search.middle_job, jobs, pool, lambda r: say(
-            f"config {r['label']} candidate {r['index']}: {r['stages'][-1].objective:.6g} {r['stages'][-1].status}"))
+            tick() + f"config {r['label']} candidate {r['index']}: {r['stages'][-1].objective:.6g} "
+            f"{r['stages'][-1].status}"))
         for i in sorted(set(owner)):
             mine = [r for j, r in zip(owner, results, strict=True) if j == i]
             middle[i] = {r["index"]: r["stages"][-1].objective for r in mine}
@@ -201,8 +224,9 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
         if not jobs:
             break
         say(f"search: {len(jobs)} candidate(s) refined to the final mesh" + (" (runners-up)" if round_ else ""))
-        results = search.run_map(search.refine_job, jobs, pool, lambda ds: say(
-            f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
+        tick = _ticker(len(jobs))
+        results = search.run_map(search.refine_job, jobs, pool, lambda ds, tick=tick: say(
+            tick() + f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
             f"{_objective(ds):.6g} {ds.attrs['status']}"))
         for i, ds in zip(owner, results, strict=True):
             done[i].append(ds)
@@ -287,8 +311,9 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
     Returns one summary (label -> entry) per group. Cached results are not re-solved, but take
     part in the certificate (and may be replaced by a better repaired one).
     """
-    say = progress or (lambda _: None)
     t0 = time.perf_counter()
+    say = (lambda _: None) if progress is None else (  # noqa: E731
+        lambda line: progress(f"[{_clock(time.perf_counter() - t0)}] {line}"))
     for g in groups:
         g.out = Path(g.out)
         g.todo = [s for s in g.specs if not (use_cache and _cached(g.folder, s))]

@@ -8,8 +8,8 @@ import pandas as pd
 from .configurations import configuration
 from .paper import TABLE_III, TABLE_IV
 
-__all__ = ["table_iii", "table_iv", "reductions", "stage_table", "verification_table", "muscle_table",
-           "sensitivity_table"]
+__all__ = ["table_iii", "table_iv", "design_flag", "reductions", "stage_table", "verification_table",
+           "diagnostics_table", "muscle_table", "sensitivity_table", "CHECKS", "DIAGNOSTICS"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
           "T_total": "s"}
@@ -21,56 +21,73 @@ def _diff(ours: float | None, paper: float | None) -> float | None:
     return 100.0 * (ours - paper) / paper
 
 
-def table_iii(summary: dict[int, dict], n_max: float = 6.3e5) -> pd.DataFrame:
-    """Co-designed k [N/m] and n [rad/m] per configuration and muscle, ours beside the paper's."""
+def design_flag(config: int | str, k: float, n: float) -> str:
+    """What a reader should notice about a co-designed (k, n): a muscle switched off (k within
+    ``nesting.OFF_K_FACTOR`` of k_min) or a value at its bound (eq. 46)."""
+    from .nesting import OFF_K_FACTOR
+
+    ap = configuration(config).params
+    if k <= OFF_K_FACTOR * ap.k_min:
+        return "switched off"
+    flags = [name for name, hit in (("k at k_max", k >= 0.999 * ap.k_max), ("n at n_max", n >= 0.999 * ap.n_max),
+                                    ("n at n_min", n <= 1.001 * ap.n_min)) if hit]
+    return ", ".join(flags)
+
+
+def table_iii(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
+    """Co-designed k [N/m] and n [rad/m] per configuration and muscle, flagged where switched off
+    or at a bound, ours beside the paper's (``paper`` False: ours only, for builds not at the
+    paper's sizes). The paper's n left blank is read as n_max."""
     rows = []
     for c in sorted(summary):
         if c not in TABLE_III:
             continue
+        n_max = configuration(c).params.n_max
         for m in configuration(c).muscles:
             k_p, n_p = TABLE_III[c][m]
             n_p = n_max if n_p is None else n_p
             k, n = summary[c]["k"].get(m), summary[c]["n"].get(m)
-            rows.append({"config": c, "muscle": m, "k ours [N/m]": k, "k paper [N/m]": k_p,
-                         "k diff [%]": _diff(k, k_p), "n ours [rad/m]": n, "n paper [rad/m]": n_p,
-                         "n diff [%]": _diff(n, n_p), "n at n_max": None if n is None else n >= 0.999 * n_max})
+            row = {"config": c, "muscle": m, "k [N/m]": k, "n [rad/m]": n,
+                   "design": "" if k is None else design_flag(c, k, n)}
+            if paper:
+                row.update({"k paper [N/m]": k_p, "k diff [%]": _diff(k, k_p), "n paper [rad/m]": n_p,
+                            "n diff [%]": _diff(n, n_p)})
+            rows.append(row)
     return pd.DataFrame(rows).set_index(["config", "muscle"])
 
 
-def table_iv(summary: dict[int, dict]) -> pd.DataFrame:
-    """Energies, mean powers and total time per configuration: ours, the paper's, the difference."""
-    cols = {}
+def table_iv(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
+    """Energies, mean powers and total time, one block of rows per configuration: ours, the
+    paper's and the difference (``paper`` False: ours only, one row per configuration)."""
+    rows = []
     for c in sorted(summary):
-        ours, paper, diff = [], [], []
-        for key in TABLE_IV:
-            o = summary[c].get(key)
-            p = TABLE_IV[key].get(c)
-            if c == 0 and key in ("E_MA", "P_mean_MA"):
-                o = None
-            ours.append(o)
-            paper.append(p)
-            diff.append(_diff(o, p))
-        cols[(f"config {c}", "ours")] = ours
-        cols[(f"config {c}", "paper")] = paper
-        cols[(f"config {c}", "diff [%]")] = diff
-    index = [f"{k} [{_UNITS[k]}]" for k in TABLE_IV]
-    return pd.DataFrame(cols, index=index)
+        ours = {f"{k} [{_UNITS[k]}]": (None if c == 0 and k in ("E_MA", "P_mean_MA") else summary[c].get(k))
+                for k in TABLE_IV}
+        rows.append({"config": c, "": "ours", **ours})
+        if paper:
+            theirs = {f"{k} [{_UNITS[k]}]": TABLE_IV[k].get(c) for k in TABLE_IV}
+            rows.append({"config": c, "": "paper", **theirs})
+            rows.append({"config": c, "": "diff [%]", **{q: _diff(ours[q], theirs[q]) for q in ours}})
+    table = pd.DataFrame(rows).set_index(["config", ""])
+    return table if paper else table.droplevel(1)
 
 
-def reductions(summary: dict[int, dict]) -> pd.DataFrame:
-    """Change of E_SEA, E_total, P_mean_SEA and P_mean_total against config 0 [%], ours and paper."""
+def reductions(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
+    """Change of E_SEA, E_total, P_mean_SEA and P_mean_total against config 0 [%], one row per
+    configuration and source (ours, the paper's; ``paper`` False: ours only)."""
     if 0 not in summary:
         raise ValueError("reductions need configuration 0 as the baseline")
-    rows = {}
-    for key in ("E_SEA", "E_total", "P_mean_SEA", "P_mean_total"):
-        row = {}
-        for c in sorted(summary):
-            if c == 0:
-                continue
-            row[(f"config {c}", "ours")] = _diff(summary[c][key], summary[0][key])
-            row[(f"config {c}", "paper")] = _diff(TABLE_IV[key][c], TABLE_IV[key][0])
-        rows[f"{key} vs config 0 [%]"] = row
-    return pd.DataFrame(rows).T
+    keys = ("E_SEA", "E_total", "P_mean_SEA", "P_mean_total")
+    rows = []
+    for c in sorted(summary):
+        if c == 0:
+            continue
+        rows.append({"config": c, "": "ours", **{f"{k} [%]": _diff(summary[c][k], summary[0][k]) for k in keys}})
+        if paper:
+            rows.append({"config": c, "": "paper",
+                         **{f"{k} [%]": _diff(TABLE_IV[k][c], TABLE_IV[k][0]) for k in keys}})
+    table = pd.DataFrame(rows).set_index(["config", ""])
+    return table if paper else table.droplevel(1)
 
 
 def _markdown(header: list[str], rows: list[list[str]]) -> str:
@@ -93,28 +110,75 @@ def stage_table(results: dict) -> str:
     return _markdown(["config", "stage", "segments", "status", "iterations", "solve [s]", "build [s]"], rows)
 
 
+#: The checks with a tolerance: key in the verification record, what it is in words.
+CHECKS = {
+    "joint_limits_rad": "joint limits on the fine grid, eq. (43) [rad]",
+    "zmp_m": "ZMP inside the base of support on the fine grid [m]",
+    "delta_ma_m": "muscle slack, eq. (44), on the fine grid [m]",
+    "T_total_s": "total time bound, eq. (40) [s]",
+    "T_task_s": "shortest task duration, eq. (41) [s]",
+    "waypoints_rad": "waypoints reached at the task ends [rad]",
+    "boundary": "start and end at rest, upright",
+}
+
+#: The diagnostics: no tolerance, and why not.
+DIAGNOSTICS = {
+    "dynamics between points (scaled)": (
+        lambda v: v["constraints"]["dynamics_fine_grid_scaled"],
+        "the equations of motion between the collocation points, relative to their size; collocation "
+        "enforces them only at the points, so this measures the mesh's accuracy, not a violation"),
+    "segment re-simulation, max joint error [rad]": (
+        lambda v: v["resimulation"]["segment_max_q_error_rad"],
+        "each segment integrated by CVODES from its collocated start with the collocated inputs; "
+        "the error grows with the segment length, so it measures the mesh, not the optimum"),
+    "open loop within 1 deg, shortest task [s]": (
+        lambda v: min(v["resimulation"]["open_loop_within_1deg_s"]),
+        "how long a whole task integrated open-loop stays within one degree; a standing leg is "
+        "unstable, so any small error grows and no tolerance would be meaningful"),
+    "energy balance on the fine grid (relative)": (
+        lambda v: v["energy_balance"]["fine_grid_relative_residual"],
+        "the same balance integrated on the fine grid of the interpolant, whose dynamics hold only "
+        "at the points: it shows how much of the balance the interpolant carries between them"),
+}
+
+
 def verification_table(summary: dict[int, dict]) -> str:
-    """The verification figures of every configuration, with the tolerances, as Markdown."""
+    """One row per check with its tolerance and a pass or fail mark per configuration (Markdown)."""
     cs = sorted(summary)
     ver = {c: summary[c]["verification"] for c in cs}
 
-    def row(label: str, tol: str, get) -> list[str]:
-        return [label, tol] + [get(ver[c]) for c in cs]
+    def cell(value: float, tol: float) -> str:  # no line break inside a mark and its value
+        mark = "✓" if value <= tol else "✗\u00a0**fail**"
+        return mark + "\u00a0" + f"{value:.2g}".replace("-", "\u2011")
 
-    rows = [row(name, f"{tol:g}", lambda v, n=name: f"{v['constraints'][n]:.2g}")
-            for name, tol in ver[cs[0]]["tolerances"].items()]
-    rows += [
-        row("dynamics between points (scaled)", "-", lambda v: f"{v['constraints']['dynamics_fine_grid_scaled']:.2g}"),
-        row("segment re-simulation, max joint error [rad]", "-",
-            lambda v: f"{v['resimulation']['segment_max_q_error_rad']:.2g}"),
-        row("open loop within 1 deg, shortest task [s]", "-",
-            lambda v: f"{min(v['resimulation']['open_loop_within_1deg_s']):.2g}"),
-        row("energy balance residual (relative)", "0.01", lambda v: f"{v['energy_balance']['relative_residual']:.2g}"),
-        row("energy balance on the fine grid (relative)", "-",
-            lambda v: f"{v['energy_balance']['fine_grid_relative_residual']:.2g}"),
-        row("passed", "", lambda v: "yes" if v["passed"] else "**no**"),
-    ]
+    tols = ver[cs[0]]["tolerances"]
+    rows = [[CHECKS.get(name, name), f"{tol:g}"] + [cell(ver[c]["constraints"][name], tol) for c in cs]
+            for name, tol in tols.items()]
+    if all("energy_balance" in ver[c] for c in cs):
+        tol = ver[cs[0]]["energy_balance"]["tolerance"]
+        rows.append(["energy balance: motor work - friction = change of energy (relative)", f"{tol:g}"]
+                    + [cell(ver[c]["energy_balance"]["relative_residual"], tol) for c in cs])
+    rows.append(["**all checks**", ""] + ["✓ passed" if ver[c]["passed"] else "✗ **failed**" for c in cs])
     return _markdown(["check", "tolerance"] + [f"config {c}" for c in cs], rows)
+
+
+def diagnostics_table(summary: dict[int, dict]) -> str:
+    """The verification's diagnostics, each with what it measures and why it has no tolerance (Markdown)."""
+    cs = sorted(summary)
+    ver = {c: summary[c]["verification"] for c in cs}
+    rows = []
+    for label, (get, why) in DIAGNOSTICS.items():
+        values = [f"{get(ver[c]):.2g}" if _has(ver[c], get) else "-" for c in cs]
+        rows.append([label] + values + [why])
+    return _markdown(["diagnostic"] + [f"config {c}" for c in cs] + ["what it measures, and why no tolerance"], rows)
+
+
+def _has(record: dict, get) -> bool:
+    try:
+        get(record)
+    except KeyError:
+        return False
+    return True
 
 
 def muscle_table() -> str:

@@ -69,15 +69,33 @@ def test_no_page_shows_a_markdown_table_as_text():
     assert not offenders, offenders
 
 
+# every chapter also carries the table of its parameters (``page.header``)
 @pytest.mark.parametrize(("page", "tables"), [
-    ("book/generated/results.html", 5),  # Tables III and IV, the change against config 0, findings, verification
-    ("book/generated/search.html", 3),  # the optima per configuration, the certificate, the cost
-    ("book/generated/modelling.html", 1),  # the muscles
-    ("book/generated/trajectory_optimisation.html", 1),  # the stages
-    ("book/generated/reproduction_notes.html", 2),  # the choices, the sensitivity
+    ("book/generated/results.html", 7),  # III, IV, change against config 0, findings, checks, diagnostics
+    ("book/generated/search.html", 4),  # the optima per configuration, the certificate, the cost
+    ("book/generated/modelling.html", 2),  # the muscles
+    ("book/generated/trajectory_optimisation.html", 2),  # the stages
+    ("book/generated/reproduction_notes.html", 3),  # the choices, the sensitivity
+    ("book/generated/explore.html", 1),
 ])
 def test_pages_carry_their_tables(page, tables):
     assert (HTML / page).read_text().count("<table") >= tables, page
+
+
+def chapters() -> list[Path]:
+    return sorted((HTML / "book" / "generated").glob("*.html"))
+
+
+def test_every_chapter_says_with_which_parameters_and_build_it_was_made():
+    quick = {p.name: 'class="admonition warning quick-build"' in p.read_text() for p in chapters()}
+    assert len(quick) == 6 and len(set(quick.values())) == 1, f"the quick-build box on some chapters only: {quick}"
+    for p in chapters():
+        text = p.read_text()
+        assert 'class="effective-parameters"' in text, f"{p.name}: no parameter table"
+        assert str(ROOT) not in text, f"{p.name} shows a path of the build machine"
+    if all(quick.values()):  # a quick build does not compare its numbers with the paper's
+        results = (HTML / "book" / "generated" / "results.html").read_text()
+        assert "ours beside the paper" not in results and "ours, the paper, difference" not in results
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,7 @@
 """Small end-to-end reproductions (3 tasks x 10 segments): solve, verify, save, reload."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -37,8 +38,11 @@ def test_every_stage_converges(small_run):
         assert all(s["status"] == "Solve_Succeeded" for s in summary[c]["stages"])
     assert [s["stage"] for s in summary[2]["stages"]] == ["rigid", "fixed", "codesign"]
     assert [s["stage"] for s in summary[0]["stages"]] == ["rigid", "fixed"]
-    assert sum(line.startswith("config 2 start") for line in lines) >= 6  # a line per start
-    assert any(line.startswith("search: ") and "starts of stage (d)" in line for line in lines)
+    starts = [line for line in lines if "config 2 start" in line]
+    assert len(starts) >= 6  # a line per start, with the elapsed time and the step's progress
+    assert re.match(r"\[\d+:\d\d\] \[\d+/\d+(, ~\d+:\d\d left in this step)?\] config 2 start", starts[0]), starts[0]
+    assert any(re.search(r"\[(\d+)/\1\] ", line) for line in lines)  # a step's last job: no estimate
+    assert any("search: " in line and "starts of stage (d)" in line for line in lines)
 
 
 def test_every_start_is_recorded(small_run):

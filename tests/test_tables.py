@@ -1,0 +1,66 @@
+"""Tables III and IV, the verification tables and the page header, from hand-made summaries."""
+
+from legmodel import page
+from legmodel.book import defaults
+from legmodel.tables import design_flag, diagnostics_table, reductions, table_iii, table_iv, verification_table
+from legmodel.verify import TOLERANCES
+
+
+def _entry(e_total: float, passed: bool = True, joint: float = 0.0) -> dict:
+    ver = {"constraints": {**dict.fromkeys(TOLERANCES, 0.0), "joint_limits_rad": joint,
+                           "dynamics_fine_grid_scaled": 2.0},
+           "tolerances": TOLERANCES, "passed": passed,
+           "resimulation": {"segment_max_q_error_rad": 1e-4, "open_loop_within_1deg_s": [0.5, 0.7]},
+           "energy_balance": {"relative_residual": 2e-3, "tolerance": 1e-2, "fine_grid_relative_residual": 0.9}}
+    return {"E_SEA": e_total, "E_MA": 0.0, "E_total": e_total, "P_mean_SEA": e_total / 10, "P_mean_MA": 0.0,
+            "P_mean_total": e_total / 10, "T_total": 10.0, "k": {"SOL": 1.0, "VAS": 5e3}, "n": {"SOL": 1.0, "VAS": 2.0},
+            "verification": ver}
+
+
+SUMMARY = {0: _entry(400.0), 1: _entry(40.0, passed=False, joint=3e-3)}
+
+
+def test_without_the_paper_only_our_columns_remain():
+    assert any("paper" in c for c in table_iii(SUMMARY).columns)
+    assert not any("paper" in c or "diff" in c for c in table_iii(SUMMARY, paper=False).columns)
+    iv = table_iv(SUMMARY, paper=False)
+    assert list(iv.index) == [0, 1] and iv.loc[1, "E_total [J]"] == 40.0
+    assert reductions(SUMMARY, paper=False).loc[1, "E_total [%]"] == -90.0
+
+
+def test_table_iv_has_a_block_of_rows_per_configuration():
+    iv = table_iv(SUMMARY)
+    assert list(iv.index) == [(c, s) for c in (0, 1) for s in ("ours", "paper", "diff [%]")]
+    assert len(iv.columns) == 7  # the quantities of the paper's Table IV
+    ours, theirs = iv.loc[(1, "ours"), "T_total [s]"], iv.loc[(1, "paper"), "T_total [s]"]
+    assert iv.loc[(1, "diff [%]"), "T_total [s]"] == 100 * (ours - theirs) / theirs
+
+
+def test_table_iii_flags_switched_off_muscles_and_bounds():
+    assert design_flag(1, 1.0, 5.0) == "switched off"
+    assert design_flag(1, 5e3, 6.3e5) == "n at n_max"
+    assert design_flag(1, 1e5, 2.0) == "k at k_max"
+    assert design_flag(1, 5e3, 2.0) == ""
+    flags = table_iii(SUMMARY)["design"]
+    assert flags.loc[(1, "SOL")] == "switched off" and flags.loc[(1, "VAS")] == ""
+
+
+def test_the_verification_marks_each_check_and_keeps_diagnostics_apart():
+    checks = verification_table(SUMMARY)
+    row = next(line for line in checks.splitlines() if line.startswith("| joint limits"))
+    assert "| 0.001 |" in row and "✓\u00a00" in row and "✗\u00a0**fail**\u00a00.003" in row
+    assert "✗ **failed**" in checks.splitlines()[-1]
+    assert "dynamics between points" not in checks
+    diag = diagnostics_table(SUMMARY)
+    assert "dynamics between points" in diag and "tolerance" not in diag.splitlines()[0].split("|")[2]
+    assert all(len(line.split("|")[-2].strip()) > 40 for line in diag.splitlines()[2:]), "each says why"
+
+
+def test_the_header_labels_quick_builds_and_hides_machine_paths():
+    quick, full = defaults(quick=True), defaults()
+    assert "Quick build" in page.header(quick) and "3 tasks, 10 segments" in page.header(quick)
+    assert "Quick build" not in page.header(full)
+    for params in (quick, full, {**full, "tasks": "/home/someone/my-tasks.json"}):
+        text = page.header(params)
+        assert params["results"] not in text and "/home/someone" not in text
+    assert "my-tasks.json" in page.header({**full, "tasks": "/home/someone/my-tasks.json"})
