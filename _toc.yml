@@ -1,6 +1,8 @@
 format: jb-book
 root: book/intro
 chapters:
+  - file: book/learning_path
+  - file: book/generated/pendulum
   - file: book/generated/modelling
   - file: book/generated/trajectory_optimisation
   - file: book/generated/results

@@ -14,10 +14,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
-           "variants", "VARIANT_CONFIGS", "specs", "check_parameters"]
+           "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE"]
 
 ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = ("modelling", "trajectory_optimisation", "results", "search", "explore", "reproduction_notes")
+NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "explore", "reproduction_notes")
+#: Notebooks that stand alone: no run of the leg, only their own parameters (and ``quick``).
+STANDALONE = {"pendulum": {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}}
 GENERATED = ROOT / "book" / "generated"
 VENDOR = ROOT / "book" / "_vendor"
 
@@ -180,20 +182,26 @@ def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
 
     if name not in NOTEBOOKS:
         raise ParameterError(f"unknown notebook {name!r}; choose from {', '.join(NOTEBOOKS)}")
-    base = {**defaults(quick), **EXTRA.get(name, {})}
+    base = {"quick": quick, **STANDALONE[name]} if name in STANDALONE else {**defaults(quick), **EXTRA.get(name, {})}
     unknown = sorted(set(params) - set(base))
     if unknown:
         raise ParameterError(f"notebook {name}: unknown parameter(s) {', '.join(unknown)}; "
                              f"valid parameters are {', '.join(base)}")
     kinds = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), "w_time": (int, float),
              "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
-             "sweep_segments": (int, type(None)), "landscape_size": (int, type(None))}
+             "sweep_segments": (int, type(None)), "landscape_size": (int, type(None)), "amplitude": (int, float),
+             "swing_time": (int, float), "pendulum_segments": int}
     for key, value in params.items():
         kind = kinds.get(key)
         if kind is not None and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):
             want = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
             raise ParameterError(f"notebook {name}: parameter {key} = {value!r} must be {want}")
     merged = {**base, **params}
+    if name in STANDALONE:
+        from .pendulum import Pendulum
+
+        Pendulum(A=merged["amplitude"], T=merged["swing_time"], N=merged["pendulum_segments"])
+        return merged
     specs(merged)  # every value of the run specification checked (configurations, tasks, weights, overrides)
     return merged
 

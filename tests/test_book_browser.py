@@ -9,6 +9,7 @@ import http.server
 import re
 import socketserver
 import threading
+from html import unescape
 from pathlib import Path
 
 import pytest
@@ -77,13 +78,15 @@ def test_no_page_shows_a_markdown_table_as_text():
     ("book/generated/trajectory_optimisation.html", 2),  # the stages
     ("book/generated/reproduction_notes.html", 3),  # the choices, the sensitivity
     ("book/generated/explore.html", 1),
+    ("book/learning_path.html", 1),  # the order of the chapters
 ])
 def test_pages_carry_their_tables(page, tables):
     assert (HTML / page).read_text().count("<table") >= tables, page
 
 
 def chapters() -> list[Path]:
-    return sorted((HTML / "book" / "generated").glob("*.html"))
+    """The chapters computed from a run of the leg (the pendulum's is the same in every build)."""
+    return sorted(p for p in (HTML / "book" / "generated").glob("*.html") if p.stem != "pendulum")
 
 
 def test_every_chapter_says_with_which_parameters_and_build_it_was_made():
@@ -187,3 +190,11 @@ def test_each_slider_changes_the_energies(server, browser):
     page.screenshot(path=str(SHOTS / "explore-after-sliders.png"), full_page=True)
     assert not errors
     page.close()
+
+
+def test_the_teaching_chapter_shows_its_code_figure_and_answers():
+    html = (HTML / "book" / "generated" / "pendulum.html").read_text()
+    text = unescape(re.sub(r"<[^>]+>", "", html))  # the code is highlighted token by token
+    assert "def solve(p: Pendulum" in text and "Hermite interpolation at the midpoint" in text  # the file, whole
+    assert "<img" in html and "Answers (click to show)" in text
+    assert "output traceback" not in html  # an error cell
