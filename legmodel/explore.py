@@ -60,13 +60,13 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
     return fig
 
 
-def html(fig: go.Figure):
-    """A figure as HTML that uses the book's local plotly.js (no CDN)."""
+def html(fig: go.Figure, config: dict | None = None):
+    """A figure as HTML that uses the book's local plotly.js (no CDN); ``config``: plotly's options."""
     from IPython.display import HTML
 
     # typesetMath off: plotly would call the MathJax 2 API on the book's MathJax 3
     return HTML(fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False,
-                            config={"typesetMath": False, "displaylogo": False}))
+                            config={"typesetMath": False, "displaylogo": False, **(config or {})}))
 
 
 def live_explorer(results: str | Path, config: int | str = 2):

@@ -22,6 +22,7 @@ __all__ = [
     "colour",
     "draw_leg",
     "draw_configuration",
+    "muscle_path",
     "plot_configurations",
     "plot_tasks",
     "plot_power",
@@ -55,6 +56,25 @@ def draw_leg(ax: plt.Axes, q: np.ndarray, params: LegParams | None = None, alpha
     ax.set_aspect("equal")
 
 
+def muscle_path(actuator, q: np.ndarray, params: LegParams | None = None) -> np.ndarray:
+    """Where a muscle-like actuator's cable runs, as (points, 2) [m]: from the link below the
+    lowest joint it spans (the foot for the ankle) past each joint, on the side it pulls, to the
+    link above the highest (Fig. 3; the animation draws the same path)."""
+    params = params or LegParams()
+    pts = np.array(get_leg(params).points(np.asarray(q, float)))  # ankle, knee, hip, top
+    phi = np.cumsum(q)
+    dirs = np.array([[-np.sin(a), np.cos(a)] for a in phi])  # link directions
+    normals = np.array([[-d[1], d[0]] for d in dirs])  # left of each link
+    lo, hi = actuator.joints[0], actuator.joints[-1]
+    if lo == 0:
+        start = np.array([0.06 if actuator.r[0] < 0 else -0.06, 0.02])
+    else:
+        start = pts[:, lo] - 0.35 * params.lengths[lo - 1] * dirs[lo - 1]
+    end = pts[:, hi] + 0.4 * params.lengths[hi] * dirs[hi]
+    offset = 0.05 * -np.sign(sum(actuator.r)) * normals[min(hi, 2)]  # the side of the leg the cable runs
+    return np.array([start, *(pts[:, j] + offset for j in actuator.joints), end + offset])
+
+
 def draw_configuration(ax: plt.Axes, config: Configuration | int, q: np.ndarray | None = None,
                        params: LegParams | None = None) -> None:
     """Fig. 3: the leg with each actuator drawn across the joints it spans, on the side it pulls."""
@@ -62,30 +82,12 @@ def draw_configuration(ax: plt.Axes, config: Configuration | int, q: np.ndarray 
     params = params or LegParams()
     q = np.array([-0.35, 0.8, -0.55]) if q is None else np.asarray(q)
     draw_leg(ax, q, params, com=False)
-    leg = get_leg(params)
-    pts = np.array(leg.points(q))  # ankle, knee, hip, top
-    phi = np.cumsum(q)
-    dirs = np.array([[-np.sin(a), np.cos(a)] for a in phi])  # link directions
-    normals = np.array([[-d[1], d[0]] for d in dirs])  # left of each link
+    pts = np.array(get_leg(params).points(q))  # ankle, knee, hip, top
     for a in cfg.actuators:
-        joints = a.joints
-        lo, hi = joints[0], joints[-1]
-        # attach on the link below the lowest joint (the foot for the ankle) and above the highest
-        if lo == 0:
-            start = np.array([0.06 if a.r[0] < 0 else -0.06, 0.02])
-        else:
-            start = pts[:, lo] - 0.35 * params.lengths[lo - 1] * dirs[lo - 1]
-        end = pts[:, hi] + 0.4 * params.lengths[hi] * dirs[hi]
         if a.kind == "SEA":
-            ax.plot(*pts[:, lo], "o", ms=13, mfc="none", mec=SEA_COLOUR, mew=2.5)
+            ax.plot(*pts[:, a.joints[0]], "o", ms=13, mfc="none", mec=SEA_COLOUR, mew=2.5)
             continue
-        side = -np.sign(sum(a.r))  # which side of the leg the cable runs
-        offset = 0.05 * side * normals[min(hi, 2)]
-        path = [start]
-        for j in joints:
-            path.append(pts[:, j] + offset)
-        path.append(end + offset)
-        path = np.array(path)
+        path = muscle_path(a, q, params)
         ax.plot(path[:, 0], path[:, 1], "-", color=a.colour, lw=3, alpha=0.85, label=a.name)
     ax.set_title(f"Config {cfg.number}: {cfg.title}", fontsize=9)
     ax.set_xlim(-0.55, 0.65)

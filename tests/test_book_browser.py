@@ -198,3 +198,23 @@ def test_the_teaching_chapter_shows_its_code_figure_and_answers():
     assert "def solve(p: Pendulum" in text and "Hermite interpolation at the midpoint" in text  # the file, whole
     assert "<img" in html and "Answers (click to show)" in text
     assert "output traceback" not in html  # an error cell
+
+
+def test_the_motion_plays_without_a_kernel(server, browser):
+    page, errors, _ = open_page(browser, f"{server}/book/generated/results.html")
+    page.wait_for_selector(".js-plotly-plot", timeout=20000)
+    anim = page.locator(".js-plotly-plot").first
+    anim.scroll_into_view_if_needed()
+    state = "el => [el._fullLayout.sliders[0].active, JSON.stringify(el.data.map(t => t.x))]"
+    before = anim.evaluate(state)
+    assert anim.evaluate("el => el._fullLayout.annotations.map(a => a.text).join(' ')").count("config") >= 2
+    anim.locator(".updatemenu-button").first.click()  # Play
+    page.wait_for_timeout(2000)
+    after = anim.evaluate(state)
+    assert after[0] > before[0], "the time slider did not advance"
+    assert after[1] != before[1], "the leg did not move"
+    names = anim.evaluate("el => el.data.map(t => t.name)")
+    assert {"CoM", "ZMP", "base of support"} <= set(names)
+    page.screenshot(path=str(SHOTS / "results-motion-playing.png"))
+    assert not errors
+    page.close()
