@@ -40,7 +40,7 @@ def defaults(quick: bool = False) -> dict:
 
 
 #: Parameters of some notebooks only, with their defaults.
-EXTRA = {"explore": {"sweep_segments": None}, "search": {"landscape_size": None}}
+EXTRA = {"explore": {"sweep_segments": None, "live": False}, "search": {"landscape_size": None}}
 
 
 def specs(params: dict, configs: list | None = None, tasks: str | None = None, **changes: object) -> list:
@@ -190,7 +190,7 @@ def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
     kinds = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), "w_time": (int, float),
              "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
              "sweep_segments": (int, type(None)), "landscape_size": (int, type(None)), "amplitude": (int, float),
-             "swing_time": (int, float), "pendulum_segments": int}
+             "swing_time": (int, float), "pendulum_segments": int, "live": bool}
     for key, value in params.items():
         kind = kinds.get(key)
         if kind is not None and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):

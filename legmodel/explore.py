@@ -15,7 +15,7 @@ from plotly.subplots import make_subplots
 
 from .plots import colour
 
-__all__ = ["slider_figure", "html", "live_explorer", "LABELS"]
+__all__ = ["slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence", "LABELS", "BARELY"]
 
 LABELS = {"w_time": "w_Time", "w_zmp": "w_ZMP", "w_delta_ma": "w_Delta_MA"}
 CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "3": colour("RF"), "4": colour("HAM")}
@@ -69,6 +69,26 @@ def html(fig: go.Figure, config: dict | None = None):
                             config={"typesetMath": False, "displaylogo": False, **(config or {})}))
 
 
+def slider_html(fig: go.Figure, label: str):
+    """A slider figure as HTML (``html``) with a keyboard-operable range input under it: the
+    arrow keys move the plotly slider, which has no keyboard control of its own."""
+    import uuid
+
+    from IPython.display import HTML
+
+    div = f"sweep-{uuid.uuid4().hex[:8]}"
+    n, active = len(fig.layout.sliders[0].steps), fig.layout.sliders[0].active or 0
+    plot = fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div,
+                       config={"typesetMath": False, "displaylogo": False})
+    script = (f"<script>(function () {{ var input = document.getElementById('{div}-keys');"
+              f" input.addEventListener('input', function () {{ var gd = document.getElementById('{div}');"
+              " var i = parseInt(input.value); var step = gd.layout.sliders[0].steps[i];"
+              " Plotly.update(gd, step.args[0], {'sliders[0].active': i}); }); })();</script>")
+    keys = (f'<label class="sweep-keys">{label} (arrow keys): <input type="range" id="{div}-keys" min="0" '
+            f'max="{n - 1}" step="1" value="{active}" aria-label="{label}"></label>')
+    return HTML(plot + keys + script)
+
+
 def live_explorer(results: str | Path, config: int | str = 2):
     """ipywidgets sliders that re-solve ``config`` for new weights (needs a live kernel).
 
@@ -79,11 +99,13 @@ def live_explorer(results: str | Path, config: int | str = 2):
     import matplotlib.pyplot as plt
 
     from .results import ResultsFolder
-    from .sweep import point_job, solve_point
+    from .sweep import FACTORS, point_job, solve_point
 
     base = ResultsFolder(results).read(config)
-    sliders = {w: widgets.FloatLogSlider(value=1.0, base=10, min=-1, max=1, step=0.1, description=LABELS[w],
-                                         continuous_update=False) for w in ("w_time", "w_zmp", "w_delta_ma")}
+    lo, hi = np.log10(min(FACTORS)), np.log10(max(FACTORS))  # the static sweep's range
+    sliders = {w: widgets.FloatLogSlider(value=1.0, base=10, min=lo, max=hi, step=(hi - lo) / 16,
+                                         description=LABELS[w], continuous_update=False)
+               for w in ("w_time", "w_zmp", "w_delta_ma")}
     out = widgets.Output()
     status = widgets.HTML("Move a slider: the configuration is re-solved, warm-started from its base result.")
 
@@ -108,3 +130,67 @@ def live_explorer(results: str | Path, config: int | str = 2):
     for s in sliders.values():
         s.observe(on_change, names="value")
     return widgets.VBox([*sliders.values(), status, out])
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.3g}".replace("e+0", "e").replace("e+", "e")  # 5.98e3, not 5.98e+03
+
+
+#: The design flags of ``tables.design_flag``, short enough for a table cell.
+SHORT_FLAGS = {"switched off": "off", "k at k_max": "k max", "n at n_max": "n max", "n at n_min": "n min"}
+
+
+def _pct(ratio: float) -> str:
+    x = 100 * (ratio - 1)
+    return "0 %" if abs(x) < 0.01 else f"{x:+.2g} %"
+
+
+def step_table(data: dict, weight: str) -> str:
+    """Every slider step of ``weight``, one row per configuration: E_total and T_total with their
+    change against the paper's weights, and each muscle's k [N/m] and n [rad/m]: what the slider
+    figure shows one step at a time, and the design, the point of co-design."""
+    from .tables import design_flag
+
+    points = [p for p in data["points"] if p["weight"] == weight]
+    values = sorted({p["value"] for p in points})
+    configs = sorted({p["config"] for p in points})
+    by = {(p["config"], p["value"]): p for p in points}
+    ref = data["base_weights"][weight]
+    nb = lambda text: text.replace(" ", "\u00a0")  # noqa: E731  (a line of a cell never breaks)
+    rows = []
+    for v in values:
+        for i, c in enumerate(configs):
+            p, b = by[(c, v)], by[(c, ref)]
+            design = []
+            for m, k in (p.get("k") or {}).items():
+                flag = ", ".join(SHORT_FLAGS.get(f, f) for f in design_flag(c, k, p["n"][m]).split(", ") if f)
+                design.append(nb(f"{m} {_fmt(k)}, {_fmt(p['n'][m])}" + (f" ({flag})" if flag else "")))
+            paper = "<br>(the paper's)" if v == ref else ""
+            step = f'<th rowspan="{len(configs)}">{v:g}{paper}</th>' if i == 0 else ""
+            status = "" if p["converged"] else " <b>not converged</b>"
+            rows.append(f"<tr>{step}<td>{c}</td><td>{_fmt(p['E_total'])}{status}</td>"
+                        f"<td>{nb(_pct(p['E_total'] / b['E_total']))}</td><td>{_fmt(p['T_total'])}</td>"
+                        f"<td>{nb(_pct(p['T_total'] / b['T_total']))}</td><td>{'<br>'.join(design) or '-'}</td></tr>")
+    head = (f"<tr><th>{LABELS[weight]}</th><th>config</th><th>E_total [J]</th><th>change</th><th>T_total [s]</th>"
+            "<th>change</th><th>design: k [N/m], n [rad/m]</th></tr>")
+    style = "<style>.sweep-steps td, .sweep-steps th {padding: 0.2em 0.45em; font-size: 0.85em}</style>"
+    return (f'{style}<div class="table-wrapper"><table class="table sweep-steps"><thead>{head}</thead>'
+            f"<tbody>{''.join(rows)}</tbody></table></div>")
+
+
+#: A weight whose sweep moves no configuration's E_total by more than this fraction barely matters.
+BARELY = 0.01
+
+
+def influence(data: dict, weight: str) -> str:
+    """One sentence from the sweep: how far ``weight`` moves E_total over its range, and whether it matters."""
+    points = [p for p in data["points"] if p["weight"] == weight and p["converged"]]
+    ref = data["base_weights"][weight]
+    base = {p["config"]: p["E_total"] for p in points if p["value"] == ref}
+    change = {c: max(abs(p["E_total"] / base[c] - 1) for p in points if p["config"] == c) for c in base}
+    worst = max(change, key=change.get)
+    lo, hi = min(p["value"] for p in points), max(p["value"] for p in points)
+    verdict = ("it barely matters on these tasks" if change[worst] < BARELY
+               else "it moves the result")
+    return (f"Over {LABELS[weight]} = {lo:g} to {hi:g} the largest change of E_total is "
+            f"{100 * change[worst]:.2g} % (config {worst}): {verdict}.")

@@ -102,7 +102,15 @@ def _base_point(ds: xr.Dataset, weight: str, value: float) -> dict:
     return {"config": str(ds.attrs["configuration"]), "weight": weight, "value": value, "factor": 1.0,
             "converged": bool(ds.attrs["converged"]), "status": ds.attrs["status"], "iterations": 0, "wall_s": 0.0,
             "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
-            "t": knots.time.values.tolist(), "q": knots.q.values.tolist()}
+            "t": knots.time.values.tolist(), "q": knots.q.values.tolist(), **_design(ds)}
+
+
+def _design(ds: xr.Dataset) -> dict:
+    """A result's muscle design as sweep points record it ({} for the baseline)."""
+    names = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+    if not names:
+        return {}
+    return {"k": {m: float(ds.k.sel(actuator=m)) for m in names}, "n": {m: float(ds.n.sel(actuator=m)) for m in names}}
 
 
 def sweep_jobs(bases: dict[str, xr.Dataset], swept: Sequence[str] = SWEPT, factors: Sequence[float] = FACTORS,

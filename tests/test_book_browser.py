@@ -218,3 +218,24 @@ def test_the_motion_plays_without_a_kernel(server, browser):
     page.screenshot(path=str(SHOTS / "results-motion-playing.png"))
     assert not errors
     page.close()
+
+
+def test_the_sweep_sliders_answer_the_keyboard_and_list_the_designs(server, browser):
+    page, errors, _ = open_page(browser, f"{server}/book/generated/explore.html")
+    page.wait_for_selector(".js-plotly-plot", timeout=20000)
+    plot = page.locator(".js-plotly-plot").first
+    before = plot.evaluate("el => Array.from(el.querySelectorAll('.bartext')).map(t => t.textContent)")
+    keys = page.locator(".sweep-keys input").first
+    keys.focus()
+    page.keyboard.press("Home")  # the first step
+    page.wait_for_timeout(500)
+    after = plot.evaluate("el => Array.from(el.querySelectorAll('.bartext')).map(t => t.textContent)")
+    assert before != after, "the keyboard did not move the slider"
+    assert plot.evaluate("el => el._fullLayout.sliders[0].active") == 0
+    text = page.inner_text("main")
+    assert page.locator("table.sweep-steps").count() == 3
+    assert "k " in text and "n " in text and "the paper's" in text  # designs per step, the reference marked
+    assert "largest change of E_total" in text
+    assert "Move a slider: the configuration is re-solved" not in text  # no inert live widget
+    assert not errors
+    page.close()
