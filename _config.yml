@@ -22,7 +22,7 @@ sphinx:
     html_context: {"default_mode": "light"}
     html_extra_path: ["book/_vendor"]
     mathjax_path: "../mathjax/tex-chtml.js"
-    html_js_files: ["../plotly.min.js"]
+    html_js_files: ["../plotly.min.js", "../enlarge.js"]
     nb_ipywidgets_js:
       "../require.js": {}
       "../require-config.js": {}

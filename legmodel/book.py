@@ -99,7 +99,30 @@ def vendor(dest: Path = VENDOR) -> Path:
         "  }};\n"
         "});\n"
     )
+    (dest / "enlarge.js").write_text(ENLARGE_JS)
     return dest
+
+
+#: Click a figure to see it at full size (an overlay; click or Escape closes it).
+ENLARGE_JS = """document.addEventListener('DOMContentLoaded', function () {
+  var box = document.createElement('div');
+  box.className = 'figure-overlay';
+  box.style.cssText = 'display:none;position:fixed;inset:0;z-index:2000;background:rgba(0,0,0,0.85);' +
+    'cursor:zoom-out;align-items:center;justify-content:center';
+  var big = document.createElement('img');
+  big.style.cssText = 'max-width:96vw;max-height:96vh;background:white';
+  box.appendChild(big);
+  document.body.appendChild(box);
+  var close = function () { box.style.display = 'none'; };
+  box.addEventListener('click', close);
+  document.addEventListener('keydown', function (e) { if (e.key === 'Escape') close(); });
+  document.querySelectorAll('.cell_output img').forEach(function (img) {
+    img.style.cursor = 'zoom-in';
+    img.title = 'click to enlarge';
+    img.addEventListener('click', function () { big.src = img.src; box.style.display = 'flex'; });
+  });
+});
+"""
 
 
 #: Configurations of the reproduction-notes variants.

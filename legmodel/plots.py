@@ -20,6 +20,9 @@ from .tasks import TaskSequence, holding_hip_angle
 
 __all__ = [
     "colour",
+    "style",
+    "LINE_STYLES",
+    "JOINT_COLOURS",
     "draw_leg",
     "draw_configuration",
     "muscle_path",
@@ -37,8 +40,20 @@ TOTAL_STYLE = {"color": "black", "linestyle": ":", "linewidth": 1.5}
 
 
 def colour(name: str) -> str:
-    """The paper's colour for an actuator name."""
-    return SEA_COLOUR if name.startswith("SEA") else MUSCLES[name]["colour"]
+    """The paper's colour for an actuator name (brown for a muscle of the user's own)."""
+    return SEA_COLOUR if name.startswith("SEA") else MUSCLES.get(name, {}).get("colour", "#8c564b")
+
+
+#: Line styles that tell apart actuators of one colour: the three SEAs (grey), and SOL, VAS and
+#: GMAX (the paper draws every monoarticular muscle orange).
+LINE_STYLES = {"SEA1": "-", "SEA2": "--", "SEA3": ":", "SOL": "-", "VAS": "--", "GMAX": "-."}
+#: Joint colours, none of them an actuator's or the waypoints' (black).
+JOINT_COLOURS = {"ankle": "#9467bd", "knee": "#8c564b", "hip": "#17becf"}
+
+
+def style(name: str) -> dict:
+    """Matplotlib keywords of an actuator's line: its colour and its line style."""
+    return {"color": colour(name), "linestyle": LINE_STYLES.get(name, "-")}
 
 
 def draw_leg(ax: plt.Axes, q: np.ndarray, params: LegParams | None = None, alpha: float = 1.0,
@@ -88,7 +103,8 @@ def draw_configuration(ax: plt.Axes, config: Configuration | int, q: np.ndarray 
             ax.plot(*pts[:, a.joints[0]], "o", ms=13, mfc="none", mec=SEA_COLOUR, mew=2.5)
             continue
         path = muscle_path(a, q, params)
-        ax.plot(path[:, 0], path[:, 1], "-", color=a.colour, lw=3, alpha=0.85, label=a.name)
+        ax.plot(path[:, 0], path[:, 1], linestyle=LINE_STYLES.get(a.name, "-"), color=a.colour, lw=3, alpha=0.85,
+                label=a.name)
     ax.set_title(f"Config {cfg.number}: {cfg.title}", fontsize=9)
     ax.set_xlim(-0.55, 0.65)
     ax.set_ylim(-0.1, 1.35)
@@ -141,80 +157,87 @@ def _task_boundaries(ax: plt.Axes, ds: xr.Dataset) -> None:
         ax.axvline(t, color="0.85", lw=0.7, zorder=0)
 
 
+def _rows(n: int, cols: int, height: float = 1.9, width: float = 9.0):
+    return plt.subplots(n, cols, figsize=(width, height * n + 0.4), squeeze=False, sharex="row",
+                        layout="constrained")
+
+
 def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:
-    """Fig. 7: electrical power of the SEAs (top) and of each MA (bottom) per configuration."""
-    cols = sorted(results)
-    fig, axes = plt.subplots(2, len(cols), figsize=(3.2 * len(cols), 5), squeeze=False, sharey="row")
-    for j, c in enumerate(cols):
-        ds = results[c]
+    """Fig. 7: electrical power per configuration (one row each): the SEAs left, the muscle-like
+    actuators right, each panel on its own y axis (their magnitudes differ by orders)."""
+    rows = sorted(results)
+    fig, axes = _rows(len(rows), 2)
+    for i, c in enumerate(rows):
+        ds, (left, right) = results[c], axes[i]
         t = ds.time.values
         sea = [a for a in ds.actuator.values if str(a).startswith("SEA")]
         ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
-        top, bottom = axes[0, j], axes[1, j]
         for a in sea:
-            top.plot(t, ds.power.sel(actuator=a), color=colour(str(a)), lw=0.8, alpha=0.6)
-        top.plot(t, ds.power.sel(actuator=sea).sum("actuator"), **TOTAL_STYLE, label="SEA total")
+            left.plot(t, ds.power.sel(actuator=a), **style(str(a)), lw=0.9, label=str(a))
+        left.plot(t, ds.power.sel(actuator=sea).sum("actuator"), **TOTAL_STYLE, label="SEA total")
         for a in ma:
-            bottom.plot(t, ds.power.sel(actuator=a), color=colour(str(a)), lw=1.2, label=str(a))
+            right.plot(t, ds.power.sel(actuator=a), **style(str(a)), lw=1.2, label=str(a))
         if ma:
-            bottom.plot(t, ds.power.sel(actuator=ma).sum("actuator"), **TOTAL_STYLE, label="MA total")
-            bottom.legend(fontsize=7)
-        top.set_title(f"config {c}", fontsize=10)
-        for ax in (top, bottom):
+            right.plot(t, ds.power.sel(actuator=ma).sum("actuator"), **TOTAL_STYLE, label="MA total")
+        else:
+            right.text(0.5, 0.5, "no muscle-like actuators", ha="center", va="center", transform=right.transAxes,
+                       color="0.4", fontsize=9)
+            right.set_yticks([])
+        for ax, what in ((left, "SEA"), (right, "MA")):
             _task_boundaries(ax, ds)
-        bottom.set_xlabel("time [s]")
-    axes[0, 0].set_ylabel("SEA power [W]")
-    axes[1, 0].set_ylabel("MA power [W]")
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
+            ax.set_ylabel(f"config {c}\n{what} power [W]", fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=6, ncol=2, loc="upper right", frameon=False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
     return fig
 
 
 def plot_trajectories(results: Mapping[int, xr.Dataset]) -> plt.Figure:
-    """Fig. 8: joint angles per configuration, with the waypoints reached at task ends."""
-    cols = sorted(results)
-    fig, axes = plt.subplots(1, len(cols), figsize=(3.2 * len(cols), 3.2), squeeze=False, sharey=True)
-    styles = {"ankle": "#1f77b4", "knee": "#d62728", "hip": "#2ca02c"}
-    for j, c in enumerate(cols):
-        ds, ax = results[c], axes[0, j]
+    """Fig. 8: joint angles per configuration (one row each), with the waypoints reached at the
+    task ends (black circles: ankle and knee, fixed; grey crosses: the free hip)."""
+    rows = sorted(results)
+    fig, axes = _rows(len(rows), 1, height=1.7)
+    for i, c in enumerate(rows):
+        ds, ax = results[c], axes[i, 0]
         for jn in JOINTS:
-            ax.plot(ds.time, ds.q.sel(joint=jn), color=styles[jn], label=jn)
+            ax.plot(ds.time, ds.q.sel(joint=jn), color=JOINT_COLOURS[jn], label=jn)
         ends = np.concatenate([[0.0], np.cumsum(ds.T_task.values)])
         knots = ds.sel(time=ds.time[ds.knot.values.astype(bool)])
         at = knots.sel(time=ends, method="nearest")
-        ax.plot(at.time, at.q.sel(joint="ankle"), "o", color="red", ms=4)
-        ax.plot(at.time, at.q.sel(joint="knee"), "o", color="red", ms=4)
-        ax.plot(at.time, at.q.sel(joint="hip"), "o", color="black", ms=3)
-        ax.set_title(f"config {c}", fontsize=10)
-        ax.set_xlabel("time [s]")
-    axes[0, 0].set_ylabel("joint angle [rad]")
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
+        for jn in ("ankle", "knee"):
+            ax.plot(at.time, at.q.sel(joint=jn), "o", mfc="none", mec="black", ms=5,
+                    label="waypoint" if jn == "ankle" else None)
+        ax.plot(at.time, at.q.sel(joint="hip"), "x", color="0.45", ms=4, label="hip at task end (free)")
+        _task_boundaries(ax, ds)
+        ax.set_ylabel(f"config {c}\nangle [rad]", fontsize=8)
+    axes[0, 0].legend(fontsize=7, ncol=5, loc="lower left", bbox_to_anchor=(0, 1.02), frameon=False)
+    axes[-1, 0].set_xlabel("time [s]")
     return fig
 
 
 def plot_torques(results: Mapping[int, xr.Dataset]) -> plt.Figure:
-    """Fig. 9: torque of each actuator on each joint, and the total (dotted)."""
-    cols = sorted(results)
-    fig, axes = plt.subplots(3, len(cols), figsize=(3.2 * len(cols), 7), squeeze=False, sharex="col")
-    for j, c in enumerate(cols):
+    """Fig. 9: torque of each actuator on each joint (columns), one configuration per row, and
+    the total (dotted); each panel on its own y axis."""
+    rows = sorted(results)
+    fig, axes = _rows(len(rows), 3, height=1.8, width=10.0)
+    for i, c in enumerate(rows):
         ds = results[c]
-        for i, jn in enumerate(JOINTS):
+        for j, jn in enumerate(JOINTS):
             ax = axes[i, j]
             for a in ds.actuator.values:
                 tau = ds.tau.sel(actuator=a, joint=jn)
                 if np.abs(tau).max() > 0:
-                    ax.plot(ds.time, tau, color=colour(str(a)), lw=1.1, label=str(a))
+                    ax.plot(ds.time, tau, **style(str(a)), lw=1.1, label=str(a))
             ax.plot(ds.time, ds.tau.sel(joint=jn).sum("actuator"), **TOTAL_STYLE, label="total")
             _task_boundaries(ax, ds)
             if j == 0:
-                ax.set_ylabel(f"{jn} torque [N m]")
+                ax.set_ylabel(f"config {c}\ntorque [N m]", fontsize=8)
             if i == 0:
-                ax.set_title(f"config {c}", fontsize=10)
-            if i == 2:
-                ax.set_xlabel("time [s]")
-            ax.legend(fontsize=6, loc="best")
-    fig.tight_layout()
+                ax.set_title(jn, fontsize=10)
+            ax.legend(fontsize=6, loc="upper right", frameon=False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
     return fig
 
 
@@ -226,7 +249,8 @@ def plot_gas_transfer(ds: xr.Dataset) -> plt.Figure:
     """
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     t = ds.time.values
-    for jn, c in (("ankle", "#1f77b4"), ("knee", "#d62728")):
+    for jn in ("ankle", "knee"):
+        c = JOINT_COLOURS[jn]
         p = (ds.tau.sel(actuator="GAS", joint=jn) * ds.qd.sel(joint=jn)).values
         axes[0].plot(t, p, color=c, label=f"to the {jn}")
         e = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))])

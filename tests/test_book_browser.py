@@ -239,3 +239,18 @@ def test_the_sweep_sliders_answer_the_keyboard_and_list_the_designs(server, brow
     assert "Move a slider: the configuration is re-solved" not in text  # no inert live widget
     assert not errors
     page.close()
+
+
+def test_figures_enlarge_on_click_and_carry_numbered_captions(server, browser):
+    page, errors, _ = open_page(browser, f"{server}/book/generated/results.html")
+    text = page.inner_text("main")
+    for n, fig in ((1, "Fig. 7"), (2, "Fig. 8"), (3, "Fig. 9")):
+        assert re.search(rf"Figure {n} \(the paper.s {fig}\)", text), f"no caption for Figure {n}"
+    img = page.locator(".cell_output img").first
+    img.scroll_into_view_if_needed()
+    img.click()
+    assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") == "flex"
+    page.keyboard.press("Escape")
+    assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") == "none"
+    assert not errors
+    page.close()
