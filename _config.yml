@@ -31,6 +31,6 @@ sphinx:
     # text/markdown outputs (our tables) as GitHub-flavoured Markdown: CommonMark, the default, has no tables
     nb_render_markdown_format: "gfm"
     html_theme_options:
-      use_download_button: false
+      use_download_button: true  # the executed notebook (.ipynb) and the page (print to PDF)
       use_fullscreen_button: false
       search_bar_text: "Search this book..."

@@ -254,7 +254,19 @@ def _fold_parameters(path: Path) -> None:
         tag = "remove-cell" if "injected-parameters" in tags else "hide-cell" if "parameters" in tags else None
         if tag and tag not in tags:
             tags.append(tag)
+        if "injected-parameters" in tags:  # the downloadable notebook names no path of the build machine
+            cell.source = _relative(cell.source)
+    pm = nb.metadata.get("papermill", {})
+    for key in ("input_path", "output_path"):
+        if key in pm:
+            pm[key] = str(Path(pm[key]).relative_to(ROOT)) if Path(pm[key]).is_relative_to(ROOT) else pm[key]
+    pm["parameters"] = {k: _relative(v) if isinstance(v, str) else v for k, v in pm.get("parameters", {}).items()}
     nbformat.write(nb, path)
+
+
+def _relative(text: str) -> str:
+    """Paths of this clone as the notebooks (run in ``notebooks/``) see them."""
+    return text.replace(str(ROOT / "notebooks"), ".").replace(str(ROOT), "..")
 
 
 def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:

@@ -123,8 +123,8 @@ def browser():
         b.close()
 
 
-def open_page(browser, url):
-    page = browser.new_page(viewport={"width": 1280, "height": 900})
+def open_page(browser, url, width: int = 1280):
+    page = browser.new_page(viewport={"width": width, "height": 900})
     errors, failed = [], []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -139,11 +139,22 @@ def test_every_page_loads_cleanly(server, browser):
     assert pages()
     for p in pages():
         rel = p.relative_to(HTML).as_posix()
-        page, errors, failed = open_page(browser, f"{server}/{rel}")
-        page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + ".png")), full_page=True)
-        page.close()
-        assert not errors, (rel, errors)
-        assert not failed, (rel, failed)
+        for width in (1280, 400):  # a laptop and a phone; the screenshots stay in the build folder
+            page, errors, failed = open_page(browser, f"{server}/{rel}", width)
+            suffix = "" if width == 1280 else f"-{width}px"
+            page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + suffix + ".png")), full_page=True)
+            page.close()
+            assert not errors, (rel, width, errors)
+            assert not failed, (rel, width, failed)
+
+
+def test_every_chapter_offers_its_notebook_without_machine_paths():
+    for p in chapters() + [HTML / "book" / "generated" / "pendulum.html"]:
+        html = p.read_text()
+        assert "btn-download-source-button" in html, p.name
+        source = HTML / "_sources" / "book" / "generated" / f"{p.stem}.ipynb"
+        assert source.exists(), source
+        assert str(ROOT) not in source.read_text(), f"{source.name} names a path of the build machine"
 
 
 def test_search_page_shows_its_evidence(server, browser):
