@@ -163,10 +163,15 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     main = specs(params)
     groups = [Group(main, out)] + [Group(v["specs"], v["out"])
                                    for v in (list(variants(params, out).values())[1:] if with_variants else [])]
+    say = progress or (lambda _: None)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
+        say(f"book: solves, step 1/3: the search ({len(main)} configurations"
+            + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
         reproduce_groups(groups, pool, progress)
+        say("book: solves, step 2/3: the slider sweep")
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
+        say("book: solves, step 3/3: the design landscapes")
         landscapes(params, pool, progress)
     return out
 
@@ -271,15 +276,19 @@ def _relative(text: str) -> str:
 
 def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:
     """The whole book: assets, solves (cached), notebooks, HTML. Returns the exit status."""
+    from .progress import clock, ticker
+
     t0 = time.perf_counter()
     vendor()
     params = defaults(quick)
     compute(params, jobs, with_variants=True)
     print(f"book: solves ready after {time.perf_counter() - t0:.0f} s")
+    tick = ticker(len(NOTEBOOKS))
     for name in NOTEBOOKS:
         t = time.perf_counter()
         execute(name, quick=quick)
-        print(f"book: executed {name} in {time.perf_counter() - t:.0f} s")
+        print(f"book: {tick()}executed {name} in {time.perf_counter() - t:.0f} s "
+              f"({clock(time.perf_counter() - t0)} since the start)")
     if not html:
         return 0
     shutil.rmtree(ROOT / "_build" / "html", ignore_errors=True)  # no stale pages from earlier builds

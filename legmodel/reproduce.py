@@ -20,6 +20,7 @@ from . import search
 from .configurations import Configuration
 from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
+from .progress import stamped, ticker
 from .results import ResultsFolder, read_result
 from .spec import RunSpec, Strategy
 from .tasks import TaskSequence
@@ -105,23 +106,6 @@ def _line(r: dict) -> str:
             f"{last.wall_s:.0f} s")
 
 
-def _clock(seconds: float) -> str:
-    m, s = divmod(int(round(seconds)), 60)
-    return f"{m}:{s:02d}"
-
-
-def _ticker(total: int) -> Callable[[], str]:
-    """The prefix of each finished job's line in one step of the search: jobs done of planned and
-    an estimate of the step's remaining wall time (from the mean so far)."""
-    t0, done = time.perf_counter(), [0]
-
-    def tick() -> str:
-        done[0] += 1
-        left = (time.perf_counter() - t0) / done[0] * (total - done[0])
-        return f"[{done[0]}/{total}" + (f", ~{_clock(left)} left in this step] " if done[0] < total else "] ")
-    return tick
-
-
 def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
     """Stages (a)-(c) and every start of stage (d) on the first mesh."""
     rigid: dict[str, object] = {}
@@ -138,7 +122,7 @@ def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
         owner += [i] * len(starts)
     say(f"search: stages (a)-(c) on the first mesh, {len(jobs)} solves")
     fixed: dict[int, dict] = {}
-    tick = _ticker(len(jobs))
+    tick = ticker(len(jobs))
     done = lambda r: say(tick() + f"config {r['label']} stage (c) done")  # noqa: E731
     for i, r in zip(owner, search.run_map(search.fixed_job, jobs, pool, done), strict=True):
         if slots[i].spec.config.codesigned:
@@ -152,7 +136,7 @@ def _coarse(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
                  for j, p in enumerate(plans[i])]
         owner += [i] * len(plans[i])
     say(f"search: {len(jobs)} starts of stage (d) on the first mesh")
-    tick = _ticker(len(jobs))
+    tick = ticker(len(jobs))
     for i, r in zip(owner, search.run_map(search.start_job, jobs, pool, lambda r: say(tick() + _line(r))), strict=True):
         slots[i].starts.append(r)
 
@@ -178,7 +162,7 @@ def _seeds(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Cal
                              "index": len(b.starts) + owner.count(i), "before": b.starts[0]["stages"][:-1]})
                 owner.append(i)
     say(f"search: {len(jobs)} cross-configuration seeds on the first mesh")
-    tick = _ticker(len(jobs))
+    tick = ticker(len(jobs))
     for i, r in zip(owner, search.run_map(search.seed_job, jobs, pool, lambda r: say(tick() + _line(r))), strict=True):
         slots[i].starts.append(r)
 
@@ -198,7 +182,7 @@ def _middle(slots: list[_Slot], pool, common: Callable[[RunSpec], dict],
             chosen[i] = cands if len(sl.spec.mesh) > 1 else cands[:1]
     if jobs:
         say(f"search: {len(jobs)} candidates compared on {slots[owner[0]].spec.mesh[-2]} segments")
-        tick = _ticker(len(jobs))
+        tick = ticker(len(jobs))
         results = search.run_map(search.middle_job, jobs, pool, lambda r: say(
             tick() + f"config {r['label']} candidate {r['index']}: {r['stages'][-1].objective:.6g} "
             f"{r['stages'][-1].status}"))
@@ -224,7 +208,7 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
         if not jobs:
             break
         say(f"search: {len(jobs)} candidate(s) refined to the final mesh" + (" (runners-up)" if round_ else ""))
-        tick = _ticker(len(jobs))
+        tick = ticker(len(jobs))
         results = search.run_map(search.refine_job, jobs, pool, lambda ds, tick=tick: say(
             tick() + f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
             f"{_objective(ds):.6g} {ds.attrs['status']}"))
@@ -312,8 +296,7 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
     part in the certificate (and may be replaced by a better repaired one).
     """
     t0 = time.perf_counter()
-    say = (lambda _: None) if progress is None else (  # noqa: E731
-        lambda line: progress(f"[{_clock(time.perf_counter() - t0)}] {line}"))
+    say = stamped(progress, t0)
     for g in groups:
         g.out = Path(g.out)
         g.todo = [s for s in g.specs if not (use_cache and _cached(g.folder, s))]

@@ -20,6 +20,7 @@ from . import ipopt
 from .params import Weights
 from .pipeline import stage_problem
 from .problem import StageProblem
+from .progress import ticker
 from .results import ResultsFolder, guess_from_dataset, spec_of, write_json
 from .spec import RunSpec, digest
 from .verify import energies
@@ -169,12 +170,12 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
         own = pool is None
         pool = pool or ProcessPoolExecutor(max_workers=workers)
         try:
-            points = []
+            points, tick = [], ticker(len(jobs))
             for p in pool.map(solve_point, jobs):  # each worker builds a configuration once (cached_problem)
                 points.append(p)
                 if progress:
-                    progress(f"  config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: {p['status']}, "
-                             f"E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
+                    progress(f"  {tick()}config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: "
+                             f"{p['status']}, E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
         finally:
             if own:
                 pool.shutdown()
