@@ -265,3 +265,9 @@ def test_figures_enlarge_on_click_and_carry_numbered_captions(server, browser):
     assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") == "none"
     assert not errors
     page.close()
+
+
+def test_every_chapter_ends_with_exercises_and_their_answers():
+    for p in chapters() + [HTML / "book" / "generated" / "pendulum.html"]:
+        text = unescape(re.sub(r"<[^>]+>", "", p.read_text()))
+        assert "Exercises" in text and "Answers (click to show)" in text, p.name
