@@ -6,6 +6,7 @@ reruns one notebook with other parameters.
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -277,12 +278,21 @@ def _relative(text: str) -> str:
 def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:
     """The whole book: assets, solves (cached), notebooks, HTML. Returns the exit status."""
     from .progress import clock, ticker
+    from .results import write_json
 
     t0 = time.perf_counter()
     vendor()
+    source_archive()
     params = defaults(quick)
+    times = Path(params["results"]) / "build-times.json"
+    last = json.loads(times.read_text()) if times.exists() else None
+    print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (cached ones are loaded), "
+          f"{len(NOTEBOOKS)} notebooks, the HTML"
+          + (f"; the last build that solved everything took {clock(last['total_s'])} "
+             f"(solves {clock(last['solves_s'])})" if last else ""))
     compute(params, jobs, with_variants=True)
-    print(f"book: solves ready after {time.perf_counter() - t0:.0f} s")
+    solves_s = time.perf_counter() - t0
+    print(f"book: solves ready after {clock(solves_s)}")
     tick = ticker(len(NOTEBOOKS))
     for name in NOTEBOOKS:
         t = time.perf_counter()
@@ -297,5 +307,22 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     if jb:
         cmd = [jb, "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
     status = subprocess.call(cmd, cwd=ROOT)
-    print(f"book: built in {time.perf_counter() - t0:.0f} s (jupyter-book exit {status})")
+    total = time.perf_counter() - t0
+    print(f"book: built in {total:.0f} s (jupyter-book exit {status})")
+    if status == 0 and (last is None or solves_s > 0.5 * last["solves_s"]):  # a build that solved, not one from cache
+        write_json({"total_s": total, "solves_s": solves_s, "quick": quick}, times)
     return status
+
+
+def source_archive(dest: Path = VENDOR) -> Path | None:
+    """The repository as the book's build saw it (``git archive`` of HEAD), linked from the intro
+    so that a reader of the offline book has the code that computed it; None outside a git clone."""
+    out = dest / "legmodel-source.tar.gz"
+    dest.mkdir(parents=True, exist_ok=True)
+    try:
+        subprocess.run(["git", "archive", "--format=tar.gz", "--prefix=legmodel/", "-o", str(out), "HEAD"],
+                       cwd=ROOT, check=True, capture_output=True)
+    except (OSError, subprocess.CalledProcessError):
+        print("book: not a git clone, so the book offers no source archive")
+        return None
+    return out

@@ -271,3 +271,14 @@ def test_every_chapter_ends_with_exercises_and_their_answers():
     for p in chapters() + [HTML / "book" / "generated" / "pendulum.html"]:
         text = unescape(re.sub(r"<[^>]+>", "", p.read_text()))
         assert "Exercises" in text and "Answers (click to show)" in text, p.name
+
+
+def test_the_book_carries_its_source():
+    import tarfile
+
+    archive = HTML / "legmodel-source.tar.gz"
+    assert archive.exists(), "the build did not archive the repository"
+    with tarfile.open(archive) as tar:
+        names = set(tar.getnames())
+    assert {"legmodel/pyproject.toml", "legmodel/legmodel/pendulum.py", "legmodel/LICENSE"} <= names
+    assert 'href="../legmodel-source.tar.gz"' in (HTML / "book" / "intro.html").read_text()
