@@ -16,10 +16,9 @@ import xarray as xr
 from plotly.colors import sample_colorscale
 from plotly.subplots import make_subplots
 
-from .configurations import configuration
 from .leg import get_leg
-from .params import LegParams
 from .plots import muscle_path
+from .results import spec_of
 
 __all__ = ["muscle_forces", "animate", "FORCE_SCALE", "CONFIG"]
 
@@ -46,11 +45,11 @@ def _frames_at(ds: xr.Dataset, times: np.ndarray) -> xr.Dataset:
     return ds.interp(time=np.minimum(times, float(ds.time[-1])))
 
 
-def animate(data: Mapping[str, xr.Dataset], frames: int = 60, params: LegParams | None = None) -> go.Figure:
-    """The animation of every result in ``data`` (label -> result), ``frames`` steps over the longest motion."""
-    params = params or LegParams()
-    leg = get_leg(params)
+def animate(data: Mapping[str, xr.Dataset], frames: int = 60) -> go.Figure:
+    """The animation of every result in ``data`` (label -> result), ``frames`` steps over the longest
+    motion, each drawn with the configuration and leg its run specification names."""
     labels = list(data)
+    specs = {c: spec_of(data[c]) for c in labels}
     t_end = max(float(ds.time[-1]) for ds in data.values())
     times = np.linspace(0.0, t_end, frames)
     sampled = {c: _frames_at(data[c], times) for c in labels}
@@ -64,16 +63,16 @@ def animate(data: Mapping[str, xr.Dataset], frames: int = 60, params: LegParams 
         """Every moving trace of frame i, configuration by configuration (the frames' order)."""
         out = []
         for j, c in enumerate(labels):
-            q = sampled[c].q.values[i]
+            q, leg = sampled[c].q.values[i], get_leg(specs[c].leg)
             pts = np.array(leg.points(q))
             com = np.array(leg.com(q)).ravel()
             first = j == 0
             out.append(go.Scatter(x=pts[0], y=pts[1], mode="lines+markers", line={"color": "black", "width": 4},
                                   marker={"size": [6, 6, 6, 14], "symbol": ["circle"] * 3 + ["square"]},
                                   name="leg and load", showlegend=first, legendgroup="leg", hoverinfo="skip"))
-            for a in configuration(c).actuators[3:]:  # the muscles, after the three SEAs
+            for a in specs[c].config.actuators[3:]:  # the muscles, after the three SEAs
                 m = a.name
-                path, f = muscle_path(a, q, params), forces[c][m][i]
+                path, f = muscle_path(a, q, specs[c].leg), forces[c][m][i]
                 out.append(go.Scatter(x=path[:, 0], y=path[:, 1], mode="lines", showlegend=False,
                                       line={"color": sample_colorscale(FORCE_SCALE, [f / f_max])[0], "width": 5},
                                       name=m, hovertemplate=f"{m}: {f:.0f} N<extra></extra>"))
@@ -85,8 +84,9 @@ def animate(data: Mapping[str, xr.Dataset], frames: int = 60, params: LegParams 
         return out
 
     n_static = 0
-    for j, _ in enumerate(labels):  # static: the base of support
-        fig.add_trace(go.Scatter(x=[params.x_heel, params.x_toe], y=[0, 0], mode="lines", name="base of support",
+    for j, c in enumerate(labels):  # static: each leg's base of support
+        foot = specs[c].leg
+        fig.add_trace(go.Scatter(x=[foot.x_heel, foot.x_toe], y=[0, 0], mode="lines", name="base of support",
                                  line={"color": "saddlebrown", "width": 8}, showlegend=j == 0, hoverinfo="skip"),
                       row=1, col=j + 1)
         n_static += 1
@@ -97,7 +97,7 @@ def animate(data: Mapping[str, xr.Dataset], frames: int = 60, params: LegParams 
                                      "colorbar": bar}), row=1, col=1)
     n_static += 1
     first = traces(0)
-    cols = [k for k, c in enumerate(labels) for _ in range(3 + len(configuration(c).muscles))]
+    cols = [k for k, c in enumerate(labels) for _ in range(3 + len(specs[c].config.muscles))]
     for tr, col in zip(first, cols, strict=True):
         fig.add_trace(tr, row=1, col=col + 1)
     moving = list(range(n_static, n_static + len(first)))

@@ -7,15 +7,18 @@ configuration warm-started from its base result when a slider is released.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from .params import ActuatorParams
 from .plots import colour
 
-__all__ = ["slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence", "LABELS", "BARELY"]
+__all__ = ["slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence", "largest_change",
+           "LABELS", "BARELY"]
 
 LABELS = {"w_time": "w_Time", "w_zmp": "w_ZMP", "w_delta_ma": "w_Delta_MA"}
 CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "3": colour("RF"), "4": colour("HAM")}
@@ -60,13 +63,17 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
     return fig
 
 
+def _figure_html(fig: go.Figure, config: dict | None = None, div_id: str | None = None) -> str:
+    # typesetMath off: plotly would call the MathJax 2 API on the book's MathJax 3
+    return fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id,
+                       config={"typesetMath": False, "displaylogo": False, **(config or {})})
+
+
 def html(fig: go.Figure, config: dict | None = None):
     """A figure as HTML that uses the book's local plotly.js (no CDN); ``config``: plotly's options."""
     from IPython.display import HTML
 
-    # typesetMath off: plotly would call the MathJax 2 API on the book's MathJax 3
-    return HTML(fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False,
-                            config={"typesetMath": False, "displaylogo": False, **(config or {})}))
+    return HTML(_figure_html(fig, config))
 
 
 def slider_html(fig: go.Figure, label: str):
@@ -78,8 +85,7 @@ def slider_html(fig: go.Figure, label: str):
 
     div = f"sweep-{uuid.uuid4().hex[:8]}"
     n, active = len(fig.layout.sliders[0].steps), fig.layout.sliders[0].active or 0
-    plot = fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div,
-                       config={"typesetMath": False, "displaylogo": False})
+    plot = _figure_html(fig, div_id=div)
     script = (f"<script>(function () {{ var input = document.getElementById('{div}-keys');"
               f" input.addEventListener('input', function () {{ var gd = document.getElementById('{div}');"
               " var i = parseInt(input.value); var step = gd.layout.sliders[0].steps[i];"
@@ -145,11 +151,14 @@ def _pct(ratio: float) -> str:
     return "0 %" if abs(x) < 0.01 else f"{x:+.2g} %"
 
 
-def step_table(data: dict, weight: str) -> str:
+def step_table(data: dict, weight: str, bounds: Mapping[str, ActuatorParams] | None = None) -> str:
     """Every slider step of ``weight``, one row per configuration: E_total and T_total with their
-    change against the paper's weights, and each muscle's k [N/m] and n [rad/m]: what the slider
-    figure shows one step at a time, and the design, the point of co-design."""
+    change against the paper's weights, and each muscle's k [N/m] and n [rad/m], flagged against
+    its configuration's bounds of eq. (46) (``bounds``: label -> actuator parameters, by default
+    the package's): what the slider figure shows one step at a time, and the design."""
     from .tables import design_flag
+
+    bounds = bounds or {}
 
     points = [p for p in data["points"] if p["weight"] == weight]
     values = sorted({p["value"] for p in points})
@@ -163,7 +172,8 @@ def step_table(data: dict, weight: str) -> str:
             p, b = by[(c, v)], by[(c, ref)]
             design = []
             for m, k in (p.get("k") or {}).items():
-                flag = ", ".join(SHORT_FLAGS.get(f, f) for f in design_flag(c, k, p["n"][m]).split(", ") if f)
+                ap = bounds.get(c, ActuatorParams())
+                flag = ", ".join(SHORT_FLAGS.get(f, f) for f in design_flag(ap, k, p["n"][m]).split(", ") if f)
                 design.append(nb(f"{m} {_fmt(k)}, {_fmt(p['n'][m])}" + (f" ({flag})" if flag else "")))
             paper = "<br>(the paper's)" if v == ref else ""
             step = f'<th rowspan="{len(configs)}">{v:g}{paper}</th>' if i == 0 else ""
@@ -182,15 +192,21 @@ def step_table(data: dict, weight: str) -> str:
 BARELY = 0.01
 
 
-def influence(data: dict, weight: str) -> str:
-    """One sentence from the sweep: how far ``weight`` moves E_total over its range, and whether it matters."""
+def largest_change(data: dict, weight: str) -> tuple[str, float]:
+    """The configuration whose E_total ``weight`` moves most over the sweep, and by what fraction
+    of its value at the paper's weight (converged points only)."""
     points = [p for p in data["points"] if p["weight"] == weight and p["converged"]]
     ref = data["base_weights"][weight]
     base = {p["config"]: p["E_total"] for p in points if p["value"] == ref}
     change = {c: max(abs(p["E_total"] / base[c] - 1) for p in points if p["config"] == c) for c in base}
     worst = max(change, key=change.get)
-    lo, hi = min(p["value"] for p in points), max(p["value"] for p in points)
-    verdict = ("it barely matters on these tasks" if change[worst] < BARELY
-               else "it moves the result")
-    return (f"Over {LABELS[weight]} = {lo:g} to {hi:g} the largest change of E_total is "
-            f"{100 * change[worst]:.2g} % (config {worst}): {verdict}.")
+    return worst, change[worst]
+
+
+def influence(data: dict, weight: str) -> str:
+    """One sentence from the sweep: how far ``weight`` moves E_total over its range, and whether it matters."""
+    worst, change = largest_change(data, weight)
+    values = [p["value"] for p in data["points"] if p["weight"] == weight]
+    verdict = "it barely matters on these tasks" if change < BARELY else "it moves the result"
+    return (f"Over {LABELS[weight]} = {min(values):g} to {max(values):g} the largest change of E_total is "
+            f"{100 * change:.2g} % (config {worst}): {verdict}.")

@@ -7,9 +7,10 @@ import pandas as pd
 
 from .configurations import configuration
 from .paper import TABLE_III, TABLE_IV
+from .params import ActuatorParams
 
 __all__ = ["table_iii", "table_iv", "design_flag", "reductions", "stage_table", "verification_table",
-           "diagnostics_table", "muscle_table", "sensitivity_table", "CHECKS", "DIAGNOSTICS"]
+           "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
           "T_total": "s"}
@@ -21,12 +22,12 @@ def _diff(ours: float | None, paper: float | None) -> float | None:
     return 100.0 * (ours - paper) / paper
 
 
-def design_flag(config: int | str, k: float, n: float) -> str:
-    """What a reader should notice about a co-designed (k, n): a muscle switched off (k within
-    ``nesting.OFF_K_FACTOR`` of k_min) or a value at its bound (eq. 46)."""
+def design_flag(ap: ActuatorParams, k: float, n: float) -> str:
+    """What a reader should notice about a co-designed k [N/m] and n [rad/m] within the bounds of
+    ``ap``: a muscle switched off (k within ``nesting.OFF_K_FACTOR`` of k_min) or a value at its
+    bound of eq. (46)."""
     from .nesting import OFF_K_FACTOR
 
-    ap = configuration(config).params
     if k <= OFF_K_FACTOR * ap.k_min:
         return "switched off"
     flags = [name for name, hit in (("k at k_max", k >= 0.999 * ap.k_max), ("n at n_max", n >= 0.999 * ap.n_max),
@@ -42,13 +43,13 @@ def table_iii(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
     for c in sorted(summary):
         if c not in TABLE_III:
             continue
-        n_max = configuration(c).params.n_max
+        ap = configuration(c).params  # Table III's configurations are the paper's own
         for m in configuration(c).muscles:
             k_p, n_p = TABLE_III[c][m]
-            n_p = n_max if n_p is None else n_p
+            n_p = ap.n_max if n_p is None else n_p
             k, n = summary[c]["k"].get(m), summary[c]["n"].get(m)
             row = {"config": c, "muscle": m, "k [N/m]": k, "n [rad/m]": n,
-                   "design": "" if k is None else design_flag(c, k, n)}
+                   "design": "" if k is None else design_flag(ap, k, n)}
             if paper:
                 row.update({"k paper [N/m]": k_p, "k diff [%]": _diff(k, k_p), "n paper [rad/m]": n_p,
                             "n diff [%]": _diff(n, n_p)})
@@ -168,17 +169,16 @@ def diagnostics_table(summary: dict[int, dict]) -> str:
     ver = {c: summary[c]["verification"] for c in cs}
     rows = []
     for label, (get, why) in DIAGNOSTICS.items():
-        values = [f"{get(ver[c]):.2g}" if _has(ver[c], get) else "-" for c in cs]
-        rows.append([label] + values + [why])
+        rows.append([label] + [_shown(get, ver[c]) for c in cs] + [why])
     return _markdown(["diagnostic"] + [f"config {c}" for c in cs] + ["what it measures, and why no tolerance"], rows)
 
 
-def _has(record: dict, get) -> bool:
+def _shown(get, record: dict) -> str:
+    """A diagnostic's value, or "-" where the record has none (the baseline has no muscles)."""
     try:
-        get(record)
+        return f"{get(record):.2g}"
     except KeyError:
-        return False
-    return True
+        return "-"
 
 
 def muscle_table() -> str:
@@ -194,16 +194,18 @@ def muscle_table() -> str:
     return _markdown(["muscle", "name", "r = (ankle, knee, hip) [m]", "what a pull does", "configurations"], rows)
 
 
+def sensitivity(runs: dict[str, dict], config: int) -> dict[str, float]:
+    """Change of ``config``'s E_total [%] in each variant against the first one (the reference)."""
+    e0 = runs[next(iter(runs))][config]["E_total"]
+    return {name: 100 * (r[config]["E_total"] - e0) / e0 for name, r in runs.items()}
+
+
 def sensitivity_table(runs: dict[str, dict], configs: list[int]) -> str:
     """E_total of each variant against the first one (the reference), as Markdown."""
-    names = list(runs)
-    ref = runs[names[0]]
+    change = {c: sensitivity(runs, c) for c in configs}
     rows = []
-    for name in names:
-        cells = []
-        for c in configs:
-            e, e0 = runs[name][c]["E_total"], ref[c]["E_total"]
-            cells.append(f"{e:.4g} ({100 * (e - e0) / e0:+.1f} %)")
+    for name in runs:
+        cells = [f"{runs[name][c]['E_total']:.4g} ({change[c][name]:+.1f} %)" for c in configs]
         ok = all(runs[name][c]["converged"] for c in configs)
         rows.append([name, *cells, "yes" if ok else "**no**"])
     return _markdown(["variant", *[f"E_total config {c} [J]" for c in configs], "converged"], rows)

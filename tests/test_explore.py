@@ -1,6 +1,7 @@
 """The explore page's tables and sentences, from a hand-made sweep."""
 
 from legmodel.explore import BARELY, influence, step_table
+from legmodel.params import ActuatorParams
 
 
 def _point(config: str, weight: str, value: float, e: float, k: dict | None = None) -> dict:
@@ -21,6 +22,8 @@ def test_every_step_lists_energy_time_change_and_design():
     assert html.count("<tr>") == 1 + 3 * 2  # the head, then one row per step and configuration
     assert "(the paper's)" in html and "+20\u00a0%" in html and "-10\u00a0%" in html
     assert "VAS\u00a05e3,\u00a06.3e5\u00a0(n\u00a0max)" in html and "GAS\u00a01,\u00a06.3e5\u00a0(off)" in html
+    own = step_table(SWEEP, "w_time", {"2": ActuatorParams(n_max=1e6)})  # the flags follow each configuration's bounds
+    assert "VAS\u00a05e3,\u00a06.3e5<" in own and "(n\u00a0max)" not in own
 
 
 def test_the_sentence_says_whether_a_weight_matters():

@@ -2,6 +2,7 @@
 
 from legmodel import page
 from legmodel.book import defaults
+from legmodel.params import ActuatorParams
 from legmodel.tables import design_flag, diagnostics_table, reductions, table_iii, table_iv, verification_table
 from legmodel.verify import TOLERANCES
 
@@ -37,10 +38,12 @@ def test_table_iv_has_a_block_of_rows_per_configuration():
 
 
 def test_table_iii_flags_switched_off_muscles_and_bounds():
-    assert design_flag(1, 1.0, 5.0) == "switched off"
-    assert design_flag(1, 5e3, 6.3e5) == "n at n_max"
-    assert design_flag(1, 1e5, 2.0) == "k at k_max"
-    assert design_flag(1, 5e3, 2.0) == ""
+    ap = ActuatorParams()
+    assert design_flag(ap, 1.0, 5.0) == "switched off"
+    assert design_flag(ap, 5e3, 6.3e5) == "n at n_max"
+    assert design_flag(ap, 1e5, 2.0) == "k at k_max"
+    assert design_flag(ap, 5e3, 2.0) == ""
+    assert design_flag(ActuatorParams(k_max=5e3, n_max=1e3), 5e3, 1e3) == "k at k_max, n at n_max"  # its own bounds
     flags = table_iii(SUMMARY)["design"]
     assert flags.loc[(1, "SOL")] == "switched off" and flags.loc[(1, "VAS")] == ""
 
