@@ -14,6 +14,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from .progress import account, clock, phase, ticker
+
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE"]
 
@@ -168,13 +170,34 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         say(f"book: solves, step 1/3: the search ({len(main)} configurations"
             + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
+        phase("search")
         reproduce_groups(groups, pool, progress)
         say("book: solves, step 2/3: the slider sweep")
+        phase("sweep")
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
         say("book: solves, step 3/3: the design landscapes")
+        phase("landscapes")
         landscapes(params, pool, progress)
     return out
+
+
+def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
+    """An estimate of the whole build's jobs per step, before it starts (cached results not
+    counted; a cached sweep or landscape is found out when its step begins)."""
+    from .landscape import GRID
+    from .reproduce import Group
+    from .reproduce import planned_jobs as search_jobs
+    from .sweep import FACTORS, SWEPT
+
+    out, main = results_dir(params), specs(params)
+    groups = [Group(main, out)] + [Group(v["specs"], v["out"])
+                                   for v in (list(variants(params, out).values())[1:] if with_variants else [])]
+    rebase = sweep_mesh(params) != params["segments"]  # the base re-solved on the sweep's mesh
+    size = params.get("landscape_size") or (4 if params.get("quick") else GRID)
+    shown = int(LANDSCAPES[0]) in params["configs"]
+    return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
+            "landscapes": len(LANDSCAPES[1]) * (size + 1) * shown, "notebooks": len(NOTEBOOKS)}
 
 
 #: The landscapes of the search chapter: configuration and its muscles.
@@ -276,8 +299,11 @@ def _relative(text: str) -> str:
 
 
 def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:
-    """The whole book: assets, solves (cached), notebooks, HTML. Returns the exit status."""
-    from .progress import clock, ticker
+    """The whole book: assets, solves (cached), notebooks, HTML. Returns the exit status.
+
+    Every finished job's line says how far the whole build is (``progress.account``): jobs done of
+    planned, elapsed and an estimate of what remains, paced by the last full build where there is one.
+    """
     from .results import write_json
 
     t0 = time.perf_counter()
@@ -286,31 +312,36 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     params = defaults(quick)
     times = Path(params["results"]) / "build-times.json"
     last = json.loads(times.read_text()) if times.exists() else None
-    print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (cached ones are loaded), "
-          f"{len(NOTEBOOKS)} notebooks, the HTML"
+    plan = planned_jobs(params)
+    print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (cached ones are loaded; about "
+          f"{sum(plan.values()) - plan['notebooks']} jobs planned), {len(NOTEBOOKS)} notebooks, the HTML"
           + (f"; the last build that solved everything took {clock(last['total_s'])} "
              f"(solves {clock(last['solves_s'])})" if last else ""))
-    compute(params, jobs, with_variants=True)
-    solves_s = time.perf_counter() - t0
-    print(f"book: solves ready after {clock(solves_s)}")
-    tick = ticker(len(NOTEBOOKS))
-    for name in NOTEBOOKS:
-        t = time.perf_counter()
-        execute(name, quick=quick)
-        print(f"book: {tick()}executed {name} in {time.perf_counter() - t:.0f} s "
-              f"({clock(time.perf_counter() - t0)} since the start)")
-    if not html:
-        return 0
-    shutil.rmtree(ROOT / "_build" / "html", ignore_errors=True)  # no stale pages from earlier builds
-    cmd = [sys.executable, "-m", "jupyter_book", "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
-    jb = shutil.which("jupyter-book", path=str(Path(sys.executable).parent))
-    if jb:
-        cmd = [jb, "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
-    status = subprocess.call(cmd, cwd=ROOT)
+    with account(plan, (last or {}).get("steps")) as acc:
+        compute(params, jobs, with_variants=True)
+        solves_s = time.perf_counter() - t0
+        print(f"book: solves ready after {clock(solves_s)}")
+        phase("notebooks")
+        tick = ticker(len(NOTEBOOKS))
+        for name in NOTEBOOKS:
+            t = time.perf_counter()
+            execute(name, quick=quick)
+            print(f"book: {tick()}executed {name} in {time.perf_counter() - t:.0f} s")
+        if not html:
+            return 0
+        phase("html")
+        shutil.rmtree(ROOT / "_build" / "html", ignore_errors=True)  # no stale pages from earlier builds
+        cmd = [sys.executable, "-m", "jupyter_book", "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
+        jb = shutil.which("jupyter-book", path=str(Path(sys.executable).parent))
+        if jb:
+            cmd = [jb, "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
+        print(f"book: the HTML (jupyter-book; ~{clock(acc.left())} to go)")
+        status = subprocess.call(cmd, cwd=ROOT)
+        steps = acc.record()
     total = time.perf_counter() - t0
-    print(f"book: built in {total:.0f} s (jupyter-book exit {status})")
+    print(f"book: built in {clock(total)} (jupyter-book exit {status})")
     if status == 0 and (last is None or solves_s > 0.5 * last["solves_s"]):  # a build that solved, not one from cache
-        write_json({"total_s": total, "solves_s": solves_s, "quick": quick}, times)
+        write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 
 

@@ -22,6 +22,7 @@ import numpy as np
 import xarray as xr
 
 from . import ipopt
+from .progress import ticker
 from .results import guess_from_dataset, spec_of, write_json
 from .search import run_map
 from .spec import digest
@@ -112,8 +113,10 @@ def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, se
         progress(f"landscape of config {cfg.label}'s {muscle}: {size} x {size} held-design solves on {segments} "
                  f"segments per task")
     t0 = time.perf_counter()
-    rows = run_map(row_job, jobs, pool, (lambda r: progress(
-        f"  k = {r[0]['k']:.3g} N/m: {sum(p['converged'] for p in r)}/{len(r)} converged")) if progress else None)
+    tick = ticker(len(jobs))
+    line = (lambda r: progress(f"  {tick()}k = {r[0]['k']:.3g} N/m: {sum(p['converged'] for p in r)}/{len(r)} "
+                               "converged")) if progress else None
+    rows = run_map(row_job, jobs, pool, line)
     points = [p for r in rows for p in r]
     data = {"key": key, "config": cfg.label, "muscle": muscle, "segments": segments, "size": size,
             "k": k_values.tolist(), "n": n_values.tolist(), "points": points, "wall_s": time.perf_counter() - t0,

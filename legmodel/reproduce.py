@@ -25,7 +25,8 @@ from .results import ResultsFolder, read_result
 from .spec import RunSpec, Strategy
 from .tasks import TaskSequence
 
-__all__ = ["reproduce", "reproduce_groups", "Group", "specs_for", "default_jobs", "INFEASIBLE", "REPAIR_ROUNDS"]
+__all__ = ["reproduce", "reproduce_groups", "Group", "specs_for", "default_jobs", "planned_jobs", "INFEASIBLE",
+           "REPAIR_ROUNDS"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 #: Rounds of the certificate's repair (a repaired configuration may in turn seed another).
@@ -76,6 +77,20 @@ class Group:
     @property
     def folder(self) -> ResultsFolder:
         return ResultsFolder(self.out)
+
+
+def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
+    """An estimate of the search's jobs before it starts: per configuration to solve, its coarse
+    starts (and stage (c) before them), the candidates on the middle mesh and one refinement.
+    Seeds and repairs depend on the results and are not counted (their tickers add them)."""
+    n = 0
+    for g in groups:
+        for s in g.specs:
+            if use_cache and _cached(g.folder, s):
+                continue
+            coarse = len(search.start_plan(s)) + (1 if s.config.codesigned else 0)  # stage (c), then the starts
+            n += coarse + (search.REFINE_MAX if len(s.mesh) > 2 else 0) + 1
+    return n
 
 
 def _rigid_key(spec: RunSpec) -> str:
@@ -279,11 +294,12 @@ def _repair(groups: list[Group], pool, common: Callable[[RunSpec], dict], say: C
                     f"({v['objective_from']:.6g}), whose result is a point of it: solving {v['to']} from it")
         if not jobs:
             return
+        tick = ticker(len(jobs))
         for g, job, ds in zip(owner, jobs, search.run_map(search.repair_job, jobs, pool), strict=True):
             current = g.folder.read(job["spec"].config)
             better = _passed(ds) and _objective(ds) < _objective(current)
-            say(f"  config {job['spec'].config.label} from {job['from']}: {_objective(ds):.6g} {ds.attrs['status']}"
-                f" -> {'kept' if better else 'not better, discarded'}")
+            say(f"  {tick()}config {job['spec'].config.label} from {job['from']}: {_objective(ds):.6g} "
+                f"{ds.attrs['status']} -> {'kept' if better else 'not better, discarded'}")
             if better:
                 g.folder.write(ds)
 
