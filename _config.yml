@@ -22,7 +22,10 @@ sphinx:
     html_context: {"default_mode": "light"}
     html_extra_path: ["book/_vendor"]
     mathjax_path: "../mathjax/tex-chtml.js"
-    html_js_files: ["../plotly.min.js", "../enlarge.js"]
+    # plotly and the figure overlay from the vendored assets; fit-tables.js and legmodel.css from book/_static
+    html_js_files: ["../plotly.min.js", "../enlarge.js", "fit-tables.js"]
+    html_static_path: ["book/_static"]
+    html_css_files: ["legmodel.css"]
     nb_ipywidgets_js:
       "../require.js": {}
       "../require-config.js": {}

@@ -76,8 +76,11 @@ def _percent(d: float) -> str:
     return text.replace("-0.0 %", "0.0 %").replace("+0.0 %", "0.0 %")
 
 
-def findings(summary: Mapping[str, Mapping], table: pd.DataFrame) -> pd.DataFrame:
-    """Each of the paper's ranking claims: in the paper, at our best optima, across basins, verdict."""
+def findings(summary: Mapping[str, Mapping], table: pd.DataFrame, paper_sizes: bool = True) -> pd.DataFrame:
+    """Each of the paper's ranking claims: in the paper, at our best optima, across basins, verdict.
+
+    Off the paper's sizes (``paper_sizes`` False, a quick build) nothing is said about the paper:
+    the verdict says whether the ranking holds on these tasks, and the paper's energies are left out."""
     rows = []
     paper = {str(k): v for k, v in TABLE_IV["E_total"].items()}
     for a, b, words in FINDINGS:
@@ -89,12 +92,12 @@ def findings(summary: Mapping[str, Mapping], table: pd.DataFrame) -> pd.DataFram
         share = float(np.mean(ta[:, None] < tb[None, :])) if ta.size and tb.size else np.nan
         best = ea < eb
         if best and share >= ROBUST:
-            verdict = "reproduced"
+            verdict = "reproduced" if paper_sizes else "holds here"
         elif not best and share <= 1 - ROBUST:
-            verdict = "refuted"
+            verdict = "refuted" if paper_sizes else "fails here"
         else:
             verdict = "depends on the basin"
-        rows.append({"finding": words, "paper [J]": f"{paper[a]:g} < {paper[b]:g}",
+        rows.append({"finding": words, **({"paper [J]": f"{paper[a]:g} < {paper[b]:g}"} if paper_sizes else {}),
                      "ours, best optima [J]": f"{ea:.4g} vs {eb:.4g}", "difference": _percent(100 * (ea / eb - 1)),
                      "basin pairs where it holds": f"{share:.0%} of {ta.size * tb.size}" if ta.size and tb.size
                      else "-", "verdict": verdict})

@@ -106,15 +106,19 @@ def vendor(dest: Path = VENDOR) -> Path:
     return dest
 
 
-#: Click a figure to see it at full size (an overlay; click or Escape closes it).
+#: Click a figure to see it at full size (an overlay; click or Escape closes it). On a narrow
+#: screen the figure is shown at its own width and the overlay pans, so that its text is legible.
 ENLARGE_JS = """document.addEventListener('DOMContentLoaded', function () {
   var box = document.createElement('div');
   box.className = 'figure-overlay';
   box.style.cssText = 'display:none;position:fixed;inset:0;z-index:2000;background:rgba(0,0,0,0.85);' +
-    'cursor:zoom-out;align-items:center;justify-content:center';
+    'cursor:zoom-out;overflow:auto;-webkit-overflow-scrolling:touch';
   var big = document.createElement('img');
-  big.style.cssText = 'max-width:96vw;max-height:96vh;background:white';
+  var hint = document.createElement('div');
+  hint.style.cssText = 'position:fixed;top:0;left:0;right:0;padding:4px;text-align:center;color:white;' +
+    'font:13px sans-serif;background:rgba(0,0,0,0.6)';
   box.appendChild(big);
+  box.appendChild(hint);
   document.body.appendChild(box);
   var close = function () { box.style.display = 'none'; };
   box.addEventListener('click', close);
@@ -122,7 +126,17 @@ ENLARGE_JS = """document.addEventListener('DOMContentLoaded', function () {
   document.querySelectorAll('.cell_output img').forEach(function (img) {
     img.style.cursor = 'zoom-in';
     img.title = 'click to enlarge';
-    img.addEventListener('click', function () { big.src = img.src; box.style.display = 'flex'; });
+    img.addEventListener('click', function () {
+      var narrow = window.innerWidth < 800;
+      big.src = img.src;
+      big.style.cssText = narrow
+        ? 'display:block;background:white;margin:28px 0 0 0;max-width:none;width:' +
+          Math.max(img.naturalWidth, 800) + 'px'
+        : 'display:block;background:white;margin:2vh auto;max-width:96vw;max-height:96vh';
+      hint.textContent = narrow ? 'drag to pan, tap to close' : 'click or Escape to close';
+      box.style.display = 'block';
+      box.scrollTo(0, 0);
+    });
   });
 });
 """
@@ -140,7 +154,7 @@ def variants(params: dict, out: Path) -> dict[str, dict]:
     tasks = params["tasks"]
     alt = "alt" if tasks == "paper" else "short-alt"
     return {
-        "as published here": {"specs": specs(params, checked), "out": out},
+        "this book's choices": {"specs": specs(params, checked), "out": out},
         "J4 = 0.25 kg m^2": {"specs": specs(params, checked, leg=LegParams(J4=0.25)), "out": out / "variant-J4"},
         "multibody ZMP": {"specs": specs(params, checked, method=Method(zmp="multibody")), "out": out / "variant-zmp"},
         "alternative waypoints": {"specs": specs(params, checked, tasks=alt), "out": out / "variant-tasks"},
@@ -313,8 +327,9 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     times = Path(params["results"]) / "build-times.json"
     last = json.loads(times.read_text()) if times.exists() else None
     plan = planned_jobs(params)
-    print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (cached ones are loaded; about "
-          f"{sum(plan.values()) - plan['notebooks']} jobs planned), {len(NOTEBOOKS)} notebooks, the HTML"
+    print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (about "
+          f"{sum(plan.values()) - plan['notebooks']} jobs, fewer where results are cached), {len(NOTEBOOKS)} "
+          "notebooks, the HTML"
           + (f"; the last build that solved everything took {clock(last['total_s'])} "
              f"(solves {clock(last['solves_s'])})" if last else ""))
     with account(plan, (last or {}).get("steps")) as acc:
@@ -340,7 +355,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
-    if status == 0 and (last is None or solves_s > 0.5 * last["solves_s"]):  # a build that solved, not one from cache
+    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes")):  # it solved something
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

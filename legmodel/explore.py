@@ -25,14 +25,16 @@ CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "
 
 
 def slider_figure(data: dict, weight: str) -> go.Figure:
-    """Energy of every configuration and their knee trajectories, one slider step per sweep value."""
+    """Energy of every configuration and their knee trajectories, one slider step per sweep value.
+
+    The two panels are stacked, the legend above them and the slider below: the same figure reads
+    at 1280 px and on a phone (side by side, the panels' titles and the legend collided at 400 px).
+    """
     points = [p for p in data["points"] if p["weight"] == weight]
     values = sorted({p["value"] for p in points})
     configs = sorted({p["config"] for p in points})
     by = {(p["config"], p["value"]): p for p in points}
-    fig = make_subplots(rows=1, cols=2, column_widths=[0.35, 0.65],
-                        subplot_titles=(f"E_total [J] ({data.get('segments', '?')} segments per task)",
-                                        "knee angle [rad]"))
+    fig = make_subplots(rows=2, cols=1, row_heights=[0.45, 0.55], vertical_spacing=0.14)
 
     def bar_text(v: float) -> list[str]:
         return [f"{by[(c, v)]['E_total']:.4g} J" + ("" if by[(c, v)]["converged"] else " (not converged)")
@@ -40,27 +42,39 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
 
     base = min(values, key=lambda v: abs(v - data["base_weights"][weight]))
     fig.add_trace(go.Bar(x=[f"config {c}" for c in configs], y=[by[(c, base)]["E_total"] for c in configs],
-                         text=bar_text(base), textposition="outside",
+                         text=bar_text(base), textposition="outside", cliponaxis=False,
                          marker_color=[CONFIG_COLOURS.get(c, "#8c564b") for c in configs], showlegend=False),
                   row=1, col=1)
     for c in configs:
         p = by[(c, base)]
         fig.add_trace(go.Scatter(x=p["t"], y=np.array(p["q"])[:, 1], mode="lines", name=f"config {c}",
-                                 line={"color": CONFIG_COLOURS.get(c, "#8c564b")}), row=1, col=2)
+                                 line={"color": CONFIG_COLOURS.get(c, "#8c564b")}), row=2, col=1)
     steps = []
     for v in values:
         ys = [[by[(c, v)]["E_total"] for c in configs]] + [np.array(by[(c, v)]["q"])[:, 1].tolist() for c in configs]
         xs = [[f"config {c}" for c in configs]] + [by[(c, v)]["t"] for c in configs]
         steps.append({"method": "update", "label": f"{v:g}",
                       "args": [{"y": ys, "x": xs, "text": [bar_text(v)] + [None] * len(configs)}]})
+    energies = [p["E_total"] for p in points if p["E_total"] > 0]
+    ticks = _log_ticks(min(energies), max(energies))
     fig.update_layout(
         sliders=[{"active": values.index(base), "steps": steps, "currentvalue": {"prefix": f"{LABELS[weight]} = "},
-                  "pad": {"t": 40}}],
-        height=470, margin={"t": 80, "b": 10, "l": 50, "r": 10},
-        yaxis={"type": "log", "title": "E_total [J] (log)"}, xaxis2={"title": "time [s]"},
-        legend={"orientation": "h", "x": 0.36, "y": 1.18},
+                  "pad": {"t": 50}}],
+        height=640, margin={"t": 70, "b": 10, "l": 60, "r": 10},
+        yaxis={"type": "log", "title": f"E_total [J], log<br>({data.get('segments', '?')} segments per task)",
+               "tickvals": ticks, "ticktext": [f"{t:g}" for t in ticks],
+               "range": [np.log10(min(energies)) - 0.3, np.log10(max(energies)) + 0.35]},
+        yaxis2={"title": "knee angle [rad]"}, xaxis2={"title": "time [s]"},
+        legend={"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"},
     )
     return fig
+
+
+def _log_ticks(lo: float, hi: float) -> list[float]:
+    """1-2-5 ticks covering [lo, hi] on a log axis, every one labelled."""
+    decades = range(int(np.floor(np.log10(lo))) - 1, int(np.ceil(np.log10(hi))) + 1)
+    ticks = [m * 10.0**e for e in decades for m in (1, 2, 5)]
+    return [t for t in ticks if lo / 2.5 <= t <= hi * 2.5]
 
 
 def _figure_html(fig: go.Figure, config: dict | None = None, div_id: str | None = None) -> str:
@@ -175,7 +189,7 @@ def step_table(data: dict, weight: str, bounds: Mapping[str, ActuatorParams] | N
                 ap = bounds.get(c, ActuatorParams())
                 flag = ", ".join(SHORT_FLAGS.get(f, f) for f in design_flag(ap, k, p["n"][m]).split(", ") if f)
                 design.append(nb(f"{m} {_fmt(k)}, {_fmt(p['n'][m])}" + (f" ({flag})" if flag else "")))
-            paper = "<br>(the paper's)" if v == ref else ""
+            paper = "<br>(the paper's weight)" if v == ref else ""
             step = f'<th rowspan="{len(configs)}">{v:g}{paper}</th>' if i == 0 else ""
             status = "" if p["converged"] else " <b>not converged</b>"
             rows.append(f"<tr>{step}<td>{c}</td><td>{_fmt(p['E_total'])}{status}</td>"

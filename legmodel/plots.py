@@ -11,6 +11,7 @@ from collections.abc import Mapping
 import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
+from matplotlib.ticker import NullFormatter
 
 from .actuators import MUSCLES, SEA_COLOUR
 from .configurations import Configuration, configuration
@@ -162,6 +163,18 @@ def _rows(n: int, cols: int, height: float = 1.9, width: float = 9.0):
                         layout="constrained")
 
 
+def _one_legend(fig: plt.Figure, axes: np.ndarray, ncol: int = 6) -> None:
+    """One legend for the whole figure, above it: every actuator keeps its style in every row, and
+    a legend per panel would cover the data and be too small to read."""
+    seen: dict[str, object] = {}
+    for ax in np.ravel(axes):
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, h)
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="outside upper center", ncol=min(ncol, len(seen)),
+                   fontsize=9, frameon=False)
+
+
 def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:
     """Fig. 7: electrical power per configuration (one row each): the SEAs left, the muscle-like
     actuators right, each panel on its own y axis (their magnitudes differ by orders)."""
@@ -185,9 +198,8 @@ def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:
             right.set_yticks([])
         for ax, what in ((left, "SEA"), (right, "MA")):
             _task_boundaries(ax, ds)
-            ax.set_ylabel(f"config {c}\n{what} power [W]", fontsize=8)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=6, ncol=2, loc="upper right", frameon=False)
+            ax.set_ylabel(f"config {c}\n{what} power [W]", fontsize=9)
+    _one_legend(fig, axes)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     return fig
@@ -210,8 +222,8 @@ def plot_trajectories(results: Mapping[int, xr.Dataset]) -> plt.Figure:
                     label="waypoint" if jn == "ankle" else None)
         ax.plot(at.time, at.q.sel(joint="hip"), "x", color="0.45", ms=4, label="hip at task end (free)")
         _task_boundaries(ax, ds)
-        ax.set_ylabel(f"config {c}\nangle [rad]", fontsize=8)
-    axes[0, 0].legend(fontsize=7, ncol=5, loc="lower left", bbox_to_anchor=(0, 1.02), frameon=False)
+        ax.set_ylabel(f"config {c}\nangle [rad]", fontsize=9)
+    _one_legend(fig, axes)
     axes[-1, 0].set_xlabel("time [s]")
     return fig
 
@@ -232,10 +244,10 @@ def plot_torques(results: Mapping[int, xr.Dataset]) -> plt.Figure:
             ax.plot(ds.time, ds.tau.sel(joint=jn).sum("actuator"), **TOTAL_STYLE, label="total")
             _task_boundaries(ax, ds)
             if j == 0:
-                ax.set_ylabel(f"config {c}\ntorque [N m]", fontsize=8)
+                ax.set_ylabel(f"config {c}\ntorque [N m]", fontsize=9)
             if i == 0:
                 ax.set_title(jn, fontsize=10)
-            ax.legend(fontsize=6, loc="upper right", frameon=False)
+    _one_legend(fig, axes, ncol=7)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     return fig
@@ -292,6 +304,9 @@ def plot_convergence(h: np.ndarray, errors: Mapping[str, np.ndarray]) -> plt.Fig
         ax.loglog(h, ref[-1] * (h / h[-1]) ** order, style, color="0.5", label=f"slope {order}")
     ax.set_xlabel("segment length h [s]")
     ax.set_ylabel("error at the final time")
+    # h spans less than a decade: minor tick labels on a log axis would run into each other
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(h, [f"{v:.2g}" for v in h])
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig

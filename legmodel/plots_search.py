@@ -37,18 +37,19 @@ def plot_basins(table: pd.DataFrame) -> plt.Figure:
                 marker, colour = _style(r["kind"])
                 y = 100 * (r[col] / best - 1)
                 ax.plot(x + dx, y, marker, color=colour, ms=6, alpha=0.85, mec="none")
-                if r["middle_objective"] == r["middle_objective"] or r["refined_objective"] == r["refined_objective"]:
+                if pd.notna(r["middle_objective"]) or pd.notna(r["refined_objective"]):
                     ax.plot(x + dx, y, "o", ms=11, mfc="none", mec="black", mew=1.0)
                 if r["chosen"]:
                     ax.plot(x + dx, y, "*", ms=15, color="gold", mec="black", mew=0.8)
         ax.set_xticks(range(len(configs)), [f"config {c}" for c in configs])
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
+    kinds = {"seed" if k.startswith("from") else k for k in table.kind}  # only the kinds drawn
     handles = [plt.Line2D([], [], ls="", marker=m, color=c, label=k if k != "seed" else "from another config")
-               for k, (m, c) in KIND_STYLE.items()]
+               for k, (m, c) in KIND_STYLE.items() if k in kinds]
     handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined further"),
                 plt.Line2D([], [], ls="", marker="*", color="gold", mec="black", ms=14, label="reported")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=9, frameon=False)
     return fig
 
 
@@ -77,10 +78,10 @@ def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) 
     if bad:
         ax.plot(*zip(*bad, strict=True), "x", color="red", ms=8, label="not converged")
     ours = data["result_design"][data["muscle"]]
-    ax.plot(ours[1], ours[0], "*", ms=16, color="white", mec="black", label="our result")
-    if paper is not None:
+    if paper is not None:  # a hollow square under the star: both stay visible where they coincide
         nk = paper[1] if paper[1] is not None else n[-1]
-        ax.plot(nk, paper[0], "P", ms=12, color="magenta", mec="black", label="paper, Table III")
+        ax.plot(nk, paper[0], "s", ms=17, mfc="none", mec="magenta", mew=2.5, label="paper, Table III")
+    ax.plot(ours[1], ours[0], "*", ms=14, color="white", mec="black", label="our result", zorder=5)
     best = int(np.nanargmin(f)) if finite.size else None
     if best is not None:
         i, j = np.unravel_index(best, f.shape)

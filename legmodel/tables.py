@@ -106,9 +106,11 @@ def stage_table(results: dict) -> str:
             grad = st.get("held_gradient")
             free = f"; free: dual inf. {grad:.1e}" if held and grad is not None and np.isfinite(grad) else ""
             name = st["stage"] + (f" ({', '.join(held)} held{free})" if held else "")
+            du = st.get("inf_du")
             rows.append([str(c), name, str(st["segments"]), st["status"], str(st["iterations"]),
-                         f"{st['wall_s']:.1f}", f"{st['build_s']:.1f}"])
-    return _markdown(["config", "stage", "segments", "status", "iterations", "solve [s]", "build [s]"], rows)
+                         "-" if du is None else f"{du:.0e}", f"{st['wall_s']:.1f}", f"{st['build_s']:.1f}"])
+    return _markdown(["config", "stage", "segments", "status", "iterations", "dual inf.", "solve [s]", "build [s]"],
+                     rows)
 
 
 #: The checks with a tolerance: key in the verification record, what it is in words.

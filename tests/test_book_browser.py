@@ -131,6 +131,9 @@ def open_page(browser, url, width: int = 1280):
     page.on("requestfailed", lambda r: failed.append(r.url))
     page.on("response", lambda r: failed.append(f"{r.status} {r.url}") if r.status >= 400 else None)
     page.goto(url, wait_until="networkidle")
+    # a long page (the animation's frames inline) may still be parsing when the network is idle
+    page.wait_for_load_state("load")
+    page.wait_for_function("document.readyState === 'complete'")
     return page, errors, failed
 
 
@@ -143,9 +146,30 @@ def test_every_page_loads_cleanly(server, browser):
             page, errors, failed = open_page(browser, f"{server}/{rel}", width)
             suffix = "" if width == 1280 else f"-{width}px"
             page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + suffix + ".png")), full_page=True)
+            page.wait_for_timeout(300)  # fit-tables.js tightens a wide table as its fonts arrive
+            wide = page.evaluate(OVERFLOWING)
             page.close()
             assert not errors, (rel, width, errors)
             assert not failed, (rel, width, failed)
+            assert not wide, f"{rel} at {width} px, cut off at the column's edge (element, content, column px): {wide}"
+
+
+#: Tables and printed outputs whose content is wider than the box they scroll in (a reader sees
+#: them cut off), and the page itself wider than the screen.
+OVERFLOWING = """() => {
+  const out = [];
+  const box = (el) => { let c = el.parentElement;
+    while (c && c !== document.body && getComputedStyle(c).overflowX === 'visible') c = c.parentElement;
+    return c || document.body; };
+  document.querySelectorAll('.bd-article table, .bd-article .cell_output pre').forEach((el) => {
+    const c = box(el);
+    if (c.scrollWidth > c.clientWidth + 2)
+      out.push([el.tagName + ' ' + (el.innerText || '').slice(0, 40).replace(/\\s+/g, ' '),
+                c.scrollWidth, c.clientWidth]);
+  });
+  if (document.documentElement.scrollWidth > window.innerWidth + 2)
+    out.push(['page', document.documentElement.scrollWidth, window.innerWidth]);
+  return out; }"""
 
 
 def test_every_chapter_offers_its_notebook_without_machine_paths():
@@ -260,9 +284,17 @@ def test_figures_enlarge_on_click_and_carry_numbered_captions(server, browser):
     img = page.locator(".cell_output img").first
     img.scroll_into_view_if_needed()
     img.click()
-    assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") == "flex"
+    assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") != "none"
     page.keyboard.press("Escape")
     assert page.locator(".figure-overlay").evaluate("el => getComputedStyle(el).display") == "none"
+    assert not errors
+    page.close()
+    # on a phone the enlarged figure keeps its own width and the overlay pans (legible text)
+    page, errors, _ = open_page(browser, f"{server}/book/generated/results.html", 400)
+    img = page.locator(".cell_output img").first
+    img.scroll_into_view_if_needed()
+    img.click()
+    assert page.locator(".figure-overlay img").evaluate("el => el.getBoundingClientRect().width") >= 800
     assert not errors
     page.close()
 

@@ -20,7 +20,7 @@ SWEEP = {"base_weights": {"w_time": 1.0, "w_zmp": 1.0},
 def test_every_step_lists_energy_time_change_and_design():
     html = step_table(SWEEP, "w_time")
     assert html.count("<tr>") == 1 + 3 * 2  # the head, then one row per step and configuration
-    assert "(the paper's)" in html and "+20\u00a0%" in html and "-10\u00a0%" in html
+    assert "(the paper's weight)" in html and "+20\u00a0%" in html and "-10\u00a0%" in html
     assert "VAS\u00a05e3,\u00a06.3e5\u00a0(n\u00a0max)" in html and "GAS\u00a01,\u00a06.3e5\u00a0(off)" in html
     own = step_table(SWEEP, "w_time", {"2": ActuatorParams(n_max=1e6)})  # the flags follow each configuration's bounds
     assert "VAS\u00a05e3,\u00a06.3e5<" in own and "(n\u00a0max)" not in own
@@ -29,3 +29,15 @@ def test_every_step_lists_energy_time_change_and_design():
 def test_the_sentence_says_whether_a_weight_matters():
     assert "it moves the result" in influence(SWEEP, "w_time") and "20 %" in influence(SWEEP, "w_time")
     assert BARELY > 2e-4 and "barely matters" in influence(SWEEP, "w_zmp")
+
+
+def test_the_slider_figure_stacks_its_panels_and_labels_every_log_tick():
+    from legmodel.explore import slider_figure
+
+    pts = [{**p, "t": [0.0, 1.0], "q": [[0, 0, 0], [0, 0.5, 0]]} for p in SWEEP["points"] if p["weight"] == "w_time"]
+    fig = slider_figure({**SWEEP, "points": pts, "segments": 10}, "w_time")
+    assert fig.layout.yaxis.domain[0] > fig.layout.yaxis2.domain[1]  # the bars above the knee angles
+    assert fig.layout.legend.y >= 1.0  # the legend above the panels, over no data
+    ticks = list(fig.layout.yaxis.tickvals)
+    assert min(ticks) <= 10.0 and max(ticks) >= 120.0  # the energies 10-120 J, each tick labelled
+    assert list(fig.layout.yaxis.ticktext) == [f"{t:g}" for t in ticks]
