@@ -360,15 +360,33 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     return status
 
 
-def source_archive(dest: Path = VENDOR) -> Path | None:
+def source_archive(dest: Path = VENDOR, note: Path = GENERATED / "source.md") -> Path | None:
     """The repository as the book's build saw it (``git archive`` of HEAD), linked from the intro
-    so that a reader of the offline book has the code that computed it; None outside a git clone."""
+    so that a reader of the offline book has the code that computed it; None outside a git clone.
+
+    ``note`` (included by the intro) names the commit and, where the clone's ``origin`` is a web
+    address, links the repository; a clone of a local folder has no public address to link.
+    """
     out = dest / "legmodel-source.tar.gz"
     dest.mkdir(parents=True, exist_ok=True)
+    note.parent.mkdir(parents=True, exist_ok=True)
     try:
         subprocess.run(["git", "archive", "--format=tar.gz", "--prefix=legmodel/", "-o", str(out), "HEAD"],
                        cwd=ROOT, check=True, capture_output=True)
+        commit = _git("log", "-1", "--format=%h (%cs)")
     except (OSError, subprocess.CalledProcessError):
         print("book: not a git clone, so the book offers no source archive")
+        note.write_text("This book was built outside a git clone, so it carries no source archive.\n")
         return None
+    origin = _git("remote", "get-url", "origin", check=False)
+    web = origin if origin.startswith(("https://", "http://")) else None
+    note.write_text(f"This build is of commit `{commit}`"
+                    + (f" of the repository <{web.removesuffix('.git')}>" if web else
+                       " (its clone has no public web address to link; the archive below is the code)")
+                    + ".\n")
     return out
+
+
+def _git(*args: str, check: bool = True) -> str:
+    done = subprocess.run(["git", *args], cwd=ROOT, check=check, capture_output=True, text=True)
+    return done.stdout.strip() if done.returncode == 0 else ""

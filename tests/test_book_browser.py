@@ -313,4 +313,6 @@ def test_the_book_carries_its_source():
     with tarfile.open(archive) as tar:
         names = set(tar.getnames())
     assert {"legmodel/pyproject.toml", "legmodel/legmodel/pendulum.py", "legmodel/LICENSE"} <= names
-    assert 'href="../legmodel-source.tar.gz"' in (HTML / "book" / "intro.html").read_text()
+    intro = (HTML / "book" / "intro.html").read_text()
+    assert 'href="../legmodel-source.tar.gz"' in intro
+    assert "This build is of commit" in intro  # which commit the archive and the numbers are
