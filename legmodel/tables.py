@@ -150,9 +150,9 @@ def verification_table(summary: dict[int, dict]) -> str:
     cs = sorted(summary)
     ver = {c: summary[c]["verification"] for c in cs}
 
-    def cell(value: float, tol: float) -> str:  # no line break inside a mark and its value
-        mark = "✓" if value <= tol else "✗\u00a0**fail**"
-        return mark + "\u00a0" + f"{value:.2g}".replace("-", "\u2011")
+    def cell(value: float, tol: float) -> str:  # no line break inside a mark or a number; a failure may wrap
+        mark = "✓\u00a0" if value <= tol else "✗\u00a0**fail** "
+        return mark + f"{value:.2g}".replace("-", "\u2011")
 
     tols = ver[cs[0]]["tolerances"]
     rows = [[CHECKS.get(name, name), f"{tol:g}"] + [cell(ver[c]["constraints"][name], tol) for c in cs]

@@ -51,7 +51,7 @@ def test_table_iii_flags_switched_off_muscles_and_bounds():
 def test_the_verification_marks_each_check_and_keeps_diagnostics_apart():
     checks = verification_table(SUMMARY)
     row = next(line for line in checks.splitlines() if line.startswith("| joint limits"))
-    assert "| 0.001 |" in row and "✓\u00a00" in row and "✗\u00a0**fail**\u00a00.003" in row
+    assert "| 0.001 |" in row and "✓\u00a00" in row and "✗\u00a0**fail** 0.003" in row
     assert "✗ **failed**" in checks.splitlines()[-1]
     assert "dynamics between points" not in checks
     diag = diagnostics_table(SUMMARY)

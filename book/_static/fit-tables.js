@@ -1,5 +1,6 @@
 // A table still wider than its column (a phone, many columns) is set tighter, step by step:
-// smaller type first, then breaks inside long cells, so that no column is cut off at the edge.
+// smaller type first, then breaks inside headers and text, last inside row labels, so that no
+// column is cut off at the edge.
 // Widths change after load (web fonts, MathJax), so every table is watched as it resizes.
 (function () {
   function box(t) {
@@ -14,10 +15,11 @@
   function tighten(t) {  // only ever tighter: a resize it causes cannot undo it
     if (overflows(t)) t.classList.add('tight');
     if (overflows(t)) t.classList.add('tighter');
+    if (overflows(t)) t.classList.add('tightest');
   }
   function fit() {  // the window changed: start again from the page's own style
     document.querySelectorAll('.bd-article table').forEach(function (t) {
-      t.classList.remove('tight', 'tighter');
+      t.classList.remove('tight', 'tighter', 'tightest');
       tighten(t);
     });
   }
