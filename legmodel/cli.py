@@ -34,10 +34,10 @@ def info(config: int | None) -> str:
     leg, act = LegParams(), ActuatorParams()
     out = ["legmodel: a planar 3-DoF leg (ankle, knee, hip) carrying a load, driven by SEAs and",
            "muscle-like actuators whose stiffness k and transmission n are co-designed.", "",
-           "Leg (Table I, design.md section 1)"]
+           "Leg (Table I; the reproduction notes list what the paper leaves open)"]
     for f in dataclasses.fields(leg):
         out.append(f"  {f.name:8s} = {_fmt(getattr(leg, f.name)):28s} [{_UNITS.get(f.name, '')}]")
-    out.append("Actuators (Section IV-A, design.md section 3)")
+    out.append("Actuators (Section IV-A; motor data from the maxon catalogue)")
     for f in dataclasses.fields(act):
         if f.name in ("radii", "sea_motor", "ma_motor"):
             continue

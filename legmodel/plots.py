@@ -165,14 +165,33 @@ def _rows(n: int, cols: int, height: float = 1.9, width: float = 9.0):
 
 def _one_legend(fig: plt.Figure, axes: np.ndarray, ncol: int = 6) -> None:
     """One legend for the whole figure, above it: every actuator keeps its style in every row, and
-    a legend per panel would cover the data and be too small to read."""
+    a legend per panel would cover the data and be too small to read. It reads row by row, and an
+    SEA names its joint."""
     seen: dict[str, object] = {}
     for ax in np.ravel(axes):
         for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            seen.setdefault(label, h)
-    if seen:
-        fig.legend(list(seen.values()), list(seen), loc="outside upper center", ncol=min(ncol, len(seen)),
-                   fontsize=9, frameon=False)
+            seen.setdefault(SEA_JOINT.get(label, label), h)
+    if not seen:
+        return
+    ncol = min(ncol, len(seen))
+    names = sorted(seen, key=lambda k: "total" in k)  # the actuators first, the sums last (stable)
+    labels = _row_major(names, ncol)
+    fig.legend([seen[k] for k in labels], labels, loc="outside upper center", ncol=ncol, fontsize=9, frameon=False)
+
+
+#: The joint each SEA drives, for the legends.
+SEA_JOINT = {f"SEA{i + 1}": f"SEA{i + 1} ({j})" for i, j in enumerate(JOINTS)}
+
+
+def _row_major(items: list, ncol: int) -> list:
+    """``items`` in the order that makes matplotlib's column-filled legend read row by row."""
+    rows, large = divmod(len(items), ncol)
+    heights = [rows + 1] * large + [rows] * (ncol - large)
+    places = [(r, c) for c, h in enumerate(heights) for r in range(h)]  # where each slot is shown
+    out: list = [None] * len(items)
+    for item, slot in zip(items, sorted(range(len(items)), key=lambda i: places[i]), strict=True):
+        out[slot] = item
+    return out
 
 
 def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:

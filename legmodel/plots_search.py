@@ -44,7 +44,8 @@ def plot_basins(table: pd.DataFrame) -> plt.Figure:
         ax.set_xticks(range(len(configs)), [f"config {c}" for c in configs])
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    kinds = {"seed" if k.startswith("from") else k for k in table.kind}  # only the kinds drawn
+    drawn = table[table.converged].kind
+    kinds = {"seed" if k.startswith("from") else k for k in drawn}  # only the kinds drawn
     handles = [plt.Line2D([], [], ls="", marker=m, color=c, label=k if k != "seed" else "from another config")
                for k, (m, c) in KIND_STYLE.items() if k in kinds]
     handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined further"),

@@ -154,8 +154,8 @@ def test_every_page_loads_cleanly(server, browser):
             assert not wide, f"{rel} at {width} px, cut off at the column's edge (element, content, column px): {wide}"
 
 
-#: Tables and printed outputs whose content is wider than the box they scroll in (a reader sees
-#: them cut off), and the page itself wider than the screen.
+#: Tables, printed outputs and displayed equations whose content is wider than the box they scroll
+#: in (a reader sees them cut off), and the page itself wider than the screen.
 OVERFLOWING = """() => {
   const out = [];
   const box = (el) => { let c = el.parentElement;
@@ -166,6 +166,9 @@ OVERFLOWING = """() => {
     if (c.scrollWidth > c.clientWidth + 2)
       out.push([el.tagName + ' ' + (el.innerText || '').slice(0, 40).replace(/\\s+/g, ' '),
                 c.scrollWidth, c.clientWidth]);
+  });
+  document.querySelectorAll('.bd-article mjx-container[display="true"]').forEach((el) => {
+    if (el.scrollWidth > el.clientWidth + 2) out.push(['equation', el.scrollWidth, el.clientWidth]);
   });
   if (document.documentElement.scrollWidth > window.innerWidth + 2)
     out.push(['page', document.documentElement.scrollWidth, window.innerWidth]);

@@ -1,6 +1,6 @@
 // A table still wider than its column (a phone, many columns) is set tighter, step by step:
-// smaller type first, then breaks inside headers and text, last inside row labels, so that no
-// column is cut off at the edge.
+// smaller type, then breaks inside headers and text, then smaller type again, last breaks inside
+// row labels, so that no column is cut off at the edge.
 // Widths change after load (web fonts, MathJax), so every table is watched as it resizes.
 (function () {
   function box(t) {
@@ -12,14 +12,13 @@
     var c = box(t);
     return c.scrollWidth > c.clientWidth + 2;
   }
+  var STEPS = ['tight', 'tighter', 'tightest', 'squeezed'];
   function tighten(t) {  // only ever tighter: a resize it causes cannot undo it
-    if (overflows(t)) t.classList.add('tight');
-    if (overflows(t)) t.classList.add('tighter');
-    if (overflows(t)) t.classList.add('tightest');
+    STEPS.forEach(function (step) { if (overflows(t)) t.classList.add(step); });
   }
   function fit() {  // the window changed: start again from the page's own style
     document.querySelectorAll('.bd-article table').forEach(function (t) {
-      t.classList.remove('tight', 'tighter', 'tightest');
+      STEPS.forEach(function (step) { t.classList.remove(step); });
       tighten(t);
     });
   }
