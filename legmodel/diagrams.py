@@ -20,13 +20,13 @@ __all__ = ["leg_model", "actuator_model", "task_series", "pipeline"]
 
 def _box(ax: plt.Axes, x: float, y: float, text: str, w: float = 1.6, h: float = 0.7, colour: str = "#eef3f8") -> None:
     ax.add_patch(FancyBboxPatch((x - w / 2, y - h / 2), w, h, boxstyle="round,pad=0.03", fc=colour, ec="0.3"))
-    ax.text(x, y, text, ha="center", va="center", fontsize=8)
+    ax.text(x, y, text, ha="center", va="center", fontsize=9.5)
 
 
 def _arrow(ax: plt.Axes, a: tuple[float, float], b: tuple[float, float], text: str = "") -> None:
     ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=12, color="0.3", lw=1.2))
     if text:
-        ax.text((a[0] + b[0]) / 2, (a[1] + b[1]) / 2 + 0.12, text, ha="center", va="bottom", fontsize=7, color="0.25")
+        ax.text((a[0] + b[0]) / 2, (a[1] + b[1]) / 2 + 0.12, text, ha="center", va="bottom", fontsize=8.5, color="0.25")
 
 
 def leg_model(params: LegParams | None = None, q: tuple[float, float, float] = (-0.3, 0.7, -0.6)) -> plt.Figure:
@@ -42,15 +42,15 @@ def leg_model(params: LegParams | None = None, q: tuple[float, float, float] = (
         a0, a1 = sorted((up, up + np.degrees(q[i])))
         ax.add_patch(Arc(pts[:, i], 0.16, 0.16, theta1=a0, theta2=a1, color=JOINT_COLOURS[name], lw=1.5))
         dy = 0.08 if i == 0 else 0.0  # the ankle's label above the foot
-        ax.text(pts[0, i] + 0.1, pts[1, i] + dy, f"θ{i + 1} ({name})", fontsize=8, color=JOINT_COLOURS[name],
+        ax.text(pts[0, i] + 0.1, pts[1, i] + dy, f"θ{i + 1} ({name})", fontsize=9.5, color=JOINT_COLOURS[name],
                 va="center")
         mid = (pts[:, i] + pts[:, i + 1]) / 2
         ax.plot(*mid, "o", color="0.3", ms=6)
-        ax.text(mid[0] - 0.05, mid[1], f"l{i + 1}, m{i + 1}", fontsize=8, ha="right", va="center")
-    ax.text(pts[0, 3] + 0.06, pts[1, 3], "load m4", fontsize=8, va="center")
+        ax.text(mid[0] - 0.05, mid[1], f"l{i + 1}, m{i + 1}", fontsize=9.5, ha="right", va="center")
+    ax.text(pts[0, 3] + 0.06, pts[1, 3], "load m4", fontsize=9.5, va="center")
     ax.annotate("", (params.x_heel, -0.04), (params.x_toe, -0.04), arrowprops={"arrowstyle": "<->", "color": "0.3"})
-    ax.text((params.x_heel + params.x_toe) / 2, -0.1, "base of support: x_heel to x_toe", fontsize=7, ha="center")
-    ax.text(0.35, 0.9, "× CoM", color="crimson", fontsize=8)
+    ax.text((params.x_heel + params.x_toe) / 2, -0.1, "base of support: x_heel to x_toe", fontsize=8.5, ha="center")
+    ax.text(0.35, 0.9, "× CoM", color="crimson", fontsize=9.5)
     ax.set(xlim=(-0.6, 0.7), ylim=(-0.15, 1.4))
     ax.set_axis_off()
     return fig
@@ -62,12 +62,12 @@ def actuator_model() -> plt.Figure:
     fig, ax = plt.subplots(figsize=(8, 2.2), layout="constrained")
     _box(ax, 0.8, 1, "motor\nτ_m, inertia I_m", w=1.4)
     _box(ax, 3.1, 1, "transmission n\n(ball screw, gears)", w=1.6)
-    _box(ax, 5.6, 1, "spring k\nforce k Δ (Δ ≥ 0 for an MA)", w=1.9, colour="#fdf0dc")
+    _box(ax, 5.6, 1, "spring k, force k Δ\n(Δ ≥ 0 for an MA)", w=1.9, colour="#fdf0dc")
     _box(ax, 8.3, 1, "pulleys r on the joints\nτ = -r k Δ", w=1.8)
     _arrow(ax, (1.5, 1), (2.3, 1), "n τ_m")
     _arrow(ax, (3.9, 1), (4.65, 1), "p")
-    _arrow(ax, (6.55, 1), (7.4, 1), "Δ = p + r·q")
-    ax.text(4.6, 0.25, "eq. (4): n² I_m p'' + n² d_m p' + k Δ = n τ_m        eq. (5): Δ = p + r·q", fontsize=8,
+    _arrow(ax, (6.55, 1), (7.4, 1), "Δ")
+    ax.text(4.6, 0.25, "eq. (4): n² I_m p'' + n² d_m p' + k Δ = n τ_m        eq. (5): Δ = p + r·q", fontsize=9.5,
             ha="center")
     ax.set(xlim=(0, 9.3), ylim=(0, 1.6))
     ax.set_axis_off()
@@ -105,7 +105,7 @@ def pipeline(mesh: tuple[int, ...] = (10, 25, 50)) -> plt.Figure:
     sizes = " → ".join(str(m) for m in mesh)
     _box(ax, 4.2, 0.45, f"the best few optima refined on {sizes} segments per task, the best kept", w=5.6)
     _arrow(ax, (7.3, 1.25), (6.6, 0.8))
-    ax.text(0.9, 2.15, f"all on {mesh[0]} segments per task", fontsize=7, color="0.3")
+    ax.text(0.9, 2.15, f"all on {mesh[0]} segments per task", fontsize=8.5, color="0.3")
     ax.set(xlim=(0, 8.4), ylim=(0, 2.4))
     ax.set_axis_off()
     return fig
