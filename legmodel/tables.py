@@ -141,7 +141,10 @@ DIAGNOSTICS = {
     "energy balance on the fine grid (relative)": (
         lambda v: v["energy_balance"]["fine_grid_relative_residual"],
         "the same balance integrated on the fine grid of the interpolant, whose dynamics hold only "
-        "at the points: it shows how much of the balance the interpolant carries between them"),
+        "at the points: it shows how much of the balance the interpolant carries between them; on a "
+        "coarse mesh with muscles the gap is their motors' friction d n² ṗ² between the points (n up "
+        "to 6.3e5 and a 0.4 ms rotor mode the interpolant cannot follow), not energy missing from the "
+        "solution"),
 }
 
 
