@@ -22,8 +22,8 @@ sphinx:
     html_context: {"default_mode": "light"}
     html_extra_path: ["book/_vendor"]
     mathjax_path: "../mathjax/tex-chtml.js"
-    # plotly and the figure overlay from the vendored assets; fit-tables.js and legmodel.css from book/_static
-    html_js_files: ["../plotly.min.js", "../enlarge.js", "fit-tables.js"]
+    # plotly from the vendored assets; the figure overlay, fit-tables.js and legmodel.css from book/_static
+    html_js_files: ["../plotly.min.js", "enlarge.js", "fit-tables.js"]
     html_static_path: ["book/_static"]
     html_css_files: ["legmodel.css"]
     nb_ipywidgets_js:

@@ -102,44 +102,7 @@ def vendor(dest: Path = VENDOR) -> Path:
         "  }};\n"
         "});\n"
     )
-    (dest / "enlarge.js").write_text(ENLARGE_JS)
     return dest
-
-
-#: Click a figure to see it at full size (an overlay; click or Escape closes it). On a narrow
-#: screen the figure is shown at its own width and the overlay pans, so that its text is legible.
-ENLARGE_JS = """document.addEventListener('DOMContentLoaded', function () {
-  var box = document.createElement('div');
-  box.className = 'figure-overlay';
-  box.style.cssText = 'display:none;position:fixed;inset:0;z-index:2000;background:rgba(0,0,0,0.85);' +
-    'cursor:zoom-out;overflow:auto;-webkit-overflow-scrolling:touch';
-  var big = document.createElement('img');
-  var hint = document.createElement('div');
-  hint.style.cssText = 'position:fixed;top:0;left:0;right:0;padding:4px;text-align:center;color:white;' +
-    'font:13px sans-serif;background:rgba(0,0,0,0.6)';
-  box.appendChild(big);
-  box.appendChild(hint);
-  document.body.appendChild(box);
-  var close = function () { box.style.display = 'none'; };
-  box.addEventListener('click', close);
-  document.addEventListener('keydown', function (e) { if (e.key === 'Escape') close(); });
-  document.querySelectorAll('.cell_output img').forEach(function (img) {
-    img.style.cursor = 'zoom-in';
-    img.title = 'click to enlarge';
-    img.addEventListener('click', function () {
-      var narrow = window.innerWidth < 800;
-      big.src = img.src;
-      big.style.cssText = narrow
-        ? 'display:block;background:white;margin:28px 0 0 0;max-width:none;width:' +
-          Math.max(img.naturalWidth, 800) + 'px'
-        : 'display:block;background:white;margin:2vh auto;max-width:96vw;max-height:96vh';
-      hint.textContent = narrow ? 'drag to pan, tap to close' : 'click or Escape to close';
-      box.style.display = 'block';
-      box.scrollTo(0, 0);
-    });
-  });
-});
-"""
 
 
 #: Configurations of the reproduction-notes variants.
@@ -172,14 +135,13 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from .reproduce import Group, default_jobs, reproduce_groups
+    from .reproduce import default_jobs, reproduce_groups
     from .sweep import run_sweep
 
     jobs = jobs or default_jobs()
     out = results_dir(params)
-    main = specs(params)
-    groups = [Group(main, out)] + [Group(v["specs"], v["out"])
-                                   for v in (list(variants(params, out).values())[1:] if with_variants else [])]
+    groups = _groups(params, with_variants)
+    main = groups[0].specs
     say = progress or (lambda _: None)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         say(f"book: solves, step 1/3: the search ({len(main)} configurations"
@@ -199,19 +161,32 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     """An estimate of the whole build's jobs per step, before it starts (cached results not
     counted; a cached sweep or landscape is found out when its step begins)."""
-    from .landscape import GRID
-    from .reproduce import Group
     from .reproduce import planned_jobs as search_jobs
     from .sweep import FACTORS, SWEPT
 
-    out, main = results_dir(params), specs(params)
-    groups = [Group(main, out)] + [Group(v["specs"], v["out"])
-                                   for v in (list(variants(params, out).values())[1:] if with_variants else [])]
+    groups = _groups(params, with_variants)
+    main = groups[0].specs
     rebase = sweep_mesh(params) != params["segments"]  # the base re-solved on the sweep's mesh
-    size = params.get("landscape_size") or (4 if params.get("quick") else GRID)
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
-            "landscapes": len(LANDSCAPES[1]) * (size + 1) * shown, "notebooks": len(NOTEBOOKS)}
+            "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown, "notebooks": len(NOTEBOOKS)}
+
+
+def _groups(params: dict, with_variants: bool) -> list:
+    """The reproduction's group first, then (``with_variants``) the reproduction-notes variants'."""
+    from .reproduce import Group
+
+    out = results_dir(params)
+    extra = list(variants(params, out).values())[1:] if with_variants else []
+    return [Group(specs(params), out)] + [Group(v["specs"], v["out"]) for v in extra]
+
+
+def landscape_size(params: dict) -> int:
+    """Grid points per axis of the landscapes: ``landscape_size`` if given, else the module's
+    ``GRID`` (8), or 4 in the quick book."""
+    from .landscape import GRID
+
+    return params.get("landscape_size") or (4 if params.get("quick") else GRID)
 
 
 #: The landscapes of the search chapter: configuration and its muscles.
@@ -228,7 +203,7 @@ def landscapes(params: dict, pool: object | None = None, progress: Callable[[str
     if int(config) not in params["configs"]:
         return {}
     out = results_dir(params)
-    size = params.get("landscape_size") or (4 if params.get("quick") else 8)
+    size = landscape_size(params)
     ds = ResultsFolder(out).read(config)
     return {m: landscape(ds, m, out / f"landscape-{config}-{m}.json", size=size, pool=pool, progress=progress)
             for m in muscles}

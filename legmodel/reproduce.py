@@ -21,7 +21,7 @@ from .configurations import Configuration
 from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
 from .progress import stamped, ticker
-from .results import ResultsFolder, read_result
+from .results import ResultsFolder, result_attrs
 from .spec import RunSpec, Strategy
 from .tasks import TaskSequence
 
@@ -60,10 +60,10 @@ def _cached(folder: ResultsFolder, spec: RunSpec) -> bool:
     if not path.exists():
         return False
     try:
-        ds = read_result(path)
+        attrs = result_attrs(path)  # the arrays are not needed to decide
     except (OSError, ValueError):
         return False
-    return ds.attrs.get("cache_key") == spec.key() and bool(ds.attrs.get("converged"))
+    return attrs.get("cache_key") == spec.key() and bool(attrs.get("converged"))
 
 
 @dataclasses.dataclass
@@ -85,12 +85,15 @@ def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
     Seeds and repairs depend on the results and are not counted (their tickers add them)."""
     n = 0
     for g in groups:
-        for s in g.specs:
-            if use_cache and _cached(g.folder, s):
-                continue
+        for s in _todo(g, use_cache):
             coarse = len(search.start_plan(s)) + (1 if s.config.codesigned else 0)  # stage (c), then the starts
             n += coarse + (search.REFINE_MAX if len(s.mesh) > 2 else 0) + 1
     return n
+
+
+def _todo(group: Group, use_cache: bool) -> list[RunSpec]:
+    """The group's specifications without a cached, converged result."""
+    return [s for s in group.specs if not (use_cache and _cached(group.folder, s))]
 
 
 def _rigid_key(spec: RunSpec) -> str:
@@ -315,7 +318,7 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
     say = stamped(progress, t0)
     for g in groups:
         g.out = Path(g.out)
-        g.todo = [s for s in g.specs if not (use_cache and _cached(g.folder, s))]
+        g.todo = _todo(g, use_cache)
         for s in g.specs:
             if s not in g.todo:
                 say(f"config {s.config.label}: cached result {g.folder.file(s.config)} (key {s.key()})")

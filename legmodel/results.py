@@ -27,7 +27,7 @@ from .pipeline import PipelineResult
 from .spec import digest
 from .system import ActuatedSystem
 
-__all__ = ["to_dataset", "write_dataset", "read_result", "summary_entry", "write_json", "git_commit",
+__all__ = ["to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry", "write_json", "git_commit",
            "guess_from_dataset", "ResultsFolder", "spec_of"]
 
 
@@ -162,6 +162,13 @@ def read_result(path: str | Path) -> xr.Dataset:
         if isinstance(ds.attrs.get(key), str):
             ds.attrs[key] = json.loads(ds.attrs[key])
     return ds
+
+
+def result_attrs(path: str | Path) -> dict:
+    """A result file's attributes as stored (JSON ones still text), without loading its arrays:
+    enough to decide whether a cached result can stand."""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return dict(ds.attrs)
 
 
 def spec_of(ds: xr.Dataset):

@@ -9,7 +9,7 @@ from .configurations import configuration
 from .paper import TABLE_III, TABLE_IV
 from .params import ActuatorParams
 
-__all__ = ["table_iii", "table_iv", "design_flag", "reductions", "stage_table", "verification_table",
+__all__ = ["table_iii", "table_iv", "design_flag", "design_flags", "reductions", "stage_table", "verification_table",
            "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
@@ -33,6 +33,16 @@ def design_flag(ap: ActuatorParams, k: float, n: float) -> str:
     flags = [name for name, hit in (("k at k_max", k >= 0.999 * ap.k_max), ("n at n_max", n >= 0.999 * ap.n_max),
                                     ("n at n_min", n <= 1.001 * ap.n_min)) if hit]
     return ", ".join(flags)
+
+
+def design_flags(ds) -> dict[str, str]:
+    """``design_flag`` of every muscle of a result file, against its own configuration's bounds
+    (eq. 46); "" for a design inside them."""
+    from .results import spec_of
+
+    ap = spec_of(ds).config.params
+    return {str(m): design_flag(ap, float(ds.k.sel(actuator=m)), float(ds.n.sel(actuator=m)))
+            for m in spec_of(ds).config.muscles}
 
 
 def table_iii(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
@@ -124,6 +134,8 @@ CHECKS = {
     "boundary": "start and end at rest, upright",
 }
 
+_AP = ActuatorParams()  # the default muscle motor, for the diagnostics' explanations
+
 #: The diagnostics: no tolerance, and why not.
 DIAGNOSTICS = {
     "dynamics between points (scaled)": (
@@ -143,8 +155,8 @@ DIAGNOSTICS = {
         "the same balance integrated on the fine grid of the interpolant, whose dynamics hold only "
         "at the points: it shows how much of the balance the interpolant carries between them; on a "
         "coarse mesh with muscles the gap is their motors' friction d n² ṗ² between the points (n up "
-        "to 6.3e5 and a 0.4 ms rotor mode the interpolant cannot follow), not energy missing from the "
-        "solution"),
+        f"to {_AP.n_max:.2g} rad/m and a rotor time constant I_m/d_m = {1e3 * _AP.ma_motor.inertia / _AP.d_m:.2g} "
+        "ms that the interpolant cannot follow), not energy missing from the solution"),
 }
 
 

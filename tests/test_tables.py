@@ -67,3 +67,22 @@ def test_the_header_labels_quick_builds_and_hides_machine_paths():
         text = page.header(params)
         assert params["results"] not in text and "/home/someone" not in text
     assert "my-tasks.json" in page.header({**full, "tasks": "/home/someone/my-tasks.json"})
+
+
+def test_design_flags_read_a_result_against_its_own_bounds():
+    import xarray as xr
+
+    from legmodel.spec import RunSpec
+    from legmodel.tables import design_flags
+
+    def result(spec: RunSpec) -> xr.Dataset:
+        ap = spec.config.params  # VAS at n_max, GAS at k_min (switched off)
+        coords = {"actuator": ["VAS", "GAS"]}
+        return xr.Dataset({"k": ("actuator", [5e3, ap.k_min]), "n": ("actuator", [ap.n_max, 1e3])}, coords,
+                          attrs={"spec": spec.to_dict()})
+
+    assert design_flags(result(RunSpec(2, "short"))) == {"VAS": "n at n_max", "GAS": "switched off"}
+    looser = RunSpec(2, "short").override(["actuators.n_max=1e6"])
+    ds = result(RunSpec(2, "short"))
+    ds.attrs["spec"] = looser.to_dict()  # the same design read against a looser bound
+    assert design_flags(ds)["VAS"] == ""
