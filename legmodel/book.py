@@ -20,7 +20,8 @@ __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", 
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE"]
 
 ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "explore", "reproduction_notes")
+NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "explore",
+             "reproduction_notes")
 #: Notebooks that stand alone: no run of the leg, only their own parameters (and ``quick``).
 STANDALONE = {"pendulum": {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}}
 GENERATED = ROOT / "book" / "generated"
@@ -43,7 +44,8 @@ def defaults(quick: bool = False) -> dict:
 
 
 #: Parameters of some notebooks only, with their defaults.
-EXTRA = {"explore": {"sweep_segments": None, "live": False}, "search": {"landscape_size": None}}
+EXTRA = {"explore": {"sweep_segments": None, "live": False}, "search": {"landscape_size": None},
+         "fidelity": {"map_size": None}}
 
 
 def specs(params: dict, configs: list | None = None, tasks: str | None = None, **changes: object) -> list:
@@ -144,17 +146,20 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     main = groups[0].specs
     say = progress or (lambda _: None)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        say(f"book: solves, step 1/3: the search ({len(main)} configurations"
+        say(f"book: solves, step 1/4: the search ({len(main)} configurations"
             + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
         phase("search")
         reproduce_groups(groups, pool, progress)
-        say("book: solves, step 2/3: the slider sweep")
+        say("book: solves, step 2/4: the slider sweep")
         phase("sweep")
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
-        say("book: solves, step 3/3: the design landscapes")
+        say("book: solves, step 3/4: the design landscapes")
         phase("landscapes")
         landscapes(params, pool, progress)
+        say("book: solves, step 4/4: the sensitivity of the baseline to the paper's unknowns")
+        phase("sensitivity")
+        sensitivity(params, pool, progress)
     return out
 
 
@@ -162,6 +167,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     """An estimate of the whole build's jobs per step, before it starts (cached results not
     counted; a cached sweep or landscape is found out when its step begins)."""
     from .reproduce import planned_jobs as search_jobs
+    from .sensitivity import planned_points
     from .sweep import FACTORS, SWEPT
 
     groups = _groups(params, with_variants)
@@ -169,7 +175,8 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     rebase = sweep_mesh(params) != params["segments"]  # the base re-solved on the sweep's mesh
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
-            "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown, "notebooks": len(NOTEBOOKS)}
+            "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
+            "sensitivity": planned_points(map_size(params)), "notebooks": len(NOTEBOOKS)}
 
 
 def _groups(params: dict, with_variants: bool) -> list:
@@ -209,6 +216,24 @@ def landscapes(params: dict, pool: object | None = None, progress: Callable[[str
             for m in muscles}
 
 
+def map_size(params: dict) -> int:
+    """Points per axis of the sensitivity map: ``map_size`` if given, else ``sensitivity.MAP_SIZE``
+    (5), or 3 in the quick book."""
+    from .sensitivity import MAP_SIZE
+
+    return params.get("map_size") or (3 if params.get("quick") else MAP_SIZE)
+
+
+def sensitivity(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict:
+    """Config 0's sensitivity to the paper's unknowns (``sensitivity.sensitivity_map``) on the
+    sweep's mesh, cached beside the results."""
+    from .sensitivity import sensitivity_map
+
+    base = specs(params, configs=[0])[0]
+    return sensitivity_map(base, results_dir(params) / "sensitivity.json", segments=sweep_mesh(params),
+                           size=map_size(params), pool=pool, progress=progress)
+
+
 def sweep_mesh(params: dict) -> int:
     """Segments per task of the slider sweep: ``sweep_segments`` if given, else 10 at paper size."""
     from .sweep import sweep_segments
@@ -230,7 +255,8 @@ def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
                              f"valid parameters are {', '.join(base)}")
     kinds = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), "w_time": (int, float),
              "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
-             "sweep_segments": (int, type(None)), "landscape_size": (int, type(None)), "amplitude": (int, float),
+             "sweep_segments": (int, type(None)), "landscape_size": (int, type(None)),
+             "map_size": (int, type(None)), "amplitude": (int, float),
              "swing_time": (int, float), "pendulum_segments": int, "live": bool}
     for key, value in params.items():
         kind = kinds.get(key)
@@ -330,7 +356,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
-    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes")):  # it solved something
+    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity")):  # it solved
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

@@ -24,6 +24,7 @@ LABELS = {
     "overrides": "other run parameters",
     "sweep_segments": "segments per task of the slider sweep",
     "landscape_size": "landscape grid points per axis",
+    "map_size": "sensitivity map points per axis",
 }
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 
@@ -10,7 +12,8 @@ from .paper import TABLE_III, TABLE_IV
 from .params import ActuatorParams
 
 __all__ = ["table_iii", "table_iv", "design_flag", "design_flags", "reductions", "stage_table", "verification_table",
-           "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS"]
+           "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS", "gap",
+           "readings"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
           "T_total": "s"}
@@ -226,3 +229,38 @@ def sensitivity_table(runs: dict[str, dict], configs: list[int]) -> str:
         ok = all(runs[name][c]["converged"] for c in configs)
         rows.append([name, *cells, "yes" if ok else "**no**"])
     return _markdown(["variant", *[f"E_total config {c} [J]" for c in configs], "converged"], rows)
+
+
+def gap(summary: dict[int, dict]) -> pd.DataFrame:
+    """E_total, T_total and E_MA per configuration: ours, the paper's (Table IV) and their ratio."""
+    rows = []
+    for c in sorted(summary):
+        row = {"config": c}
+        for k in ("E_total", "T_total", "E_MA"):
+            ours, theirs = summary[c].get(k), TABLE_IV[k].get(c)
+            if c == 0 and k == "E_MA":
+                ours = None
+            row.update({f"{k} ours [{_UNITS[k]}]": ours, f"{k} paper [{_UNITS[k]}]": theirs,
+                        f"{k} paper / ours": None if ours in (None, 0) or theirs is None else theirs / ours})
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("config")
+
+
+def readings(data: dict) -> pd.DataFrame:
+    """The sensitivity map's single readings (``sensitivity.sensitivity_map``): E_total and T_total of
+    each alternative against ours, and whether its search converged and verified."""
+    ours = next(p for p in data["points"] if not p["changes"])
+    by = {u["name"]: u for u in data["unknowns"]}
+    rows = [{"unknown": "ours", "reading": "this book's choices", "E_total [J]": ours["E_total"],
+             "T_total [s]": ours["T_total"], "E / ours": 1.0, "T / ours": 1.0,
+             "converged": "✓" if ours["converged"] else "✗", "verified": "✓" if ours["verified"] else "✗"}]
+    for p in data["points"]:
+        if not p["changes"]:
+            continue
+        (name, value), = p["changes"].items()
+        label = next(lab for lab, v in by[name]["values"] if json.dumps(v) == json.dumps(value))
+        rows.append({"unknown": by[name]["label"], "reading": label, "E_total [J]": p["E_total"],
+                     "T_total [s]": p["T_total"], "E / ours": p["E_total"] / ours["E_total"],
+                     "T / ours": p["T_total"] / ours["T_total"], "converged": "✓" if p["converged"] else "✗",
+                     "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])})
+    return pd.DataFrame(rows).set_index(["unknown", "reading"])

@@ -54,11 +54,12 @@ def test_clock():
 def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     params = {**book.defaults(quick=True), "results": str(tmp_path)}
     plan = book.planned_jobs(params)
-    assert set(plan) == {"search", "sweep", "landscapes", "notebooks"}
+    assert set(plan) == {"search", "sweep", "landscapes", "sensitivity", "notebooks"}
     # five configurations and three variant groups of two, none cached: every one has its starts and refinement
     assert plan["search"] >= 5 + 3 * 2
     assert plan["sweep"] == 5 * 3 * 4
     assert plan["landscapes"] == 2 * 5
+    assert plan["sensitivity"] == 1 + 20 + 3 * 3 - 5  # ours, the alternatives, the 3 x 3 map less those
     assert plan["notebooks"] == len(book.NOTEBOOKS)
     cached = book.planned_jobs(book.defaults(quick=True))
     assert cached["search"] <= plan["search"]

@@ -1,0 +1,93 @@
+"""Figures of the fidelity chapter: the tornado chart of the unknowns and the map of the strongest two."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+from .sensitivity import grid_values, reach
+
+__all__ = ["plot_tornado", "plot_map"]
+
+_COLOURS = ("#1f77b4", "#d95f02")
+
+
+def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
+    """One bar per alternative reading, from ours (ratio 1) to its E_total (left) and T_total
+    (right) as ratios to ours on a log axis; unknowns ordered by reach, the paper's ratio dashed,
+    unconverged searches hatched."""
+    ours = next(p for p in data["points"] if not p["changes"])
+    names = sorted({u["name"] for u in data["unknowns"]}, key=lambda n: reach(data, n))
+    rows = [p for n in names for p in data["points"] if list(p["changes"]) == [n]]
+    labels = [f"{n}: {_text(v)}" for p in rows for n, v in p["changes"].items()]
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 0.3 * len(rows) + 1.4), layout="constrained", sharey=True)
+    for ax, q, unit, colour in zip(axes, ("E_total", "T_total"), ("J", "s"), _COLOURS, strict=True):
+        r = np.log10([p[q] / ours[q] for p in rows])
+        for y, (p, x) in enumerate(zip(rows, r, strict=True)):
+            ax.barh(y, x, height=0.7, color=colour if p["converged"] else "white", edgecolor=colour,
+                    hatch=None if p["converged"] else "//")
+        shade = [i for i, n in enumerate(names) if i % 2]  # alternate unknowns on a light band
+        for i in shade:
+            ys = [y for y, p in enumerate(rows) if list(p["changes"]) == [names[i]]]
+            if ys:
+                ax.axhspan(min(ys) - 0.5, max(ys) + 0.5, color="0.93", zorder=0)
+        if paper:
+            pr = np.log10(data["paper"][0 if q == "E_total" else 1] / ours[q])
+            ax.axvline(pr, color="magenta", ls="--", lw=1.2)
+            ax.text(pr, len(rows) - 0.3, f"the paper\nx {10**pr:.2f}", color="magenta", fontsize=8, va="bottom",
+                    ha="center")
+        ax.axvline(0, color="k", lw=0.8)
+        lo, hi = min(r.min(), 0.0), max(r.max(), np.log10(2.5) if paper else 0.0)
+        ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5) if lo - 0.15 <= np.log10(t) <= hi + 0.15]
+        ax.set_xticks(np.log10(ticks), [f"x {t:g}" for t in ticks])
+        ax.set_xlim(lo - 0.1, hi + 0.1)
+        ax.set_xlabel(f"{q} against ours ({ours[q]:.4g} {unit})")
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(range(len(rows)), labels, fontsize=8.5)
+    axes[0].set_ylim(-0.6, len(rows) + (0.9 if paper else -0.4))
+    return fig
+
+
+def _text(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    return str(value)
+
+
+def plot_map(data: dict, paper: bool = True) -> plt.Figure:
+    """The 2-D map as a warped grid in the (T_total, E_total) plane: each line holds one unknown at
+    one value and runs over the other; our reading a black circle, the paper's point a star."""
+    a, b = data["pair"]
+    E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
+    ok = grid_values(data, "converged").astype(bool)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
+    cmap = plt.get_cmap("viridis")
+    for i, x in enumerate(data["grid"][a]):
+        ax.plot(T[i], E[i], "-", color=cmap(i / max(1, len(data["grid"][a]) - 1)), lw=1.6,
+                label=f"{a} = {x:.3g}")
+    for j in range(E.shape[1]):
+        ax.plot(T[:, j], E[:, j], ":", color="0.45", lw=1.0)
+        ax.annotate(f"{b} = {data['grid'][b][j]:.3g}", (T[-1, j], E[-1, j]), fontsize=7, color="0.3",
+                    xytext=(0, 5), textcoords="offset points", ha="center")
+    if (~ok).any():
+        ax.plot(T[~ok], E[~ok], "x", color="red", ms=8, label="not converged")
+    ours = next(p for p in data["points"] if not p["changes"])
+    ax.plot(ours["T_total"], ours["E_total"], "o", color="k", ms=7, label="our reading")
+    if paper:
+        ax.plot(*data["paper"][::-1], "*", color="magenta", ms=14, label="the paper (config 0)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):  # 1-2-5 ticks, plainly labelled
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_minor_locator(LogLocator(subs=(3.0, 4.0, 6.0, 7.0, 8.0, 9.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("T_total [s]")
+    ax.set_ylabel("E_total [J]")
+    ax.margins(0.08)
+    fig.legend(fontsize=7.5, loc="outside lower center", ncols=3)
+    ax.grid(alpha=0.3, which="both")
+    return fig

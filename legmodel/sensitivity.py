@@ -1,0 +1,342 @@
+"""What the paper leaves open, and how far each open reading moves the baseline's energy and time.
+
+Our baseline (config 0) uses about half the paper's energy in half its time. Each ``Unknown`` is
+a quantity the paper does not pin down, with our reading and one or two defensible alternatives.
+Config 0 has no co-design, so one of its searches costs seconds on the coarse mesh: the map
+solves it once per alternative (a tornado chart), then over a grid of two unknowns: the one that
+moves E_total most and, of the others, the one that moves T_total most (a 2-D map, to be read
+against the paper's point).
+
+Every point is the whole search of ``search.run_pipeline`` on one mesh, from its own rigid-body
+stage: nothing is warm-started from our reading, so no point inherits its basin.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from pathlib import Path
+
+import numpy as np
+
+from .configurations import configuration
+from .params import LegParams
+from .progress import ticker
+from .results import write_json
+from .search import run_map, run_pipeline
+from .spec import RunSpec, Strategy, digest
+from .tasks import TaskSequence, load_tasks
+from .verify import energies, verify
+
+__all__ = ["Unknown", "UNKNOWNS", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
+           "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings"]
+
+#: Points per axis of the 2-D map (3 in the quick book).
+MAP_SIZE = 5
+#: The paper's config 0 (Table IV): E_total [J], T_total [s].
+PAPER_BASELINE = (1096.0, 12.33)
+
+
+@dataclasses.dataclass(frozen=True)
+class Unknown:
+    """One open reading: ``ours`` as text, ``values`` its alternatives as (label, value) pairs,
+    ``why`` the reason for the range. ``scale`` is how a 2-D map spaces it (``log``, ``linear``,
+    or None: not a number, so it cannot be mapped)."""
+
+    name: str
+    label: str
+    ours: str
+    values: tuple[tuple[str, object], ...]
+    why: str
+    scale: str | None = "log"
+    ours_value: object = None
+
+
+UNKNOWNS: tuple[Unknown, ...] = (
+    Unknown("loss", "copper loss of eq. (34)", "κ = R / k_t^2 (69 W/(N m)^2 for the SEA motor)",
+            (("eq. (34) literally: κ = k_t", "literal"),),
+            "The paper names the torque constant as the coefficient; dimensionally it cannot be.", scale=None),
+    Unknown("resistance", "winding resistance R", "the datasheet's, at 25 °C",
+            (("x 1.5 (a hot winding)", 1.5),), "Copper at 100 °C has about 1.3-1.4 x its resistance at 25 °C.",
+            scale="linear", ours_value=1.0),
+    Unknown("depth", "depth of the reconstructed squats", "our reconstruction of Fig. 6 (x 1)",
+            (("every waypoint x 0.75", 0.75), ("every waypoint x 1.25", 1.25)),
+            "The waypoints are read from a figure we do not have; ±25 % keeps every pose holdable.",
+            scale="linear", ours_value=1.0),
+    Unknown("squats", "number of deep squats", "one squat at the deepest depth",
+            (("none as deep: the deepest made as deep as the next", "fewer"),
+             ("two: the next deepest made as deep as the deepest", "more")),
+            "How many deep squats Fig. 6 shows is the least certain part of our reading.", scale=None),
+    Unknown("order", "order of the tasks", "our reading of Fig. 6",
+            (("reversed", "reversed"), ("shallow to deep", "sorted")),
+            "The same poses in another order: what the order alone costs.", scale=None),
+    Unknown("J4", "load inertia J4 [kg m^2]", "0 (a point load)",
+            (("0.25 (a 10 kg load of ~0.5 m)", 0.25),), "Table I gives the load's mass, not its shape.",
+            scale="linear", ours_value=0.0),
+    Unknown("links", "link inertias J1-J3", "uniform rods, m l^2 / 12",
+            (("x 0.5", 0.5), ("x 2", 2.0)), "Table I gives masses and lengths; the distribution is ours.",
+            ours_value=1.0),
+    Unknown("friction", "motor viscous friction d_m [N m s/rad]", "1e-3",
+            (("1e-4", 1e-4), ("1e-2", 1e-2)), "Eq. (4) has d but the paper gives no value.", ours_value=1e-3),
+    Unknown("w_time", "time weight w_time [1/s]", "1 (the paper's weight)",
+            (("0.25", 0.25), ("4", 4.0)), "The paper's weight, but what it multiplies (and how the cost was "
+            "scaled) is not said.", ours_value=1.0),
+    Unknown("zmp", "ZMP formula", "cart-table (design.md)", (("multibody", "multibody"),),
+            "Eq. (37) is garbled; design.md's reading and the exact multibody ZMP.", scale=None),
+    Unknown("zmp_box", "ZMP bound [m]", "[-0.2, 0.5]",
+            (("the foot itself, [-0.1, 0.4]", (-0.1, 0.4)), ("wider, [-0.3, 0.6]", (-0.3, 0.6))),
+            "design.md gives the bound; the paper's own is not printed.", scale=None),
+    Unknown("eps_power", "P+ smoothing width ε [W]", "1",
+            (("0.3", 0.3), ("10", 10.0)), "Ours, not the paper's: its max(P, 0) is the limit ε -> 0. Below 0.3 W "
+            "IPOPT creeps (measured: 0.1 W took 300 s, 0.3 W 18 s, objectives 0.04 % apart).", ours_value=1.0),
+)
+_BY_NAME = {u.name: u for u in UNKNOWNS}
+
+
+def _tasks(spec: RunSpec, waypoints: np.ndarray, tag: str) -> TaskSequence:
+    t = spec.tasks
+    seq = TaskSequence(tuple((float(a), float(b)) for a, b in waypoints), f"{t.name}, {tag}",
+                       f"{t.description} ({tag})")
+    return load_tasks(seq, spec.leg, spec.settings.theta2_min)
+
+
+def _squats(spec: RunSpec, which: str) -> TaskSequence:
+    """The deepest squat made as deep as the next (``fewer``), or the next as deep as the deepest
+    (``more``): both angles scaled, so the pose keeps its shape."""
+    w = spec.tasks.as_array()[1:-1].copy()
+    if len(w) < 2:
+        raise ValueError(f"tasks {spec.tasks.name}: the squat alternatives need at least two waypoints before "
+                         "the last")
+    deepest, nxt = np.argsort(-w[:, 1])[:2]
+    if which == "fewer":
+        w[deepest] *= w[nxt, 1] / w[deepest, 1]
+    else:
+        w[nxt] *= w[deepest, 1] / w[nxt, 1]
+    return _tasks(spec, np.vstack([w, [0.0, 0.0]]), f"{which} deep squats")
+
+
+def _order(spec: RunSpec, how: str) -> TaskSequence:
+    w = spec.tasks.as_array()[1:-1]
+    w = w[::-1] if how == "reversed" else w[np.argsort(w[:, 1], kind="stable")]
+    return _tasks(spec, np.vstack([w, [0.0, 0.0]]), f"order {how}")
+
+
+def _motors(spec: RunSpec, factors: dict[str, float]) -> RunSpec:
+    cfg = spec.config
+    ap = cfg.params
+    hot = {m: dataclasses.replace(getattr(ap, m), resistance=getattr(ap, m).resistance * f) for m, f in factors.items()}
+    return spec.replace(config=configuration(cfg, dataclasses.replace(ap, **hot)))
+
+
+def _links(spec: RunSpec, factor: float) -> RunSpec:
+    lp = spec.leg
+    rods = LegParams(**{**dataclasses.asdict(lp), "J1": None, "J2": None, "J3": None})
+    return spec.replace(leg=dataclasses.replace(lp, **{f"J{i}": getattr(rods, f"J{i}") * factor for i in (1, 2, 3)}))
+
+
+def _literal(spec: RunSpec, _: object) -> RunSpec:
+    """Each motor's R scaled so that R / k_t^2 equals its k_t: eq. (34) read literally."""
+    ap = spec.config.params
+    return _motors(spec, {m: getattr(ap, m).torque_constant**3 / getattr(ap, m).resistance
+                          for m in ("sea_motor", "ma_motor")})
+
+
+def _field(section: str, name: str, kind: type = float) -> Callable[[RunSpec, object], RunSpec]:
+    return lambda spec, value: spec.replace(**{section: dataclasses.replace(getattr(spec, section),
+                                                                            **{name: kind(value)})})
+
+
+_APPLY: dict[str, Callable[[RunSpec, object], RunSpec]] = {
+    "loss": _literal,
+    "resistance": lambda spec, v: _motors(spec, {"sea_motor": float(v), "ma_motor": float(v)}),
+    "depth": lambda spec, v: spec.replace(tasks=_tasks(spec, spec.tasks.as_array()[1:] * float(v), f"depth x {v:g}")),
+    "squats": lambda spec, v: spec.replace(tasks=_squats(spec, str(v))),
+    "order": lambda spec, v: spec.replace(tasks=_order(spec, str(v))),
+    "J4": _field("leg", "J4"),
+    "links": _links,
+    "friction": lambda spec, v: spec.override({"actuators.d_m": float(v)}),
+    "w_time": _field("weights", "w_time"),
+    "eps_power": _field("weights", "eps_power"),
+    "zmp": _field("method", "zmp", str),
+    "zmp_box": _field("settings", "zmp_bounds", tuple),
+}
+
+
+def apply(spec: RunSpec, name: str, value: object) -> RunSpec:
+    """``spec`` with the unknown ``name`` set to ``value`` (its own meaning: a factor, a depth scale,
+    a task rearrangement, a weight, ...)."""
+    if name not in _BY_NAME:
+        raise ValueError(f"unknown {name!r}; choose one of {', '.join(_BY_NAME)}")
+    return _APPLY[name](spec, value)
+
+
+def point_job(job: dict) -> dict:
+    """One point of the map: the baseline's whole search with the job's readings (``changes``:
+    unknown -> value; empty for ours), checked like every result."""
+    spec: RunSpec = job["spec"]
+    for name, value in job["changes"].items():
+        spec = apply(spec, name, value)
+    t0 = time.perf_counter()
+    res = run_pipeline(spec, progress=None)
+    sol = res.final.solution
+    e = energies(res.problem, sol)
+    checks = verify(res.problem, sol)
+    return {"changes": job["changes"], "objective": res.final.objective, "converged": res.converged,
+            "status": res.final.status, "verified": bool(checks["passed"]), "failed_checks": checks["failed_checks"],
+            "E_total": e["E_total"], "T_total": e["T_total"], "wall_s": time.perf_counter() - t0}
+
+
+def baseline_spec(spec: RunSpec, segments: int) -> RunSpec:
+    """Config 0 of ``spec`` searched on one mesh of ``segments`` per task."""
+    st = dataclasses.replace(spec.settings, segments=segments)
+    return spec.replace(config=configuration(0, spec.config.params), settings=st,
+                        strategy=Strategy(mesh=(segments,), starts=spec.strategy.starts, seed=spec.strategy.seed))
+
+
+def reach(data: dict, name: str) -> float:
+    """How far the unknown ``name`` moves (E_total, T_total) from ours: the largest log distance of
+    its converged alternatives (0 if none converged)."""
+    ours = next(p for p in data["points"] if not p["changes"])
+    alts = [p for p in data["points"] if list(p["changes"]) == [name] and p["converged"]]
+    return max((math.hypot(math.log(p["E_total"] / ours["E_total"]), math.log(p["T_total"] / ours["T_total"]))
+                for p in alts), default=0.0)
+
+
+def strongest(points: list[dict]) -> list[str]:
+    """The mappable unknowns (numbers, not rearrangements) that move E_total most, and then, of the
+    others, the one that moves T_total most: a map whose two axes can reach in both directions."""
+    ours = next(p for p in points if not p["changes"])
+    mappable = [u.name for u in UNKNOWNS if u.scale is not None]
+
+    def move(name: str, q: str) -> float:
+        alts = [p for p in points if list(p["changes"]) == [name] and p["converged"]]
+        return max((abs(math.log(p[q] / ours[q])) for p in alts), default=0.0)
+
+    first = max(mappable, key=lambda n: move(n, "E_total"), default=None)
+    rest = [n for n in mappable if n != first]
+    second = max(rest, key=lambda n: move(n, "T_total"), default=None)
+    return [n for n in (first, second) if n is not None]
+
+
+def findings(data: dict, paper: bool = True) -> dict[str, str]:
+    """The map's answers in sentences, from the numbers: ``single``, what moves E and T most;
+    ``failed``, the searches that did not converge (empty if none); ``map``, what the strongest two
+    span and (``paper``) how near they come to the paper's point."""
+    ours = next(p for p in data["points"] if not p["changes"])
+    by = {u["name"]: u for u in data["unknowns"]}
+    alts = [p for p in data["points"] if p["changes"] and p["converged"]]
+
+    def extreme(q: str) -> str:
+        p = max(alts, key=lambda p: abs(math.log(p[q] / ours[q])))
+        (name, value), = p["changes"].items()
+        label = next(lab for lab, v in by[name]["values"] if json.dumps(v) == json.dumps(value))
+        return f"{by[name]['label']} ({label}): x {p[q] / ours[q]:.2f}"
+
+    out = {"single": f"Our reading gives config 0 E_total = {ours['E_total']:.4g} J and T_total = "
+                     f"{ours['T_total']:.3g} s on {data['segments']} segments per task. The largest single move of "
+                     f"E_total: {extreme('E_total')}; of T_total: {extreme('T_total')}.", "failed": "", "map": ""}
+    failed = [p for p in data["points"] + data["map"] if not p["converged"]]
+    if failed:
+        out["failed"] = (f"{len(failed)} of {len(data['points']) + len(data['map'])} searches did not converge; "
+                         "they are hatched or crossed in the figures, not dropped.")
+    if len(data["pair"]) == 2:
+        E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
+        a, b = data["pair"]
+        out["map"] = (f"Over the map of {by[a]['label']} and {by[b]['label']}, E_total spans "
+                      f"{E.min():.4g}-{E.max():.4g} J and T_total {T.min():.3g}-{T.max():.3g} s.")
+        if paper:
+            pE, pT = data["paper"]
+            d = np.hypot(np.log(E / pE), np.log(T / pT))
+            i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+            out["map"] += (f" The point nearest the paper's ({pE:g} J, {pT:g} s) is {a} = {data['grid'][a][i]:.3g}, "
+                           f"{b} = {data['grid'][b][j]:.3g}: {E[i, j]:.4g} J in {T[i, j]:.3g} s"
+                           + (", within 10 % of both." if d[i, j] < math.log(1.1) else
+                              f", still x {E[i, j] / pE:.2f} in energy and x {T[i, j] / pT:.2f} in time."))
+    return out
+
+
+def axis(name: str, size: int) -> list[float]:
+    """The map's values of one unknown: from its lowest to its highest value, ours and the
+    alternatives exactly among them where the spacing comes within 1e-9 of them."""
+    u = _BY_NAME[name]
+    exact = [float(v) for _, v in u.values] + [float(u.ours_value)]
+    lo, hi = min(exact), max(exact)
+    grid = np.geomspace(lo, hi, size) if u.scale == "log" else np.linspace(lo, hi, size)
+    for x in exact:
+        j = int(np.argmin(np.abs(grid - x)))
+        if abs(grid[j] - x) <= 1e-9 * max(1.0, abs(x)) or x == u.ours_value:
+            grid[j] = x
+    return [float(v) for v in grid]
+
+
+def _key(changes: dict) -> str:
+    """A point's readings without those equal to ours: the same point whichever study solved it."""
+    return json.dumps({k: v for k, v in changes.items() if v != _BY_NAME[k].ours_value}, sort_keys=True)
+
+
+def grid_values(data: dict, quantity: str) -> np.ndarray:
+    """``quantity`` (E_total, T_total, objective, converged) over the 2-D map, rows the first of the
+    pair: cells from the map's own solves or, where a cell is a tornado point, from that one."""
+    a, b = data["pair"]
+    found = {_key(p["changes"]): p for p in data["points"] + data["map"]}
+    return np.array([[float(found[_key({a: x, b: y})][quantity]) for y in data["grid"][b]] for x in data["grid"][a]])
+
+
+def planned_points(size: int = MAP_SIZE) -> int:
+    """Solves of one map: ours, every alternative, and the 2-D grid less the cells already solved
+    (ours and, for a pair with two alternatives each, their four)."""
+    return 1 + sum(len(u.values) for u in UNKNOWNS) + max(size * size - 5, 0)
+
+
+def _text(value: object) -> str:
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def _run(jobs: list[dict], pool: Executor | object | None, progress: Callable[[str], None] | None,
+         what: str) -> list[dict]:
+    tick = ticker(len(jobs))
+    line = None
+    if progress:
+        def line(r: dict) -> None:
+            change = ", ".join(f"{k} = {_text(v)}" for k, v in r["changes"].items()) or "our readings"
+            flag = "" if r["converged"] else f" NOT CONVERGED ({r['status']})"
+            progress(f"  {tick()}{what}, {change}: E_total {r['E_total']:.1f} J, T_total {r['T_total']:.2f} s "
+                     f"({r['wall_s']:.0f} s){flag}")
+    return run_map(point_job, jobs, pool, line)
+
+
+def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: int = MAP_SIZE,
+                    pool: Executor | object | None = None, progress: Callable[[str], None] | None = print,
+                    use_cache: bool = True) -> dict:
+    """The tornado points and the 2-D map of the two strongest unknowns (cached in the JSON file ``out``)."""
+    base = baseline_spec(spec, segments)
+    definition = [dataclasses.asdict(u) for u in UNKNOWNS]
+    key = digest([base.key(), definition, size, "tornado, then the strongest two on a grid"])
+    out = Path(out)
+    if use_cache and out.exists():
+        cached = json.loads(out.read_text())
+        if cached.get("key") == key:
+            return cached
+    t0 = time.perf_counter()
+    jobs = [{"spec": base, "changes": {}}] + [{"spec": base, "changes": {u.name: v}} for u in UNKNOWNS
+                                              for _, v in u.values]
+    if progress:
+        progress(f"sensitivity of config 0: {len(jobs)} searches on {segments} segments per task, one per reading")
+    points = _run(jobs, pool, progress, "reading")
+    pair = strongest(points)
+    grid = {n: axis(n, size) for n in pair}
+    done = {_key(p["changes"]) for p in points}
+    cells = [{pair[0]: a, pair[1]: b} for a in grid[pair[0]] for b in grid[pair[1]]] if len(pair) == 2 else []
+    cells = [c for c in cells if _key(c) not in done]
+    if progress and cells:
+        progress(f"sensitivity of config 0: the strongest two, {pair[0]} and {pair[1]}, on a {size} x {size} grid")
+    mapped = _run([{"spec": base, "changes": c} for c in cells], pool, progress, "map")
+    data = {"key": key, "segments": segments, "size": size, "tasks": base.tasks.name, "unknowns": definition,
+            "points": points, "pair": pair, "grid": grid, "map": mapped, "wall_s": time.perf_counter() - t0,
+            "cpu_s": float(sum(p["wall_s"] for p in points + mapped)), "paper": list(PAPER_BASELINE)}
+    write_json(data, out)
+    return data
