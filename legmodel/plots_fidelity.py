@@ -70,8 +70,11 @@ def plot_map(data: dict, paper: bool = True) -> plt.Figure:
                 label=f"{a} = {x:.3g}")
     for j in range(E.shape[1]):
         ax.plot(T[:, j], E[:, j], ":", color="0.45", lw=1.0)
-        ax.annotate(f"{b} = {data['grid'][b][j]:.3g}", (T[-1, j], E[-1, j]), fontsize=7, color="0.3",
-                    xytext=(0, 5), textcoords="offset points", ha="center")
+        ax.annotate(f"{b}\n{data['grid'][b][j]:.3g}", (T[0, j], E[0, j]), fontsize=7, color="0.3",
+                    xytext=(0, -6), textcoords="offset points", ha="center", va="top")
+    bad = ok & ~grid_values(data, "verified").astype(bool)
+    if bad.any():
+        ax.plot(T[bad], E[bad], "o", mfc="none", mec="red", ms=10, label="failed a check")
     if (~ok).any():
         ax.plot(T[~ok], E[~ok], "x", color="red", ms=8, label="not converged")
     ours = next(p for p in data["points"] if not p["changes"])
@@ -87,7 +90,7 @@ def plot_map(data: dict, paper: bool = True) -> plt.Figure:
         axis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("T_total [s]")
     ax.set_ylabel("E_total [J]")
-    ax.margins(0.08)
+    ax.margins(0.08, 0.12)
     fig.legend(fontsize=7.5, loc="outside lower center", ncols=3)
     ax.grid(alpha=0.3, which="both")
     return fig

@@ -1,0 +1,147 @@
+"""A reconstruction fitted to the paper's baseline alone (config 0's E_total and T_total).
+
+Two unknowns are fitted, chosen from the sensitivity map: the depth of the reconstructed squats
+(our tasks' strongest unknown on energy) and the time weight w_time (what sets the pace: the
+strongest on time; the paper prints w_time = 1 but not what it multiplied). Nothing else is
+tuned, and no other configuration enters the fit: configs 1-4 solved on the fitted problem are a
+prediction of the paper's Tables III and IV, judged on numbers the fit never saw.
+
+The fit is a secant (Broyden) iteration on r(x) = (ln E_total - ln E*, ln T_total - ln T*) over
+x = (depth, ln w_time), started from the map's nearest grid point with the map's own slopes;
+depth is bounded by the joint limits and holdability of the deepest waypoint. Every evaluation is
+a whole search of config 0 (``sensitivity.point_job``), and every one is recorded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .results import write_json
+from .sensitivity import PAPER_BASELINE, apply, baseline_spec, grid_values, point_job
+from .spec import RunSpec, digest
+from .tasks import TaskError, TaskSequence
+
+__all__ = ["FIT", "depth_bound", "calibrate", "fitted_spec", "fitted_tasks", "TOL", "MAX_EVALS"]
+
+#: The fitted unknowns, in the order of x.
+FIT = ("depth", "w_time")
+#: Stop when both E_total and T_total are within this relative distance of the target.
+TOL = 0.02
+#: Evaluations (searches of config 0) at most, besides the start.
+MAX_EVALS = 8
+
+
+def depth_bound(spec: RunSpec, hi: float = 2.0) -> float:
+    """The largest depth scale (to 1e-3) whose waypoints the task checks accept."""
+    lo = 1.0
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        try:
+            apply(spec, "depth", mid)
+            lo = mid
+        except TaskError:
+            hi = mid
+    return math.floor(lo * 1000) / 1000
+
+
+def _x(changes: dict) -> np.ndarray:
+    return np.array([float(changes["depth"]), math.log(float(changes["w_time"]))])
+
+
+def _changes(x: np.ndarray) -> dict:
+    return {"depth": round(float(x[0]), 4), "w_time": round(float(math.exp(x[1])), 4)}
+
+
+def _residual(point: dict, target: tuple[float, float]) -> np.ndarray:
+    return np.array([math.log(point["E_total"] / target[0]), math.log(point["T_total"] / target[1])])
+
+
+def _start(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """A first guess and the slopes of r, from a log-linear fit over the map's converged and
+    verified cells (ln E and ln T linear in depth and ln w_time). A fit over every cell rather than
+    differences between neighbours: one cell in another basin (a motion that stands still) would
+    otherwise set the slopes."""
+    if list(sens["pair"]) != list(FIT):
+        raise ValueError(f"the calibration needs a map over {FIT}, this one is over {sens['pair']}")
+    E, T = grid_values(sens, "E_total"), grid_values(sens, "T_total")
+    good = grid_values(sens, "converged").astype(bool) & grid_values(sens, "verified").astype(bool)
+    a, b = np.meshgrid(np.asarray(sens["grid"]["depth"]), np.log(np.asarray(sens["grid"]["w_time"])), indexing="ij")
+    A = np.column_stack([np.ones(good.sum()), a[good], b[good]])
+    coef = np.linalg.lstsq(A, np.column_stack([np.log(E[good]), np.log(T[good])]), rcond=None)[0]
+    J = coef[1:].T  # rows ln E, ln T; columns depth, ln w_time
+    x = np.linalg.solve(J, np.log(np.asarray(target)) - coef[0])
+    return x, J
+
+
+def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
+              target: tuple[float, float] = PAPER_BASELINE, progress: Callable[[str], None] | None = print,
+              use_cache: bool = True) -> dict:
+    """Fit (depth, w_time) so that config 0 reaches ``target`` (E_total [J], T_total [s]); cached in
+    the JSON file ``out``. ``sens`` is the sensitivity map over the same pair."""
+    base = baseline_spec(spec, segments)
+    key = digest([base.key(), sens["key"], list(target), TOL, MAX_EVALS, "broyden on (depth, ln w_time)"])
+    out = Path(out)
+    if use_cache and out.exists():
+        cached = json.loads(out.read_text())
+        if cached.get("key") == key:
+            return cached
+    t0 = time.perf_counter()
+    x, J0 = _start(sens, target)
+    J = J0
+    upper = depth_bound(base)
+    lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e3)])
+    evals = []
+    for k in range(MAX_EVALS + 1):
+        changes = _changes(np.clip(x, lo, hi))
+        p = point_job({"spec": base, "changes": changes})
+        evals.append(p)
+        r = _residual(p, target)
+        if progress:
+            progress(f"  calibration {k}: depth {changes['depth']:.4g}, w_time {changes['w_time']:.4g} -> E_total "
+                     f"{p['E_total']:.4g} J, T_total {p['T_total']:.3g} s ({p['wall_s']:.0f} s)"
+                     + ("" if p["converged"] else f" NOT CONVERGED ({p['status']})"))
+        if p["converged"] and np.all(np.abs(r) <= math.log(1 + TOL)):
+            break
+        if len(evals) > 1 and evals[-2]["converged"] and p["converged"]:  # Broyden's update of the slopes
+            dx, dr = _x(changes) - _x(evals[-2]["changes"]), r - _residual(evals[-2], target)
+            if np.dot(dx, dx) > 0:
+                new = J + np.outer(dr - J @ dx, dx) / np.dot(dx, dx)
+                # a jump between basins can flip a slope: keep the map's signs (deeper costs more energy,
+                # a smaller time weight takes longer), else restart from the map's slopes
+                J = new if np.all(np.sign(np.diag(new)) == np.sign(np.diag(J0))) else J0
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        x = np.clip(_x(changes) + step, lo, hi)
+        if np.allclose(_changes(x)["depth"], changes["depth"]) and np.isclose(_changes(x)["w_time"],
+                                                                                 changes["w_time"]):
+            break  # at a bound, or the step is below the rounding: nothing new to try
+    ok = [p for p in evals if p["converged"]]
+    best = min(ok or evals, key=lambda p: float(np.abs(_residual(p, target)).max()))
+    data = {"key": key, "fit": list(FIT), "target": list(target), "segments": segments, "depth_bound": upper,
+            "evaluations": evals, "best": best, "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
+            "tasks": fitted_tasks(base, best["changes"]).to_dict(), "wall_s": time.perf_counter() - t0}
+    write_json(data, out)
+    return data
+
+
+def fitted_tasks(spec: RunSpec, changes: dict) -> TaskSequence:
+    """The reconstruction with the fitted depth, named ``calibrated``."""
+    t = apply(spec, "depth", changes["depth"]).tasks
+    return dataclasses.replace(t, name="calibrated", description=(
+        f"Our reconstruction of the paper's Fig. 6 with every waypoint x {changes['depth']:g}, fitted together with "
+        f"w_time = {changes['w_time']:g} to the paper's config 0 (E_total {PAPER_BASELINE[0]:g} J, T_total "
+        f"{PAPER_BASELINE[1]:g} s); use it with --set weights.w_time={changes['w_time']:g}."))
+
+
+def fitted_spec(spec: RunSpec, cal: dict) -> RunSpec:
+    """``spec`` (any configuration) on the fitted problem: the calibrated tasks and time weight."""
+    tasks = TaskSequence(tuple(tuple(w) for w in cal["tasks"]["waypoints"]), "calibrated", cal["tasks"]["description"])
+    w = dataclasses.replace(spec.weights, w_time=float(cal["best"]["changes"]["w_time"]))
+    return spec.replace(tasks=tasks, weights=w)
+
