@@ -146,26 +146,30 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     main = groups[0].specs
     say = progress or (lambda _: None)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        say(f"book: solves, step 1/4: the search ({len(main)} configurations"
+        say(f"book: solves, step 1/5: the search ({len(main)} configurations"
             + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
         phase("search")
         reproduce_groups(groups, pool, progress)
-        say("book: solves, step 2/4: the slider sweep")
+        say("book: solves, step 2/5: the slider sweep")
         phase("sweep")
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
-        say("book: solves, step 3/4: the design landscapes")
+        say("book: solves, step 3/5: the design landscapes")
         phase("landscapes")
         landscapes(params, pool, progress)
-        say("book: solves, step 4/4: the sensitivity of the baseline to the paper's unknowns")
+        say("book: solves, step 4/5: the sensitivity of the baseline to the paper's unknowns")
         phase("sensitivity")
         sensitivity(params, pool, progress)
+        say("book: solves, step 5/5: the baseline fitted to the paper's")
+        phase("calibration")
+        calibration(params, progress)
     return out
 
 
 def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     """An estimate of the whole build's jobs per step, before it starts (cached results not
     counted; a cached sweep or landscape is found out when its step begins)."""
+    from .calibration import MAX_EVALS
     from .reproduce import planned_jobs as search_jobs
     from .sensitivity import planned_points
     from .sweep import FACTORS, SWEPT
@@ -176,7 +180,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
-            "sensitivity": planned_points(map_size(params)), "notebooks": len(NOTEBOOKS)}
+            "sensitivity": planned_points(map_size(params)), "calibration": MAX_EVALS + 1, "notebooks": len(NOTEBOOKS)}
 
 
 def _groups(params: dict, with_variants: bool) -> list:
@@ -232,6 +236,23 @@ def sensitivity(params: dict, pool: object | None = None, progress: Callable[[st
     base = specs(params, configs=[0])[0]
     return sensitivity_map(base, results_dir(params) / "sensitivity.json", segments=sweep_mesh(params),
                            size=map_size(params), pool=pool, progress=progress)
+
+
+def calibration(params: dict, progress: Callable[[str], None] | None = print) -> dict | None:
+    """Config 0 fitted to the paper's (``calibration.calibrate``) from the sensitivity map, cached
+    beside the results; None when the map is not over the fitted pair or config 0 is not shown."""
+    from .calibration import FIT, calibrate
+
+    if 0 not in params["configs"]:
+        return None
+    sens = sensitivity(params, progress=None)
+    if list(sens["pair"]) != list(FIT):
+        if progress:
+            progress(f"calibration: the map is over {sens['pair']}, not {list(FIT)}: no fit")
+        return None
+    base = specs(params, configs=[0])[0]
+    return calibrate(base, sens, results_dir(params) / "calibration.json", segments=sweep_mesh(params),
+                     progress=progress)
 
 
 def sweep_mesh(params: dict) -> int:
@@ -356,7 +377,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
-    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity")):  # it solved
+    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity", "calibration")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

@@ -23,12 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .progress import ticker
 from .results import write_json
 from .sensitivity import PAPER_BASELINE, apply, baseline_spec, grid_values, point_job
 from .spec import RunSpec, digest
 from .tasks import TaskError, TaskSequence
 
-__all__ = ["FIT", "depth_bound", "calibrate", "fitted_spec", "fitted_tasks", "TOL", "MAX_EVALS"]
+__all__ = ["FIT", "depth_bound", "calibrate", "fitted_spec", "fitted_tasks", "TOL", "MAX_EVALS", "TARGET_WITHIN",
+           "verdict", "evaluations", "start_from_map"]
+
+#: The issue's target: config 0 within this relative distance of the paper's E_total and T_total.
+TARGET_WITHIN = 0.10
 
 #: The fitted unknowns, in the order of x.
 FIT = ("depth", "w_time")
@@ -63,7 +68,7 @@ def _residual(point: dict, target: tuple[float, float]) -> np.ndarray:
     return np.array([math.log(point["E_total"] / target[0]), math.log(point["T_total"] / target[1])])
 
 
-def _start(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+def start_from_map(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """A first guess and the slopes of r, from a log-linear fit over the map's converged and
     verified cells (ln E and ln T linear in depth and ln w_time). A fit over every cell rather than
     differences between neighbours: one cell in another basin (a motion that stands still) would
@@ -93,19 +98,20 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
         if cached.get("key") == key:
             return cached
     t0 = time.perf_counter()
-    x, J0 = _start(sens, target)
+    x, J0 = start_from_map(sens, target)
     J = J0
     upper = depth_bound(base)
     lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e3)])
     evals = []
+    tick = ticker(MAX_EVALS + 1)
     for k in range(MAX_EVALS + 1):
         changes = _changes(np.clip(x, lo, hi))
         p = point_job({"spec": base, "changes": changes})
         evals.append(p)
         r = _residual(p, target)
         if progress:
-            progress(f"  calibration {k}: depth {changes['depth']:.4g}, w_time {changes['w_time']:.4g} -> E_total "
-                     f"{p['E_total']:.4g} J, T_total {p['T_total']:.3g} s ({p['wall_s']:.0f} s)"
+            progress(f"  {tick()}calibration {k}: depth {changes['depth']:.4g}, w_time {changes['w_time']:.4g} "
+                     f"-> E_total {p['E_total']:.4g} J, T_total {p['T_total']:.3g} s ({p['wall_s']:.0f} s)"
                      + ("" if p["converged"] else f" NOT CONVERGED ({p['status']})"))
         if p["converged"] and np.all(np.abs(r) <= math.log(1 + TOL)):
             break
@@ -145,3 +151,38 @@ def fitted_spec(spec: RunSpec, cal: dict) -> RunSpec:
     w = dataclasses.replace(spec.weights, w_time=float(cal["best"]["changes"]["w_time"]))
     return spec.replace(tasks=tasks, weights=w)
 
+
+
+def evaluations(cal: dict) -> list[dict]:
+    """Every evaluation of the fit as a table row: the two fitted values, config 0's E_total and
+    T_total, their distance from the target, and whether the search converged and verified."""
+    E0, T0 = cal["target"]
+    return [{"evaluation": k, "depth": p["changes"]["depth"], "w_time": p["changes"]["w_time"],
+             "E_total [J]": p["E_total"], "T_total [s]": p["T_total"], "E vs paper [%]": 100 * (p["E_total"] / E0 - 1),
+             "T vs paper [%]": 100 * (p["T_total"] / T0 - 1), "converged": "✓" if p["converged"] else "✗",
+             "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])}
+            for k, p in enumerate(cal["evaluations"])]
+
+
+def verdict(cal: dict) -> str:
+    """One paragraph from the numbers: the best fit, whether it meets the target, and what bounds it."""
+    best, (E0, T0) = cal["best"], cal["target"]
+    c = best["changes"]
+    text = (f"The best of {len(cal['evaluations'])} evaluations holds depth x {c['depth']:g} and w_time = "
+            f"{c['w_time']:g}: config 0 uses {best['E_total']:.4g} J ({100 * (best['E_total'] / E0 - 1):+.0f} % "
+            f"against the paper's {E0:g} J) in {best['T_total']:.3g} s "
+            f"({100 * (best['T_total'] / T0 - 1):+.0f} % against {T0:g} s), on {cal['segments']} segments per task. ")
+    if cal["within"] <= TARGET_WITHIN:
+        return text + f"That is within {100 * TARGET_WITHIN:.0f} % of both: the fit meets the target."
+    at_depth = abs(c["depth"] - cal["depth_bound"]) < 1e-3
+    slowest = max(cal["evaluations"], key=lambda p: p["T_total"])
+    text += f"That misses the {100 * TARGET_WITHIN:.0f} % target. "
+    if at_depth:
+        text += (f"The depth stops at x {cal['depth_bound']:g}, where the deepest waypoint meets the ankle's joint "
+                 "limit or can no longer be held, so deeper squats cannot supply the missing energy. ")
+    text += (f"The slowest motion any evaluation found took {slowest['T_total']:.3g} s (w_time = "
+             f"{slowest['changes']['w_time']:g}): below some time weight the motion stops slowing down, because a "
+             "slower motion holds the load longer and its copper loss grows. The paper's pace is slower than that, so "
+             "something other than the time weight makes slow motions cheaper in the paper's problem (how its cost "
+             "was summed over time is the first suspect).")
+    return text

@@ -57,9 +57,10 @@ def _text(value: object) -> str:
     return str(value)
 
 
-def plot_map(data: dict, paper: bool = True) -> plt.Figure:
-    """The 2-D map as a warped grid in the (T_total, E_total) plane: each line holds one unknown at
-    one value and runs over the other; our reading a black circle, the paper's point a star."""
+def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Figure:
+    """The 2-D map as a warped grid in the (T_total, E_total) plane: each solid line holds the first
+    unknown at one value and runs over the second, each dotted line the reverse (its extremes
+    labelled at the far end); our reading a black circle, the paper's point a star."""
     a, b = data["pair"]
     E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
     ok = grid_values(data, "converged").astype(bool)
@@ -70,8 +71,9 @@ def plot_map(data: dict, paper: bool = True) -> plt.Figure:
                 label=f"{a} = {x:.3g}")
     for j in range(E.shape[1]):
         ax.plot(T[:, j], E[:, j], ":", color="0.45", lw=1.0)
-        ax.annotate(f"{b}\n{data['grid'][b][j]:.3g}", (T[0, j], E[0, j]), fontsize=7, color="0.3",
-                    xytext=(0, -6), textcoords="offset points", ha="center", va="top")
+    for j in (0, E.shape[1] - 1):  # the extremes only: the lines between them bunch up
+        ax.annotate(f"{b} = {data['grid'][b][j]:.3g}", (T[-1, j], E[-1, j]), fontsize=7.5, color="0.3",
+                    xytext=(0, 6), textcoords="offset points", ha="center", va="bottom")
     bad = ok & ~grid_values(data, "verified").astype(bool)
     if bad.any():
         ax.plot(T[bad], E[bad], "o", mfc="none", mec="red", ms=10, label="failed a check")
@@ -81,6 +83,12 @@ def plot_map(data: dict, paper: bool = True) -> plt.Figure:
     ax.plot(ours["T_total"], ours["E_total"], "o", color="k", ms=7, label="our reading")
     if paper:
         ax.plot(*data["paper"][::-1], "*", color="magenta", ms=14, label="the paper (config 0)")
+    if fit is not None:  # the calibration's evaluations, numbered
+        pts = fit["evaluations"]
+        ax.plot([p["T_total"] for p in pts], [p["E_total"] for p in pts], "D", color="0.2", mfc="white", ms=6,
+                label="the fit's evaluations")
+        for k, p in enumerate(pts):
+            ax.annotate(str(k), (p["T_total"], p["E_total"]), fontsize=7, xytext=(5, 3), textcoords="offset points")
     ax.set_xscale("log")
     ax.set_yscale("log")
     for axis in (ax.xaxis, ax.yaxis):  # 1-2-5 ticks, plainly labelled

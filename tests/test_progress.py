@@ -54,7 +54,7 @@ def test_clock():
 def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     params = {**book.defaults(quick=True), "results": str(tmp_path)}
     plan = book.planned_jobs(params)
-    assert set(plan) == {"search", "sweep", "landscapes", "sensitivity", "notebooks"}
+    assert set(plan) == {"search", "sweep", "landscapes", "sensitivity", "calibration", "notebooks"}
     # five configurations and three variant groups of two, none cached: every one has its starts and refinement
     assert plan["search"] >= 5 + 3 * 2
     assert plan["sweep"] == 5 * 3 * 4

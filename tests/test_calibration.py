@@ -1,0 +1,75 @@
+"""The baseline fitted to the paper's: the fit's bounds, its start and its iteration (on an analytic
+stand-in for the searches, whose answer is known), and what it says."""
+
+import math
+
+import numpy as np
+import pytest
+
+from legmodel import calibration as C
+from legmodel import sensitivity as S
+from legmodel.spec import RunSpec
+from legmodel.tasks import TaskError
+
+
+def _analytic(changes: dict) -> dict:
+    """E and T of a made-up baseline: energy grows with depth, time with a smaller time weight."""
+    d, w = changes.get("depth", 1.0), changes.get("w_time", 1.0)
+    return {"changes": changes, "E_total": 400.0 * math.exp(1.8 * (d - 1)) * w**-0.01,
+            "T_total": 6.0 * w**-0.25 * (1 + 0.2 * (d - 1)), "objective": 0.0, "converged": True, "verified": True,
+            "failed_checks": [], "status": "Solve_Succeeded", "wall_s": 0.0}
+
+
+def _map(size: int = 3) -> dict:
+    grid = {n: S.axis(n, size) for n in C.FIT}
+    points = [_analytic({})] + [_analytic({u.name: v}) for u in S.UNKNOWNS for _, v in u.values
+                                if u.name in C.FIT]
+    cells = [_analytic({"depth": a, "w_time": b}) for a in grid["depth"] for b in grid["w_time"]
+             if a != 1.0 and b != 1.0]
+    return {"key": "k", "pair": list(C.FIT), "grid": grid, "points": points, "map": cells}
+
+
+def test_the_depth_bound_is_the_deepest_valid_reconstruction():
+    spec = RunSpec(0, "paper")
+    bound = C.depth_bound(spec)
+    assert 1.25 < bound < 1.4
+    S.apply(spec, "depth", bound)
+    with pytest.raises(TaskError):
+        S.apply(spec, "depth", bound + 0.01)
+
+
+def test_the_start_solves_the_maps_log_linear_fit():
+    x, J = C.start_from_map(_map(), (600.0, 9.0))
+    assert J[0, 0] == pytest.approx(1.8, rel=0.05) and J[1, 1] == pytest.approx(-0.25, rel=0.05)
+    e = _analytic({"depth": x[0], "w_time": math.exp(x[1])})
+    assert e["E_total"] == pytest.approx(600, rel=0.05) and e["T_total"] == pytest.approx(9.0, rel=0.05)
+
+
+def test_the_fit_reaches_a_reachable_target_and_says_so(monkeypatch, tmp_path):
+    monkeypatch.setattr(C, "point_job", lambda job: _analytic(job["changes"]))
+    cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
+    assert cal["within"] <= C.TOL and len(cal["evaluations"]) <= C.MAX_EVALS + 1
+    assert "meets the target" in C.verdict(cal)
+    assert cal["tasks"]["name"] == "calibrated"
+    spec = C.fitted_spec(RunSpec(2, "paper"), cal)
+    np.testing.assert_allclose(spec.tasks.as_array(), cal["best"]["changes"]["depth"] * RunSpec(2, "paper").tasks
+                               .as_array(), rtol=1e-9)
+    assert spec.weights.w_time == cal["best"]["changes"]["w_time"]
+
+
+def test_a_target_beyond_the_depth_bound_stops_there_and_is_reported_missed(monkeypatch, tmp_path):
+    monkeypatch.setattr(C, "point_job", lambda job: _analytic(job["changes"]))
+    cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(4000.0, 8.0), progress=None)
+    assert cal["best"]["changes"]["depth"] == pytest.approx(cal["depth_bound"])
+    assert cal["within"] > C.TARGET_WITHIN
+    said = C.verdict(cal)
+    assert "misses the 10 % target" in said and "joint limit" in said
+    rows = C.evaluations(cal)
+    assert len(rows) == len(cal["evaluations"]) and rows[0]["converged"] == "✓"
+
+
+def test_a_map_over_another_pair_is_refused():
+    m = _map()
+    m["pair"] = ["depth", "friction"]
+    with pytest.raises(ValueError, match="needs a map over"):
+        C.start_from_map(m, (1.0, 1.0))
