@@ -230,15 +230,27 @@ def findings(data: dict, paper: bool = True) -> dict[str, str]:
     by = {u["name"]: u for u in data["unknowns"]}
     alts = [p for p in data["points"] if p["changes"] and p["converged"]]
 
-    def extreme(q: str) -> str:
-        p = max(alts, key=lambda p: abs(math.log(p[q] / ours[q])))
+    def said(p: dict) -> str:
         (name, value), = p["changes"].items()
         label = next(lab for lab, v in by[name]["values"] if json.dumps(v) == json.dumps(value))
-        return f"{by[name]['label']} ({label}): x {p[q] / ours[q]:.2f}"
+        return f"the {by[name]['label']} set to “{label}”"
 
-    out = {"single": f"Our reading gives config 0 E_total = {ours['E_total']:.4g} J and T_total = "
-                     f"{ours['T_total']:.3g} s on {data['segments']} segments per task. The largest single move of "
-                     f"E_total: {extreme('E_total')}; of T_total: {extreme('T_total')}.", "failed": "", "map": ""}
+    def extreme(q: str) -> str:
+        p = max(alts, key=lambda p: abs(math.log(p[q] / ours[q])))
+        return f"{said(p)} (x {p[q] / ours[q]:.2f})"
+
+    both = [p for p in alts if p["E_total"] > 1.02 * ours["E_total"] and p["T_total"] > 1.02 * ours["T_total"]]
+    t_max = max(p["T_total"] / ours["T_total"] for p in alts)
+    text = (f"Our reading gives config 0 E_total = {ours['E_total']:.4g} J and T_total = {ours['T_total']:.3g} s on "
+            f"{data['segments']} segments per task. E_total moves most with {extreme('E_total')}, T_total with "
+            f"{extreme('T_total')}. ")
+    text += (f"{len(both)} of {len(alts)} readings raise both by more than 2 %"
+             + (": " + "; ".join(f"{said(p)} (x {p['E_total'] / ours['E_total']:.2f} and "
+                                 f"x {p['T_total'] / ours['T_total']:.2f})" for p in both) if both else "")
+             + f". No single reading takes T_total beyond x {t_max:.2f} of ours")
+    if paper:
+        text += f"; the paper's baseline is at x {data['paper'][1] / ours['T_total']:.2f}"
+    out = {"single": text + ".", "failed": "", "map": ""}
     failed = [p for p in data["points"] + data["map"] if not p["converged"]]
     if failed:
         out["failed"] = (f"{len(failed)} of {len(data['points']) + len(data['map'])} searches did not converge; "
@@ -248,11 +260,13 @@ def findings(data: dict, paper: bool = True) -> dict[str, str]:
         a, b = data["pair"]
         out["map"] = (f"Over the map of {by[a]['label']} and {by[b]['label']}, E_total spans "
                       f"{E.min():.4g}-{E.max():.4g} J and T_total {T.min():.3g}-{T.max():.3g} s.")
-        if paper:
+        good = grid_values(data, "converged").astype(bool) & grid_values(data, "verified").astype(bool)
+        if paper and good.any():
             pE, pT = data["paper"]
-            d = np.hypot(np.log(E / pE), np.log(T / pT))
+            d = np.where(good, np.hypot(np.log(E / pE), np.log(T / pT)), np.inf)
             i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-            out["map"] += (f" The point nearest the paper's ({pE:g} J, {pT:g} s) is {a} = {data['grid'][a][i]:.3g}, "
+            out["map"] += (f" Of the cells that converged and passed every check, the one nearest the paper's "
+                           f"({pE:g} J, {pT:g} s) is {a} = {data['grid'][a][i]:.3g}, "
                            f"{b} = {data['grid'][b][j]:.3g}: {E[i, j]:.4g} J in {T[i, j]:.3g} s"
                            + (", within 10 % of both." if d[i, j] < math.log(1.1) else
                               f", still x {E[i, j] / pE:.2f} in energy and x {T[i, j] / pT:.2f} in time."))
