@@ -294,20 +294,53 @@ def check_parameters(name: str, params: dict, quick: bool = False) -> dict:
     return merged
 
 
-def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, quick: bool = False) -> Path:
-    """Run one notebook with papermill; parameters override the book's defaults (checked first)."""
+def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, quick: bool = False,
+            reuse: bool = False) -> Path:
+    """Run one notebook with papermill; parameters override the book's defaults (checked first).
+
+    ``reuse``: keep an executed notebook whose inputs (``inputs_key``) are those of this run, so
+    that a rebuild with nothing changed executes nothing.
+    """
     import papermill
 
     merged = check_parameters(name, params or {}, quick)
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"{name}.ipynb"
+    key = inputs_key(name, merged)
+    if reuse and _stored_key(out) == key:
+        return out
     papermill.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=merged,
                                kernel_name="python3", cwd=str(ROOT / "notebooks"), progress_bar=False)
-    _fold_parameters(out)
+    _fold_parameters(out, key)
     return out
 
 
-def _fold_parameters(path: Path) -> None:
+def inputs_key(name: str, params: dict) -> str:
+    """What an executed notebook depends on: its source, its parameters, the package's files and
+    the state (names, sizes, modification times) of the results folder it reads."""
+    from .spec import digest
+
+    package = sorted((str(p.relative_to(ROOT)), p.stat().st_size, p.stat().st_mtime_ns)
+                     for p in (ROOT / "legmodel").rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    folder = []
+    if name not in STANDALONE:
+        out = results_dir(params)
+        folder = sorted((str(p.relative_to(out)), p.stat().st_size, p.stat().st_mtime_ns)
+                        for p in out.rglob("*") if p.is_file()) if out.exists() else []
+    source = (ROOT / "notebooks" / f"{name}.ipynb").read_text()
+    return digest({"source": source, "params": params, "package": package, "results": folder})
+
+
+def _stored_key(path: Path) -> str | None:
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text()).get("metadata", {}).get("legmodel", {}).get("inputs")
+    except (OSError, ValueError):
+        return None
+
+
+def _fold_parameters(path: Path, key: str | None = None) -> None:
     """The notebook's default parameters folded behind a toggle; papermill's injected cell removed
     (it holds paths of the build machine): each page shows its parameters as a table instead
     (``page.header``)."""
@@ -326,6 +359,8 @@ def _fold_parameters(path: Path) -> None:
         if key in pm:
             pm[key] = str(Path(pm[key]).relative_to(ROOT)) if Path(pm[key]).is_relative_to(ROOT) else pm[key]
     pm["parameters"] = {k: _relative(v) if isinstance(v, str) else v for k, v in pm.get("parameters", {}).items()}
+    if key is not None:
+        nb.metadata["legmodel"] = {"inputs": key}
     nbformat.write(nb, path)
 
 
@@ -362,8 +397,11 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         tick = ticker(len(NOTEBOOKS))
         for name in NOTEBOOKS:
             t = time.perf_counter()
-            execute(name, quick=quick)
-            print(f"book: {tick()}executed {name} in {time.perf_counter() - t:.0f} s")
+            before = _stored_key(GENERATED / f"{name}.ipynb")
+            execute(name, quick=quick, reuse=True)
+            kept = before is not None and before == _stored_key(GENERATED / f"{name}.ipynb")
+            print(f"book: {tick()}" + (f"{name}: inputs unchanged, kept" if kept else
+                                       f"executed {name} in {time.perf_counter() - t:.0f} s"))
         if not html:
             return 0
         phase("html")
