@@ -355,9 +355,10 @@ def _fold_parameters(path: Path, key: str | None = None) -> None:
         if "injected-parameters" in tags:  # the downloadable notebook names no path of the build machine
             cell.source = _relative(cell.source)
     pm = nb.metadata.get("papermill", {})
-    for key in ("input_path", "output_path"):
-        if key in pm:
-            pm[key] = str(Path(pm[key]).relative_to(ROOT)) if Path(pm[key]).is_relative_to(ROOT) else pm[key]
+    for field in ("input_path", "output_path"):
+        if field in pm:
+            path_ = Path(pm[field])
+            pm[field] = str(path_.relative_to(ROOT)) if path_.is_relative_to(ROOT) else pm[field]
     pm["parameters"] = {k: _relative(v) if isinstance(v, str) else v for k, v in pm.get("parameters", {}).items()}
     if key is not None:
         nb.metadata["legmodel"] = {"inputs": key}
@@ -397,9 +398,10 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         tick = ticker(len(NOTEBOOKS))
         for name in NOTEBOOKS:
             t = time.perf_counter()
-            before = _stored_key(GENERATED / f"{name}.ipynb")
+            out = GENERATED / f"{name}.ipynb"
+            stamp = out.stat().st_mtime_ns if out.exists() else None
             execute(name, quick=quick, reuse=True)
-            kept = before is not None and before == _stored_key(GENERATED / f"{name}.ipynb")
+            kept = stamp == out.stat().st_mtime_ns
             print(f"book: {tick()}" + (f"{name}: inputs unchanged, kept" if kept else
                                        f"executed {name} in {time.perf_counter() - t:.0f} s"))
         if not html:
