@@ -181,9 +181,16 @@ def spec_of(ds: xr.Dataset):
 
 
 def write_json(obj: object, path: str | Path) -> None:
-    """Atomic JSON write."""
+    """Atomic JSON write; a file that already holds this text is left alone (its modification time
+    tells the book's notebook cache whether its inputs changed)."""
     text = json.dumps(_jsonable(obj), indent=2)
-    _atomic(Path(path), lambda tmp: Path(tmp).write_text(text))
+    path = Path(path)
+    try:
+        if path.read_text() == text:
+            return
+    except (OSError, UnicodeDecodeError):
+        pass
+    _atomic(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def summary_entry(ds: xr.Dataset) -> dict:
