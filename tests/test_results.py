@@ -93,3 +93,15 @@ def test_check_parameters_refuses_an_unknown_notebook():
 
     with pytest.raises(ParameterError, match="choose from pendulum, modelling"):
         check_parameters("result", {})
+
+
+def test_a_json_file_with_the_same_text_is_not_rewritten(tmp_path):
+    from legmodel.results import write_json
+
+    path = tmp_path / "x.json"
+    write_json({"a": 1}, path)
+    stamp = path.stat().st_mtime_ns
+    write_json({"a": 1}, path)
+    assert path.stat().st_mtime_ns == stamp
+    write_json({"a": 2}, path)
+    assert '"a": 2' in path.read_text()
