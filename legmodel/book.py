@@ -17,7 +17,8 @@ from pathlib import Path
 from .progress import account, clock, phase, ticker
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
-           "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE"]
+           "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
+           "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "explore",
@@ -316,17 +317,22 @@ def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, qu
 
 
 def inputs_key(name: str, params: dict) -> str:
-    """What an executed notebook depends on: its source, its parameters, the package's files and
-    the state (names, sizes, modification times) of the results folder it reads."""
+    """What an executed notebook depends on: its source, its parameters, the contents of the
+    package's files and of the pinned environment, and the state (names, sizes, modification
+    times) of the results folder it reads, its solver logs left out."""
+    import hashlib
+
     from .spec import digest
 
-    package = sorted((str(p.relative_to(ROOT)), p.stat().st_size, p.stat().st_mtime_ns)
-                     for p in (ROOT / "legmodel").rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    files = [p for p in (ROOT / "legmodel").rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    files += [p for p in (ROOT / "environment.txt", ROOT / "pyproject.toml") if p.exists()]
+    package = sorted((str(p.relative_to(ROOT)), hashlib.sha256(p.read_bytes()).hexdigest()) for p in files)
     folder = []
     if name not in STANDALONE:
         out = results_dir(params)
         folder = sorted((str(p.relative_to(out)), p.stat().st_size, p.stat().st_mtime_ns)
-                        for p in out.rglob("*") if p.is_file()) if out.exists() else []
+                        for p in out.rglob("*") if p.is_file() and "logs" not in p.relative_to(out).parts
+                        and not p.name.startswith(".")) if out.exists() else []
     source = (ROOT / "notebooks" / f"{name}.ipynb").read_text()
     return digest({"source": source, "params": params, "package": package, "results": folder})
 

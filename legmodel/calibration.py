@@ -3,13 +3,14 @@
 Two unknowns are fitted, chosen from the sensitivity map: the depth of the reconstructed squats
 (our tasks' strongest unknown on energy) and the time weight w_time (what sets the pace: the
 strongest on time; the paper prints w_time = 1 but not what it multiplied). Nothing else is
-tuned, and no other configuration enters the fit: configs 1-4 solved on the fitted problem are a
-prediction of the paper's Tables III and IV, judged on numbers the fit never saw.
+tuned, and no other configuration enters the fit, so that configs 1-4 solved on a fitted problem
+that meets the target would predict the paper's Tables III and IV from numbers the fit never saw.
 
 The fit is a secant (Broyden) iteration on r(x) = (ln E_total - ln E*, ln T_total - ln T*) over
-x = (depth, ln w_time), started from the map's nearest grid point with the map's own slopes;
-depth is bounded by the joint limits and holdability of the deepest waypoint. Every evaluation is
-a whole search of config 0 (``sensitivity.point_job``), and every one is recorded.
+x = (depth, ln w_time), started from a log-linear fit over the map's good cells; depth is bounded
+by the joint limits and holdability of the deepest waypoint. Every evaluation is a whole search of
+config 0 (``sensitivity.point_job``), and every one is recorded; only evaluations that converged
+and passed every check (``sensitivity.good``) can end the fit or be its answer.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np
 
 from .progress import ticker
 from .results import write_json
-from .sensitivity import PAPER_BASELINE, apply, baseline_spec, grid_values, point_job
+from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_values, point_job
 from .spec import RunSpec, digest
 from .tasks import TaskError, TaskSequence
 
@@ -104,6 +105,8 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e3)])
     evals = []
     tick = ticker(MAX_EVALS + 1)
+    ours = next(p for p in sens["points"] if not p["changes"])
+    last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # where a step backs off to
     for k in range(MAX_EVALS + 1):
         changes = _changes(np.clip(x, lo, hi))
         p = point_job({"spec": base, "changes": changes})
@@ -112,37 +115,61 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
         if progress:
             progress(f"  {tick()}calibration {k}: depth {changes['depth']:.4g}, w_time {changes['w_time']:.4g} "
                      f"-> E_total {p['E_total']:.4g} J, T_total {p['T_total']:.3g} s ({p['wall_s']:.0f} s)"
-                     + ("" if p["converged"] else f" NOT CONVERGED ({p['status']})"))
-        if p["converged"] and np.all(np.abs(r) <= math.log(1 + TOL)):
+                     + ("" if good(p) else f" NOT GOOD ({p['status']}; failed: {', '.join(p['failed_checks'])})"))
+        if not good(p):  # back half-way towards the last good point
+            if last is None:
+                break
+            x = 0.5 * (_x(changes) + _x(last["changes"]))
+            continue
+        if np.all(np.abs(r) <= math.log(1 + TOL)):
             break
-        if len(evals) > 1 and evals[-2]["converged"] and p["converged"]:  # Broyden's update of the slopes
-            dx, dr = _x(changes) - _x(evals[-2]["changes"]), r - _residual(evals[-2], target)
-            if np.dot(dx, dx) > 0:
-                new = J + np.outer(dr - J @ dx, dx) / np.dot(dx, dx)
-                # a jump between basins can flip a slope: keep the map's signs (deeper costs more energy,
-                # a smaller time weight takes longer), else restart from the map's slopes
-                J = new if np.all(np.sign(np.diag(new)) == np.sign(np.diag(J0))) else J0
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        x = np.clip(_x(changes) + step, lo, hi)
-        if np.allclose(_changes(x)["depth"], changes["depth"]) and np.isclose(_changes(x)["w_time"],
-                                                                                 changes["w_time"]):
+        if last is not None:
+            J = _broyden(J, J0, _x(changes) - _x(last["changes"]), r - _residual(last, target))
+        last = p
+        x = np.clip(_x(changes) + _step(J, r, _x(changes), lo, hi), lo, hi)
+        if np.isclose(_changes(x)["depth"], changes["depth"]) and np.isclose(_changes(x)["w_time"],
+                                                                               changes["w_time"]):
             break  # at a bound, or the step is below the rounding: nothing new to try
-    ok = [p for p in evals if p["converged"]]
+    ok = [p for p in evals if good(p)]
     best = min(ok or evals, key=lambda p: float(np.abs(_residual(p, target)).max()))
     data = {"key": key, "fit": list(FIT), "target": list(target), "segments": segments, "depth_bound": upper,
-            "evaluations": evals, "best": best, "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
-            "tasks": fitted_tasks(base, best["changes"]).to_dict(), "wall_s": time.perf_counter() - t0}
+            "evaluations": evals, "best": best, "best_good": good(best),
+            "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
+            "tasks": fitted_tasks(base, best["changes"], target).to_dict(), "wall_s": time.perf_counter() - t0}
     write_json(data, out)
     return data
 
 
-def fitted_tasks(spec: RunSpec, changes: dict) -> TaskSequence:
-    """The reconstruction with the fitted depth, named ``calibrated``."""
+def _broyden(J: np.ndarray, J0: np.ndarray, dx: np.ndarray, dr: np.ndarray) -> np.ndarray:
+    """Broyden's update of the slopes; a jump between basins can flip a slope, so an update that
+    changes the sign of a diagonal slope (deeper costs more energy, a smaller time weight takes
+    longer) is dropped for the map's slopes."""
+    if not np.dot(dx, dx) > 0:
+        return J
+    new = J + np.outer(dr - J @ dx, dx) / np.dot(dx, dx)
+    return new if np.all(np.sign(np.diag(new)) == np.sign(np.diag(J0))) else J0
+
+
+def _step(J: np.ndarray, r: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The Newton step on the slopes, with a coordinate that sits at a bound and would leave it held
+    there and the other solved alone (least squares)."""
+    step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    held = ((x >= hi - 1e-12) & (step > 0)) | ((x <= lo + 1e-12) & (step < 0))
+    if held.any() and not held.all():
+        free = ~held
+        step = np.zeros_like(step)
+        step[free] = np.linalg.lstsq(J[:, free], -r, rcond=None)[0]
+    return step
+
+
+def fitted_tasks(spec: RunSpec, changes: dict, target: tuple[float, float] = PAPER_BASELINE) -> TaskSequence:
+    """The reconstruction with the fitted depth, named ``calibrated``; its description says what it
+    was fitted to and with which time weight."""
     t = apply(spec, "depth", changes["depth"]).tasks
     return dataclasses.replace(t, name="calibrated", description=(
-        f"Our reconstruction of the paper's Fig. 6 with every waypoint x {changes['depth']:g}, fitted together with "
-        f"w_time = {changes['w_time']:g} to the paper's config 0 (E_total {PAPER_BASELINE[0]:g} J, T_total "
-        f"{PAPER_BASELINE[1]:g} s); use it with --set weights.w_time={changes['w_time']:g}."))
+        f"Our reconstruction of the paper's Fig. 6 with every waypoint x {changes['depth']:g}, the best of a fit, "
+        f"together with w_time = {changes['w_time']:g}, of config 0 to E_total {target[0]:g} J and T_total "
+        f"{target[1]:g} s; use it with --set weights.w_time={changes['w_time']:g}."))
 
 
 def fitted_spec(spec: RunSpec, cal: dict) -> RunSpec:
@@ -150,7 +177,6 @@ def fitted_spec(spec: RunSpec, cal: dict) -> RunSpec:
     tasks = TaskSequence(tuple(tuple(w) for w in cal["tasks"]["waypoints"]), "calibrated", cal["tasks"]["description"])
     w = dataclasses.replace(spec.weights, w_time=float(cal["best"]["changes"]["w_time"]))
     return spec.replace(tasks=tasks, weights=w)
-
 
 
 def evaluations(cal: dict) -> list[dict]:
@@ -165,24 +191,33 @@ def evaluations(cal: dict) -> list[dict]:
 
 
 def verdict(cal: dict) -> str:
-    """One paragraph from the numbers: the best fit, whether it meets the target, and what bounds it."""
+    """One paragraph from the numbers: the best fit, whether it meets the target, and (only where
+    the evaluations show it) what bounds it."""
     best, (E0, T0) = cal["best"], cal["target"]
     c = best["changes"]
     text = (f"The best of {len(cal['evaluations'])} evaluations holds depth x {c['depth']:g} and w_time = "
             f"{c['w_time']:g}: config 0 uses {best['E_total']:.4g} J ({100 * (best['E_total'] / E0 - 1):+.0f} % "
-            f"against the paper's {E0:g} J) in {best['T_total']:.3g} s "
-            f"({100 * (best['T_total'] / T0 - 1):+.0f} % against {T0:g} s), on {cal['segments']} segments per task. ")
+            f"against {E0:g} J) in {best['T_total']:.3g} s ({100 * (best['T_total'] / T0 - 1):+.0f} % against "
+            f"{T0:g} s), on {cal['segments']} segments per task. ")
+    if not good(best):
+        return text + ("No evaluation converged and passed every check, so the fit has no answer: "
+                       + ", ".join(best["failed_checks"] or [best["status"]]) + ".")
     if cal["within"] <= TARGET_WITHIN:
         return text + f"That is within {100 * TARGET_WITHIN:.0f} % of both: the fit meets the target."
-    at_depth = abs(c["depth"] - cal["depth_bound"]) < 1e-3
-    slowest = max(cal["evaluations"], key=lambda p: p["T_total"])
     text += f"That misses the {100 * TARGET_WITHIN:.0f} % target. "
-    if at_depth:
-        text += (f"The depth stops at x {cal['depth_bound']:g}, where the deepest waypoint meets the ankle's joint "
-                 "limit or can no longer be held, so deeper squats cannot supply the missing energy. ")
-    text += (f"The slowest motion any evaluation found took {slowest['T_total']:.3g} s (w_time = "
-             f"{slowest['changes']['w_time']:g}): below some time weight the motion stops slowing down, because a "
-             "slower motion holds the load longer and its copper loss grows. The paper's pace is slower than that, so "
-             "something other than the time weight makes slow motions cheaper in the paper's problem (how its cost "
-             "was summed over time is the first suspect).")
-    return text
+    ok = [p for p in cal["evaluations"] if good(p)]
+    deepest = max(ok, key=lambda p: p["changes"]["depth"])
+    if best["E_total"] < E0 * (1 - TARGET_WITHIN) and abs(deepest["changes"]["depth"] - cal["depth_bound"]) < 1e-3:
+        text += (f"At the depth bound (x {cal['depth_bound']:g}: the deepest waypoint at the ankle's joint limit or "
+                 f"no longer holdable) config 0 used {deepest['E_total']:.4g} J, so deeper squats cannot supply the "
+                 "missing energy. ")
+    slowest = max(ok, key=lambda p: p["T_total"])
+    smallest = min(ok, key=lambda p: p["changes"]["w_time"])
+    if best["T_total"] < T0 * (1 - TARGET_WITHIN) and slowest["T_total"] < T0:
+        text += (f"The slowest good motion took {slowest['T_total']:.3g} s "
+                 f"(w_time = {slowest['changes']['w_time']:g}), and the smallest time weight tried, "
+                 f"{smallest['changes']['w_time']:g}, gave {smallest['T_total']:.3g} s: with time almost free the "
+                 f"motion still does not slow to {T0:g} s. Plausibly a slower motion holds the load longer and pays "
+                 "more copper loss; then something else must make slow motions cheaper in the paper's problem (how "
+                 "its cost was summed over time is one suspect).")
+    return text.rstrip()

@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from .sensitivity import grid_values, reach
+from .sensitivity import good, grid_values, reach, value_text
 
 __all__ = ["plot_tornado", "plot_map"]
 
@@ -20,13 +20,13 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
     ours = next(p for p in data["points"] if not p["changes"])
     names = sorted({u["name"] for u in data["unknowns"]}, key=lambda n: reach(data, n))
     rows = [p for n in names for p in data["points"] if list(p["changes"]) == [n]]
-    labels = [f"{n}: {_text(v)}" for p in rows for n, v in p["changes"].items()]
+    labels = [f"{n}: {value_text(v)}" for p in rows for n, v in p["changes"].items()]
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 0.3 * len(rows) + 1.4), layout="constrained", sharey=True)
     for ax, q, unit, colour in zip(axes, ("E_total", "T_total"), ("J", "s"), _COLOURS, strict=True):
         r = np.log10([p[q] / ours[q] for p in rows])
         for y, (p, x) in enumerate(zip(rows, r, strict=True)):
-            ax.barh(y, x, height=0.7, color=colour if p["converged"] else "white", edgecolor=colour,
-                    hatch=None if p["converged"] else "//")
+            ax.barh(y, x, height=0.7, color=colour if good(p) else "white", edgecolor=colour,
+                    hatch=None if good(p) else "//")
         shade = [i for i, n in enumerate(names) if i % 2]  # alternate unknowns on a light band
         for i in shade:
             ys = [y for y, p in enumerate(rows) if list(p["changes"]) == [names[i]]]
@@ -47,14 +47,6 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
     axes[0].set_yticks(range(len(rows)), labels, fontsize=8.5)
     axes[0].set_ylim(-0.6, len(rows) + (0.9 if paper else -0.4))
     return fig
-
-
-def _text(value: object) -> str:
-    if isinstance(value, float):
-        return f"{value:g}"
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    return str(value)
 
 
 def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Figure:

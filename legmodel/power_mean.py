@@ -39,6 +39,8 @@ def _simpson(t: np.ndarray, y: np.ndarray) -> float:
 
 def candidates(ds: xr.Dataset, kind: str = "total", eps: float = 1.0) -> dict[str, float]:
     """Every candidate P_mean [W] of one result, for the actuators of ``kind`` (SEA, MA or total)."""
+    if kind not in ("SEA", "MA", "total"):
+        raise ValueError(f"kind {kind!r}: choose SEA, MA or total")
     names = [str(a) for a in ds.actuator.values]
     pick = [i for i, n in enumerate(names) if kind == "total" or (kind == "SEA") == n.startswith("SEA")]
     t = ds.time.values
@@ -50,7 +52,8 @@ def candidates(ds: xr.Dataset, kind: str = "total", eps: float = 1.0) -> dict[st
     per_task = []
     for j in range(ds.T_task.size):
         idx = np.nonzero(task == j)[0]
-        idx = np.arange(max(idx[0] - 1, 0), idx[-1] + 1) if t.size % 2 == idx[0] % 2 else idx  # its opening knot
+        if not ds.knot.values[idx[0]]:  # a task owns its closing knot; its opening one is the last task's
+            idx = np.arange(idx[0] - 1, idx[-1] + 1)
         per_task.append(_simpson(t[idx], plus[idx]) / float(ds.T_task.values[j]))
     knots = ds.knot.values.astype(bool)
     drawing = (plus > 0.1).astype(float)

@@ -32,8 +32,9 @@ from .spec import RunSpec, Strategy, digest
 from .tasks import TaskSequence, load_tasks
 from .verify import energies, verify
 
-__all__ = ["Unknown", "UNKNOWNS", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
-           "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings"]
+__all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
+           "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings", "good",
+           "reading_label", "value_text"]
 
 #: Points per axis of the 2-D map (3 in the quick book).
 MAP_SIZE = 5
@@ -94,7 +95,14 @@ UNKNOWNS: tuple[Unknown, ...] = (
             (("0.3", 0.3), ("10", 10.0)), "Ours, not the paper's: its max(P, 0) is the limit ε -> 0. Below 0.3 W "
             "IPOPT creeps (measured: 0.1 W took 300 s, 0.3 W 18 s, objectives 0.04 % apart).", ours_value=1.0),
 )
-_BY_NAME = {u.name: u for u in UNKNOWNS}
+
+
+def unknown(name: str) -> Unknown:
+    """The unknown called ``name`` (looked up in ``UNKNOWNS`` each time, so a caller may narrow it)."""
+    found = next((u for u in UNKNOWNS if u.name == name), None)
+    if found is None:
+        raise ValueError(f"unknown {name!r}; choose one of {', '.join(u.name for u in UNKNOWNS)}")
+    return found
 
 
 def _tasks(spec: RunSpec, waypoints: np.ndarray, tag: str) -> TaskSequence:
@@ -169,8 +177,7 @@ _APPLY: dict[str, Callable[[RunSpec, object], RunSpec]] = {
 def apply(spec: RunSpec, name: str, value: object) -> RunSpec:
     """``spec`` with the unknown ``name`` set to ``value`` (its own meaning: a factor, a depth scale,
     a task rearrangement, a weight, ...)."""
-    if name not in _BY_NAME:
-        raise ValueError(f"unknown {name!r}; choose one of {', '.join(_BY_NAME)}")
+    unknown(name)
     return _APPLY[name](spec, value)
 
 
@@ -197,117 +204,139 @@ def baseline_spec(spec: RunSpec, segments: int) -> RunSpec:
                         strategy=Strategy(mesh=(segments,), starts=spec.strategy.starts, seed=spec.strategy.seed))
 
 
+def good(p: dict) -> bool:
+    """A point that converged and passed every check of the verification: the only kind a finding
+    may rest on."""
+    return bool(p["converged"] and p.get("verified", True))
+
+
+def reading_label(unknowns: list[dict], name: str, value: object) -> str:
+    """The words for ``name`` set to ``value`` (``unknowns`` as the map stores them)."""
+    u = next(u for u in unknowns if u["name"] == name)
+    return next(lab for lab, v in u["values"] if json.dumps(v) == json.dumps(value))
+
+
+def value_text(value: object) -> str:
+    """A reading's value, short: 0.25, literal, [-0.1, 0.4]."""
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    return str(value)
+
+
+def _moves(points: list[dict], name: str) -> list[tuple[float, float]]:
+    """(ln E, ln T) of each good alternative of ``name`` against ours."""
+    ours = next(p for p in points if not p["changes"])
+    return [(math.log(p["E_total"] / ours["E_total"]), math.log(p["T_total"] / ours["T_total"]))
+            for p in points if list(p["changes"]) == [name] and good(p)]
+
+
 def reach(data: dict, name: str) -> float:
     """How far the unknown ``name`` moves (E_total, T_total) from ours: the largest log distance of
-    its converged alternatives (0 if none converged)."""
-    ours = next(p for p in data["points"] if not p["changes"])
-    alts = [p for p in data["points"] if list(p["changes"]) == [name] and p["converged"]]
-    return max((math.hypot(math.log(p["E_total"] / ours["E_total"]), math.log(p["T_total"] / ours["T_total"]))
-                for p in alts), default=0.0)
+    its good alternatives (0 if none)."""
+    return max((math.hypot(*m) for m in _moves(data["points"], name)), default=0.0)
 
 
 def strongest(points: list[dict]) -> list[str]:
     """The mappable unknowns (numbers, not rearrangements) that move E_total most, and then, of the
     others, the one that moves T_total most: a map whose two axes can reach in both directions."""
-    ours = next(p for p in points if not p["changes"])
     mappable = [u.name for u in UNKNOWNS if u.scale is not None]
-
-    def move(name: str, q: str) -> float:
-        alts = [p for p in points if list(p["changes"]) == [name] and p["converged"]]
-        return max((abs(math.log(p[q] / ours[q])) for p in alts), default=0.0)
-
-    first = max(mappable, key=lambda n: move(n, "E_total"), default=None)
+    move = {n: _moves(points, n) for n in mappable}
+    first = max(mappable, key=lambda n: max((abs(e) for e, _ in move[n]), default=0.0), default=None)
     rest = [n for n in mappable if n != first]
-    second = max(rest, key=lambda n: move(n, "T_total"), default=None)
+    second = max(rest, key=lambda n: max((abs(t) for _, t in move[n]), default=0.0), default=None)
     return [n for n in (first, second) if n is not None]
 
 
 def findings(data: dict, paper: bool = True) -> dict[str, str]:
-    """The map's answers in sentences, from the numbers: ``single``, what moves E and T most;
-    ``failed``, the searches that did not converge (empty if none); ``map``, what the strongest two
-    span and (``paper``) how near they come to the paper's point."""
+    """The map's answers in sentences, from the good points only: ``single``, what moves E and T
+    most; ``failed``, the searches that did not converge or failed a check (empty if none); ``map``,
+    what the two unknowns span and (``paper``) how near they come to the paper's point."""
     ours = next(p for p in data["points"] if not p["changes"])
-    by = {u["name"]: u for u in data["unknowns"]}
-    alts = [p for p in data["points"] if p["changes"] and p["converged"]]
+    alts = [p for p in data["points"] if p["changes"] and good(p)]
+    out = {"single": "", "failed": "", "map": ""}
 
     def said(p: dict) -> str:
         (name, value), = p["changes"].items()
-        label = next(lab for lab, v in by[name]["values"] if json.dumps(v) == json.dumps(value))
-        return f"the {by[name]['label']} set to “{label}”"
+        label = next(u["label"] for u in data["unknowns"] if u["name"] == name)
+        return f"the {label} set to “{reading_label(data['unknowns'], name, value)}”"
 
-    def extreme(q: str) -> str:
-        p = max(alts, key=lambda p: abs(math.log(p[q] / ours[q])))
-        return f"{said(p)} (x {p[q] / ours[q]:.2f})"
+    def ratio(p: dict, q: str) -> float:
+        return p[q] / ours[q]
 
-    both = [p for p in alts if p["E_total"] > 1.02 * ours["E_total"] and p["T_total"] > 1.02 * ours["T_total"]]
-    t_max = max(p["T_total"] / ours["T_total"] for p in alts)
     text = (f"Our reading gives config 0 E_total = {ours['E_total']:.4g} J and T_total = {ours['T_total']:.3g} s on "
-            f"{data['segments']} segments per task. E_total moves most with {extreme('E_total')}, T_total with "
-            f"{extreme('T_total')}. ")
-    text += (f"{len(both)} of {len(alts)} readings raise both by more than 2 %"
-             + (": " + "; ".join(f"{said(p)} (x {p['E_total'] / ours['E_total']:.2f} and "
-                                 f"x {p['T_total'] / ours['T_total']:.2f})" for p in both) if both else "")
-             + f". No single reading takes T_total beyond x {t_max:.2f} of ours")
-    if paper:
-        text += f"; the paper's baseline is at x {data['paper'][1] / ours['T_total']:.2f}"
-    out = {"single": text + ".", "failed": "", "map": ""}
-    failed = [p for p in data["points"] + data["map"] if not p["converged"]]
-    if failed:
-        out["failed"] = (f"{len(failed)} of {len(data['points']) + len(data['map'])} searches did not converge; "
-                         "they are hatched or crossed in the figures, not dropped.")
+            f"{data['segments']} segments per task. ")
+    if alts:
+        e, t = (max(alts, key=lambda p, q=q: abs(math.log(ratio(p, q)))) for q in ("E_total", "T_total"))
+        both = [p for p in alts if ratio(p, "E_total") > 1.02 and ratio(p, "T_total") > 1.02]
+        text += (f"Of the readings that converged and passed every check, E_total moves most with {said(e)} "
+                 f"(x {ratio(e, 'E_total'):.2f}), T_total with {said(t)} (x {ratio(t, 'T_total'):.2f}). "
+                 f"{len(both)} of {len(alts)} raise both by more than 2 %"
+                 + (": " + "; ".join(f"{said(p)} (x {ratio(p, 'E_total'):.2f} and x {ratio(p, 'T_total'):.2f})"
+                                     for p in both) if both else "")
+                 + f". None takes T_total beyond x {max(ratio(p, 'T_total') for p in alts):.2f} of ours")
+        text += (f"; the paper's baseline is at x {data['paper'][1] / ours['T_total']:.2f}." if paper else ".")
+    out["single"] = text
+    bad = [p for p in data["points"] + data["map"] if not good(p)]
+    if bad:
+        out["failed"] = (f"{len(bad)} of {len(data['points']) + len(data['map'])} searches did not converge or failed "
+                         "a check; they are hatched or marked in the figures and left out of these sentences.")
     if len(data["pair"]) == 2:
-        E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
-        a, b = data["pair"]
-        out["map"] = (f"Over the map of {by[a]['label']} and {by[b]['label']}, E_total spans "
-                      f"{E.min():.4g}-{E.max():.4g} J and T_total {T.min():.3g}-{T.max():.3g} s.")
-        good = grid_values(data, "converged").astype(bool) & grid_values(data, "verified").astype(bool)
-        if paper and good.any():
-            pE, pT = data["paper"]
-            d = np.where(good, np.hypot(np.log(E / pE), np.log(T / pT)), np.inf)
-            i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-            out["map"] += (f" Of the cells that converged and passed every check, the one nearest the paper's "
-                           f"({pE:g} J, {pT:g} s) is {a} = {data['grid'][a][i]:.3g}, "
-                           f"{b} = {data['grid'][b][j]:.3g}: {E[i, j]:.4g} J in {T[i, j]:.3g} s"
-                           + (", within 10 % of both." if d[i, j] < math.log(1.1) else
-                              f", still x {E[i, j] / pE:.2f} in energy and x {T[i, j] / pT:.2f} in time."))
+        out["map"] = _map_sentence(data, paper)
     return out
 
 
+def _map_sentence(data: dict, paper: bool) -> str:
+    a, b = data["pair"]
+    labels = {u["name"]: u["label"] for u in data["unknowns"]}
+    E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
+    ok = grid_values(data, "converged").astype(bool) & grid_values(data, "verified").astype(bool)
+    if not ok.any():
+        return f"No cell of the map over {labels[a]} and {labels[b]} converged and passed every check."
+    text = (f"Over the good cells of the map of {labels[a]} and {labels[b]}, E_total spans {E[ok].min():.4g}-"
+            f"{E[ok].max():.4g} J and T_total {T[ok].min():.3g}-{T[ok].max():.3g} s.")
+    if paper:
+        pE, pT = data["paper"]
+        d = np.where(ok, np.maximum(np.abs(np.log(E / pE)), np.abs(np.log(T / pT))), np.inf)
+        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+        text += (f" The one nearest the paper's ({pE:g} J, {pT:g} s) is {a} = {data['grid'][a][i]:.3g}, {b} = "
+                 f"{data['grid'][b][j]:.3g}: {E[i, j]:.4g} J in {T[i, j]:.3g} s"
+                 + (", within 10 % of both." if d[i, j] <= math.log(1.1) else
+                    f", x {E[i, j] / pE:.2f} in energy and x {T[i, j] / pT:.2f} in time of the paper's."))
+    return text
+
+
 def axis(name: str, size: int) -> list[float]:
-    """The map's values of one unknown: from its lowest to its highest value, ours and the
-    alternatives exactly among them where the spacing comes within 1e-9 of them."""
-    u = _BY_NAME[name]
+    """The map's values of one unknown: ``size`` from its lowest to its highest value (log or
+    linearly spaced), with ours and the alternatives added where the spacing misses them."""
+    u = unknown(name)
     exact = [float(v) for _, v in u.values] + [float(u.ours_value)]
     lo, hi = min(exact), max(exact)
-    grid = np.geomspace(lo, hi, size) if u.scale == "log" else np.linspace(lo, hi, size)
-    for x in exact:
-        j = int(np.argmin(np.abs(grid - x)))
-        if abs(grid[j] - x) <= 1e-9 * max(1.0, abs(x)) or x == u.ours_value:
-            grid[j] = x
-    return [float(v) for v in grid]
+    grid = list(np.geomspace(lo, hi, size) if u.scale == "log" else np.linspace(lo, hi, size))
+    for x in exact:  # exactly, replacing a value within 1e-9 of it
+        grid = [g for g in grid if abs(g - x) > 1e-9 * max(1.0, abs(x))] + [x]
+    return sorted(float(v) for v in grid)
 
 
 def _key(changes: dict) -> str:
     """A point's readings without those equal to ours: the same point whichever study solved it."""
-    return json.dumps({k: v for k, v in changes.items() if v != _BY_NAME[k].ours_value}, sort_keys=True)
+    return json.dumps({k: v for k, v in changes.items() if v != unknown(k).ours_value}, sort_keys=True)
 
 
 def grid_values(data: dict, quantity: str) -> np.ndarray:
-    """``quantity`` (E_total, T_total, objective, converged) over the 2-D map, rows the first of the
-    pair: cells from the map's own solves or, where a cell is a tornado point, from that one."""
+    """``quantity`` (E_total, T_total, objective, converged, verified) over the 2-D map, rows the
+    first of the pair: cells from the map's own solves or, where a cell is a single reading (or
+    ours), from that point."""
     a, b = data["pair"]
     found = {_key(p["changes"]): p for p in data["points"] + data["map"]}
     return np.array([[float(found[_key({a: x, b: y})][quantity]) for y in data["grid"][b]] for x in data["grid"][a]])
 
 
 def planned_points(size: int = MAP_SIZE) -> int:
-    """Solves of one map: ours, every alternative, and the 2-D grid less the cells already solved
-    (ours and, for a pair with two alternatives each, their four)."""
+    """Solves of one map, estimated: ours, every alternative, and the 2-D grid less the cells already
+    solved (ours and, for a pair with two alternatives each, their four)."""
     return 1 + sum(len(u.values) for u in UNKNOWNS) + max(size * size - 5, 0)
-
-
-def _text(value: object) -> str:
-    return f"{value:.3g}" if isinstance(value, float) else str(value)
 
 
 def _run(jobs: list[dict], pool: Executor | object | None, progress: Callable[[str], None] | None,
@@ -316,7 +345,7 @@ def _run(jobs: list[dict], pool: Executor | object | None, progress: Callable[[s
     line = None
     if progress:
         def line(r: dict) -> None:
-            change = ", ".join(f"{k} = {_text(v)}" for k, v in r["changes"].items()) or "our readings"
+            change = ", ".join(f"{k} = {value_text(v)}" for k, v in r["changes"].items()) or "our readings"
             flag = "" if r["converged"] else f" NOT CONVERGED ({r['status']})"
             progress(f"  {tick()}{what}, {change}: E_total {r['E_total']:.1f} J, T_total {r['T_total']:.2f} s "
                      f"({r['wall_s']:.0f} s){flag}")
@@ -329,12 +358,15 @@ def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: in
     """The tornado points and the 2-D map of the two strongest unknowns (cached in the JSON file ``out``)."""
     base = baseline_spec(spec, segments)
     definition = [dataclasses.asdict(u) for u in UNKNOWNS]
-    key = digest([base.key(), definition, size, "tornado, then the strongest two on a grid"])
+    solved = [{k: d[k] for k in ("name", "values", "scale", "ours_value")} for d in definition]
+    for d in solved:  # the words of a reading are not what was solved
+        d["values"] = [v for _, v in d["values"]]
+    key = digest([base.key(), solved, size, "tornado, then the strongest two on a grid"])
     out = Path(out)
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
-            return cached
+            return {**cached, "unknowns": definition}  # today's words for the same solves
     t0 = time.perf_counter()
     jobs = [{"spec": base, "changes": {}}] + [{"spec": base, "changes": {u.name: v}} for u in UNKNOWNS
                                               for _, v in u.values]

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pandas as pd
 
 from .configurations import configuration
 from .paper import TABLE_III, TABLE_IV
 from .params import ActuatorParams
+from .sensitivity import reading_label
 
 __all__ = ["table_iii", "table_iv", "design_flag", "design_flags", "reductions", "stage_table", "verification_table",
            "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS", "gap",
@@ -258,7 +257,7 @@ def readings(data: dict) -> pd.DataFrame:
         if not p["changes"]:
             continue
         (name, value), = p["changes"].items()
-        label = next(lab for lab, v in by[name]["values"] if json.dumps(v) == json.dumps(value))
+        label = reading_label(data["unknowns"], name, value)
         rows.append({"unknown": by[name]["label"], "reading": label, "E_total [J]": p["E_total"],
                      "T_total [s]": p["T_total"], "E / ours": p["E_total"] / ours["E_total"],
                      "T / ours": p["T_total"] / ours["T_total"], "converged": "✓" if p["converged"] else "✗",

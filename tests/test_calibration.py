@@ -13,9 +13,10 @@ from legmodel.tasks import TaskError
 
 
 def _analytic(changes: dict) -> dict:
-    """E and T of a made-up baseline: energy grows with depth, time with a smaller time weight."""
+    """E and T of a made-up baseline: energy grows with depth (faster than log-linear, so the fit
+    must iterate), time with a smaller time weight."""
     d, w = changes.get("depth", 1.0), changes.get("w_time", 1.0)
-    return {"changes": changes, "E_total": 400.0 * math.exp(1.8 * (d - 1)) * w**-0.01,
+    return {"changes": changes, "E_total": 400.0 * math.exp(1.8 * (d - 1) + 2.0 * (d - 1) ** 2) * w**-0.01,
             "T_total": 6.0 * w**-0.25 * (1 + 0.2 * (d - 1)), "objective": 0.0, "converged": True, "verified": True,
             "failed_checks": [], "status": "Solve_Succeeded", "wall_s": 0.0}
 
@@ -40,15 +41,15 @@ def test_the_depth_bound_is_the_deepest_valid_reconstruction():
 
 def test_the_start_solves_the_maps_log_linear_fit():
     x, J = C.start_from_map(_map(), (600.0, 9.0))
-    assert J[0, 0] == pytest.approx(1.8, rel=0.05) and J[1, 1] == pytest.approx(-0.25, rel=0.05)
+    assert J[0, 0] == pytest.approx(1.8, rel=0.1) and J[1, 1] == pytest.approx(-0.25, rel=0.05)
     e = _analytic({"depth": x[0], "w_time": math.exp(x[1])})
-    assert e["E_total"] == pytest.approx(600, rel=0.05) and e["T_total"] == pytest.approx(9.0, rel=0.05)
+    assert e["E_total"] == pytest.approx(600, rel=0.1) and e["T_total"] == pytest.approx(9.0, rel=0.05)
 
 
 def test_the_fit_reaches_a_reachable_target_and_says_so(monkeypatch, tmp_path):
     monkeypatch.setattr(C, "point_job", lambda job: _analytic(job["changes"]))
     cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
-    assert cal["within"] <= C.TOL and len(cal["evaluations"]) <= C.MAX_EVALS + 1
+    assert cal["within"] <= C.TOL and 2 <= len(cal["evaluations"]) <= C.MAX_EVALS + 1  # it iterated
     assert "meets the target" in C.verdict(cal)
     assert cal["tasks"]["name"] == "calibrated"
     spec = C.fitted_spec(RunSpec(2, "paper"), cal)
@@ -66,6 +67,19 @@ def test_a_target_beyond_the_depth_bound_stops_there_and_is_reported_missed(monk
     assert "misses the 10 % target" in said and "joint limit" in said
     rows = C.evaluations(cal)
     assert len(rows) == len(cal["evaluations"]) and rows[0]["converged"] == "✓"
+
+
+def test_an_unverified_evaluation_is_never_the_answer(monkeypatch, tmp_path):
+    def flaky(job):
+        p = _analytic(job["changes"])
+        if job["changes"]["depth"] > 1.1:  # the deep ones fail a check
+            p.update(verified=False, failed_checks=["zmp_m"])
+        return p
+
+    monkeypatch.setattr(C, "point_job", flaky)
+    cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
+    assert cal["best_good"] and cal["best"]["changes"]["depth"] <= 1.1
+    assert "meets the target" not in C.verdict(cal)
 
 
 def test_a_map_over_another_pair_is_refused():

@@ -7,9 +7,9 @@ import xarray as xr
 from legmodel import power_mean as pm
 
 
-def _dataset(T_task, power, points_per_task=5):
-    """Two actuators (SEA1, VAS), VAS at half SEA1's power ``power(t)``; knots and midpoints as a
-    result file has them (a task owns its closing knot)."""
+def _dataset(T_task, power, points_per_task=5, ma=0.5):
+    """Two actuators (SEA1, VAS), VAS at ``ma`` times SEA1's power ``power(t)``; knots and midpoints
+    as a result file has them (a task owns its closing knot)."""
     t, task, knot = [0.0], [0], [1]
     t0 = 0.0
     for j, T in enumerate(T_task):
@@ -19,7 +19,7 @@ def _dataset(T_task, power, points_per_task=5):
             knot.append(1 - i % 2)
         t0 += T
     P = np.array([power(x) for x in t], float)
-    power = np.stack([P, 0.5 * P], axis=1)
+    power = np.stack([P, ma * P], axis=1)
     return xr.Dataset({"power": (("time", "actuator"), power), "task": ("time", np.array(task)),
                        "knot": ("time", np.array(knot, np.int8)), "T_task": ("task_index", np.array(T_task, float))},
                       coords={"time": np.array(t), "actuator": ["SEA1", "VAS"]})
@@ -56,4 +56,16 @@ def test_the_paper_row_is_table_iv_and_the_errors_follow():
     assert table.loc["E / T", "config 0"] == 1.0
     assert table.loc["E / T", "largest error [%]"] == pytest.approx(100 * (1 - 1 / ratios["0"]))
     assert table.loc["the paper's P_mean", "config 0"] == pytest.approx(ratios["0"])
-    assert "No candidate reproduces" in pm.verdict(table) or "reproduces the paper's ratios" in pm.verdict(table)
+    assert pm.verdict(table).startswith("No candidate reproduces the paper's ratios within 10 %")
+    table.loc["mean of the tasks' means", "largest error [%]"] = 4.0
+    assert pm.verdict(table).startswith("'mean of the tasks' means' reproduces the paper's ratios within 4 %")
+
+
+def test_a_shared_supply_recovers_what_another_actuator_returns():
+    ds = _dataset([1.0], lambda t: 2.0, ma=-0.5)  # SEA1 draws 2 W while VAS returns 1 W
+    c = pm.candidates(ds)
+    assert c["E / T"] == pytest.approx(2.0) and c["P+ of the summed power"] == pytest.approx(1.0)
+    smooth = 0.5 * 2.0 * (1 + np.tanh(2.0)) + 0.5 * -1.0 * (1 + np.tanh(-1.0))
+    assert c["smoothed P+ (ε = 1 W)"] == pytest.approx(smooth)
+    with pytest.raises(ValueError, match="choose SEA, MA or total"):
+        pm.candidates(ds, "motor")

@@ -100,8 +100,8 @@ def test_a_json_file_with_the_same_text_is_not_rewritten(tmp_path):
 
     path = tmp_path / "x.json"
     write_json({"a": 1}, path)
-    stamp = path.stat().st_mtime_ns
+    inode = path.stat().st_ino  # an atomic replace gives the file a new inode
     write_json({"a": 1}, path)
-    assert path.stat().st_mtime_ns == stamp
+    assert path.stat().st_ino == inode
     write_json({"a": 2}, path)
     assert '"a": 2' in path.read_text()

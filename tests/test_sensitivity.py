@@ -56,26 +56,32 @@ def test_model_and_cost_readings_change_what_they_name(spec):
     assert S.apply(spec, "zmp", "multibody").method.zmp == "multibody"
     assert S.apply(spec, "zmp_box", [-0.1, 0.4]).settings.zmp_bounds == (-0.1, 0.4)
     with pytest.raises(ValueError, match="unknown 'mass'; choose one of loss, resistance, depth"):
+        S.unknown("mass")
+    with pytest.raises(ValueError, match="unknown 'mass'"):
         S.apply(spec, "mass", 1.0)
 
 
-def test_every_unknown_has_alternatives_and_the_mappable_ones_have_our_value():
+@pytest.mark.parametrize("size", [2, 3, 4, 5])
+def test_every_unknown_has_alternatives_and_the_map_axes_hold_ours_and_them(size):
     for u in S.UNKNOWNS:
         assert 1 <= len(u.values) <= 2 and u.why
         if u.scale is not None:
-            values = S.axis(u.name, 5)
-            assert u.ours_value in values and all(v in values for _, v in u.values), u.name
+            values = S.axis(u.name, size)
+            assert u.ours_value in values and all(v in values for _, v in u.values), (u.name, values)
+            assert values == sorted(values) and len(values) >= size
 
 
-def _fake(changes: dict, E: float, T: float, converged: bool = True) -> dict:
-    return {"changes": changes, "E_total": E, "T_total": T, "objective": E + T, "converged": converged}
+def _fake(changes: dict, E: float, T: float, converged: bool = True, verified: bool = True) -> dict:
+    return {"changes": changes, "E_total": E, "T_total": T, "objective": E + T, "converged": converged,
+            "verified": verified, "failed_checks": [] if verified else ["zmp_m"], "status": "Solve_Succeeded"}
 
 
 def test_the_map_takes_the_strongest_on_energy_then_the_strongest_on_time():
     points = [_fake({}, 100, 5), _fake({"depth": 1.25}, 200, 6), _fake({"order": "sorted"}, 400, 5),
               _fake({"w_time": 0.25}, 100, 9), _fake({"friction": 1e-2}, 1000, 50, converged=False),
-              _fake({"J4": 0.25}, 101, 5), _fake({"resistance": 1.5}, 150, 5.5)]
-    assert S.strongest(points) == ["depth", "w_time"]  # not the rearrangement, not the unconverged one
+              _fake({"J4": 0.25}, 101, 5), _fake({"resistance": 1.5}, 150, 5.5),
+              _fake({"links": 2.0}, 900, 40, verified=False)]
+    assert S.strongest(points) == ["depth", "w_time"]  # not the rearrangement, the unconverged or the unverified
 
 
 def test_the_grid_takes_its_cells_from_the_map_or_the_single_readings():
@@ -89,14 +95,25 @@ def test_the_grid_takes_its_cells_from_the_map_or_the_single_readings():
     assert E.shape == (3, 3) and E[1, 1] == 100 and E[0, 1] == 50 and E[1, 0] == 100 and E[2, 2] == 1000 * 1.25 + 4
 
 
+def test_findings_rest_on_good_points_only():
+    points = [_fake({}, 100, 5), _fake({"depth": 1.25}, 170, 5.7), _fake({"w_time": 0.25}, 100, 6.5),
+              _fake({"friction": 1e-2}, 900, 30, verified=False)]
+    data = {"points": points, "map": [], "pair": [], "segments": 10, "paper": [1096.0, 12.33],
+            "unknowns": [dataclasses.asdict(u) for u in S.UNKNOWNS]}
+    said = S.findings(data)
+    assert "depth of the reconstructed squats set to “every waypoint x 1.25” (x 1.70)" in said["single"]
+    assert "beyond x 1.30 of ours" in said["single"] and "friction" not in said["single"]
+    assert "1 of 4 searches did not converge or failed a check" in said["failed"]
+
+
 @pytest.mark.slow
 def test_a_small_map_solves_each_reading_and_is_cached(tmp_path, monkeypatch):
     keep = tuple(u for u in S.UNKNOWNS if u.name in ("depth", "w_time", "order"))
     monkeypatch.setattr(S, "UNKNOWNS", keep)
-    monkeypatch.setattr(S, "_BY_NAME", {u.name: u for u in keep})
     spec = RunSpec(0, "short", settings=ProblemSettings(segments=6, T_max=9.0), strategy=Strategy(starts=1))
     data = S.sensitivity_map(spec, tmp_path / "s.json", segments=4, size=2, progress=None)
     assert len(data["points"]) == 1 + 6 and data["pair"] == ["depth", "w_time"]
+    assert len(data["map"]) == 4  # the 3 x 3 grid (ends and ours) less ours and the four single readings
     assert all(p["converged"] and p["verified"] for p in data["points"] + data["map"])
     ours = data["points"][0]
     w = next(p for p in data["points"] if p["changes"] == {"w_time": 0.25})
