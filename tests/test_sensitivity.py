@@ -118,7 +118,7 @@ def test_a_small_map_solves_each_reading_and_is_cached(tmp_path, monkeypatch):
     ours = data["points"][0]
     w = next(p for p in data["points"] if p["changes"] == {"w_time": 0.25})
     assert w["T_total"] > ours["T_total"]  # time is cheaper: the motion slows down
-    assert S.grid_values(data, "E_total").shape == (2, 2)
+    assert S.grid_values(data, "E_total").shape == (3, 3)
     said = S.findings(data)
     assert "E_total spans" in said["map"] and "nearest the paper" in said["map"] and not said["failed"]
     assert "nearest the paper" not in S.findings(data, paper=False)["map"]
