@@ -170,7 +170,6 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     """An estimate of the whole build's jobs per step, before it starts (cached results not
     counted; a cached sweep or landscape is found out when its step begins)."""
-    from .calibration import MAX_EVALS
     from .reproduce import planned_jobs as search_jobs
     from .sensitivity import planned_points
     from .sweep import FACTORS, SWEPT
@@ -181,7 +180,8 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
-            "sensitivity": planned_points(map_size(params)), "calibration": MAX_EVALS + 1, "notebooks": len(NOTEBOOKS)}
+            "sensitivity": planned_points(map_size(params)), "calibration": calibration_steps(params) + 1,
+            "notebooks": len(NOTEBOOKS)}
 
 
 def _groups(params: dict, with_variants: bool) -> list:
@@ -253,7 +253,15 @@ def calibration(params: dict, progress: Callable[[str], None] | None = print) ->
         return None
     base = specs(params, configs=[0])[0]
     return calibrate(base, sens, results_dir(params) / "calibration.json", segments=sweep_mesh(params),
-                     progress=progress)
+                     progress=progress, max_evals=calibration_steps(params))
+
+
+def calibration_steps(params: dict) -> int:
+    """Steps of the fit after its start: ``calibration.MAX_EVALS`` (8), or 2 in the quick book, whose
+    short tasks cannot be compared with the paper's numbers anyway (it shows the method)."""
+    from .calibration import MAX_EVALS
+
+    return 2 if params.get("quick") else MAX_EVALS
 
 
 def sweep_mesh(params: dict) -> int:

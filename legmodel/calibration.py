@@ -88,11 +88,12 @@ def start_from_map(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray,
 
 def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
               target: tuple[float, float] = PAPER_BASELINE, progress: Callable[[str], None] | None = print,
-              use_cache: bool = True) -> dict:
-    """Fit (depth, w_time) so that config 0 reaches ``target`` (E_total [J], T_total [s]); cached in
-    the JSON file ``out``. ``sens`` is the sensitivity map over the same pair."""
+              use_cache: bool = True, max_evals: int = MAX_EVALS) -> dict:
+    """Fit (depth, w_time) so that config 0 reaches ``target`` (E_total [J], T_total [s]) in at most
+    ``max_evals`` steps after the start; cached in the JSON file ``out``. ``sens`` is the
+    sensitivity map over the same pair."""
     base = baseline_spec(spec, segments)
-    key = digest([base.key(), sens["key"], list(target), TOL, MAX_EVALS, "broyden on (depth, ln w_time)"])
+    key = digest([base.key(), sens["key"], list(target), TOL, max_evals, "broyden on (depth, ln w_time)"])
     out = Path(out)
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
@@ -104,10 +105,10 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     upper = depth_bound(base)
     lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e3)])
     evals = []
-    tick = ticker(MAX_EVALS + 1)
+    tick = ticker(max_evals + 1)
     ours = next(p for p in sens["points"] if not p["changes"])
     last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # where a step backs off to
-    for k in range(MAX_EVALS + 1):
+    for k in range(max_evals + 1):
         changes = _changes(np.clip(x, lo, hi))
         p = point_job({"spec": base, "changes": changes})
         evals.append(p)

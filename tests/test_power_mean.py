@@ -69,3 +69,11 @@ def test_a_shared_supply_recovers_what_another_actuator_returns():
     assert c["smoothed P+ (ε = 1 W)"] == pytest.approx(smooth)
     with pytest.raises(ValueError, match="choose SEA, MA or total"):
         pm.candidates(ds, "motor")
+
+
+def test_the_papers_sea_and_ma_means_add_up_to_its_total_as_the_chapter_says():
+    from legmodel.paper import TABLE_IV
+
+    for c in (1, 2, 3, 4):
+        assert TABLE_IV["P_mean_SEA"][c] + TABLE_IV["P_mean_MA"][c] == pytest.approx(TABLE_IV["P_mean_total"][c])
+    assert TABLE_IV["P_mean_total"][0] != pytest.approx(TABLE_IV["E_total"][0] / TABLE_IV["T_total"][0], rel=0.1)

@@ -60,6 +60,7 @@ def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     assert plan["sweep"] == 5 * 3 * 4
     assert plan["landscapes"] == 2 * 5
     assert plan["sensitivity"] == 1 + 20 + 3 * 3 - 5  # ours, the alternatives, the 3 x 3 map less those
+    assert plan["calibration"] == 1 + 2  # the start and two steps in the quick book
     assert plan["notebooks"] == len(book.NOTEBOOKS)
     cached = book.planned_jobs(book.defaults(quick=True))
     assert cached["search"] <= plan["search"]
