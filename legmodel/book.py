@@ -160,10 +160,10 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
         landscapes(params, pool, progress)
         say("book: solves, step 4/5: the sensitivity of the baseline to the paper's unknowns")
         phase("sensitivity")
-        sensitivity(params, pool, progress)
+        sens = sensitivity(params, pool, progress)
         say("book: solves, step 5/5: the baseline fitted to the paper's")
         phase("calibration")
-        calibration(params, progress)
+        calibration(params, progress, sens)
     return out
 
 
@@ -239,14 +239,15 @@ def sensitivity(params: dict, pool: object | None = None, progress: Callable[[st
                            size=map_size(params), pool=pool, progress=progress)
 
 
-def calibration(params: dict, progress: Callable[[str], None] | None = print) -> dict | None:
-    """Config 0 fitted to the paper's (``calibration.calibrate``) from the sensitivity map, cached
-    beside the results; None when the map is not over the fitted pair or config 0 is not shown."""
+def calibration(params: dict, progress: Callable[[str], None] | None = print, sens: dict | None = None) -> dict | None:
+    """Config 0 fitted to the paper's (``calibration.calibrate``) from the sensitivity map ``sens``
+    (read from its cache if not given), cached beside the results; None when the map is not over
+    the fitted pair or config 0 is not shown."""
     from .calibration import FIT, calibrate
 
     if 0 not in params["configs"]:
         return None
-    sens = sensitivity(params, progress=None)
+    sens = sens if sens is not None else sensitivity(params, progress=None)
     if list(sens["pair"]) != list(FIT):
         if progress:
             progress(f"calibration: the map is over {sens['pair']}, not {list(FIT)}: no fit")

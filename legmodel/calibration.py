@@ -15,7 +15,6 @@ and passed every check (``sensitivity.good``) can end the fit or be its answer.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -26,11 +25,11 @@ import numpy as np
 
 from .progress import ticker
 from .results import write_json
-from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_values, point_job
+from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, grid_values, point_job
 from .spec import RunSpec, digest
-from .tasks import TaskError, TaskSequence
+from .tasks import TaskError
 
-__all__ = ["FIT", "depth_bound", "calibrate", "fitted_spec", "fitted_tasks", "TOL", "MAX_EVALS", "TARGET_WITHIN",
+__all__ = ["FIT", "depth_bound", "calibrate", "TOL", "MAX_EVALS", "TARGET_WITHIN",
            "verdict", "evaluations", "start_from_map"]
 
 #: The issue's target: config 0 within this relative distance of the paper's E_total and T_total.
@@ -77,10 +76,10 @@ def start_from_map(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray,
     if list(sens["pair"]) != list(FIT):
         raise ValueError(f"the calibration needs a map over {FIT}, this one is over {sens['pair']}")
     E, T = grid_values(sens, "E_total"), grid_values(sens, "T_total")
-    good = grid_values(sens, "converged").astype(bool) & grid_values(sens, "verified").astype(bool)
+    ok = grid_good(sens)
     a, b = np.meshgrid(np.asarray(sens["grid"]["depth"]), np.log(np.asarray(sens["grid"]["w_time"])), indexing="ij")
-    A = np.column_stack([np.ones(good.sum()), a[good], b[good]])
-    coef = np.linalg.lstsq(A, np.column_stack([np.log(E[good]), np.log(T[good])]), rcond=None)[0]
+    A = np.column_stack([np.ones(ok.sum()), a[ok], b[ok]])
+    coef = np.linalg.lstsq(A, np.column_stack([np.log(E[ok]), np.log(T[ok])]), rcond=None)[0]
     J = coef[1:].T  # rows ln E, ln T; columns depth, ln w_time
     x = np.linalg.solve(J, np.log(np.asarray(target)) - coef[0])
     return x, J
@@ -135,8 +134,7 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     best = min(ok or evals, key=lambda p: float(np.abs(_residual(p, target)).max()))
     data = {"key": key, "fit": list(FIT), "target": list(target), "segments": segments, "depth_bound": upper,
             "evaluations": evals, "best": best, "best_good": good(best),
-            "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
-            "tasks": fitted_tasks(base, best["changes"], target).to_dict(), "wall_s": time.perf_counter() - t0}
+            "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1), "wall_s": time.perf_counter() - t0}
     write_json(data, out)
     return data
 
@@ -161,23 +159,6 @@ def _step(J: np.ndarray, r: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.nd
         step = np.zeros_like(step)
         step[free] = np.linalg.lstsq(J[:, free], -r, rcond=None)[0]
     return step
-
-
-def fitted_tasks(spec: RunSpec, changes: dict, target: tuple[float, float] = PAPER_BASELINE) -> TaskSequence:
-    """The reconstruction with the fitted depth, named ``calibrated``; its description says what it
-    was fitted to and with which time weight."""
-    t = apply(spec, "depth", changes["depth"]).tasks
-    return dataclasses.replace(t, name="calibrated", description=(
-        f"Our reconstruction of the paper's Fig. 6 with every waypoint x {changes['depth']:g}, the best of a fit, "
-        f"together with w_time = {changes['w_time']:g}, of config 0 to E_total {target[0]:g} J and T_total "
-        f"{target[1]:g} s; use it with --set weights.w_time={changes['w_time']:g}."))
-
-
-def fitted_spec(spec: RunSpec, cal: dict) -> RunSpec:
-    """``spec`` (any configuration) on the fitted problem: the calibrated tasks and time weight."""
-    tasks = TaskSequence(tuple(tuple(w) for w in cal["tasks"]["waypoints"]), "calibrated", cal["tasks"]["description"])
-    w = dataclasses.replace(spec.weights, w_time=float(cal["best"]["changes"]["w_time"]))
-    return spec.replace(tasks=tasks, weights=w)
 
 
 def evaluations(cal: dict) -> list[dict]:

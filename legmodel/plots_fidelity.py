@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from .sensitivity import good, grid_values, reach, value_text
+from .sensitivity import good, grid_good, grid_values, reach, value_text
 
 __all__ = ["plot_tornado", "plot_map"]
 
@@ -66,7 +66,7 @@ def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Fig
     for j in (0, E.shape[1] - 1):  # the extremes only: the lines between them bunch up
         ax.annotate(f"{b} = {data['grid'][b][j]:.3g}", (T[-1, j], E[-1, j]), fontsize=7.5, color="0.3",
                     xytext=(0, 6), textcoords="offset points", ha="center", va="bottom")
-    bad = ok & ~grid_values(data, "verified").astype(bool)
+    bad = ok & ~grid_good(data)
     if bad.any():
         ax.plot(T[bad], E[bad], "o", mfc="none", mec="red", ms=10, label="failed a check")
     if (~ok).any():

@@ -11,6 +11,7 @@ per segment where time enters), with the positive part per actuator as in eq. (3
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ import pandas as pd
 import xarray as xr
 
 from .paper import TABLE_IV
+from .verify import simpson
 
 __all__ = ["CANDIDATES", "candidates", "paper_ratios", "ratio_table", "verdict"]
 
@@ -28,17 +30,14 @@ CANDIDATES = {
     "mean over the points": "P+ averaged over the collocation points, each counted once (short tasks weigh more)",
     "mean over the knots": "as above, the knots only",
     "mean while drawing": "E over the time in which some actuator draws power (P+ > 0.1 W)",
-    "smoothed P+ (ε = 1 W)": "the cost's tanh-smoothed P+, averaged over time",
+    "the cost's smoothed P+": "the cost's tanh-smoothed P+ (width ε of the result's weights), averaged over time",
     "P+ of the summed power": "max(sum of the actuators' P, 0) over time: one shared supply that recovers",
 }
 
 
-def _simpson(t: np.ndarray, y: np.ndarray) -> float:
-    return float(np.sum((t[2::2] - t[:-1:2]) / 6 * (y[..., :-1:2] + 4 * y[..., 1::2] + y[..., 2::2])))
-
-
-def candidates(ds: xr.Dataset, kind: str = "total", eps: float = 1.0) -> dict[str, float]:
-    """Every candidate P_mean [W] of one result, for the actuators of ``kind`` (SEA, MA or total)."""
+def candidates(ds: xr.Dataset, kind: str = "total") -> dict[str, float]:
+    """Every candidate P_mean [W] of Table IV for one result, for the actuators of ``kind`` (SEA, MA
+    or total); P+ is eq. (31)'s positive part, smoothed as the result's own cost smoothed it."""
     if kind not in ("SEA", "MA", "total"):
         raise ValueError(f"kind {kind!r}: choose SEA, MA or total")
     names = [str(a) for a in ds.actuator.values]
@@ -47,22 +46,24 @@ def candidates(ds: xr.Dataset, kind: str = "total", eps: float = 1.0) -> dict[st
     P = ds.power.values[:, pick].T  # (actuators, points)
     plus = np.maximum(P, 0.0).sum(axis=0)
     T = float(np.sum(ds.T_task.values))
-    E = _simpson(t, plus)
+    E = simpson(t, plus)
     task = ds.task.values
     per_task = []
     for j in range(ds.T_task.size):
         idx = np.nonzero(task == j)[0]
         if not ds.knot.values[idx[0]]:  # a task owns its closing knot; its opening one is the last task's
             idx = np.arange(idx[0] - 1, idx[-1] + 1)
-        per_task.append(_simpson(t[idx], plus[idx]) / float(ds.T_task.values[j]))
+        per_task.append(simpson(t[idx], plus[idx]) / float(ds.T_task.values[j]))
     knots = ds.knot.values.astype(bool)
     drawing = (plus > 0.1).astype(float)
-    smooth = (0.5 * P * (1 + np.tanh(P / eps))).sum(axis=0)
+    eps = json.loads(ds.attrs["weights"])["eps_power"] if isinstance(ds.attrs["weights"], str) else \
+        ds.attrs["weights"]["eps_power"]
+    smooth = (0.5 * P * (1 + np.tanh(P / eps))).sum(axis=0)  # path.PathModel's smoothing of eq. (31)
     return {"E / T": E / T, "mean of the tasks' means": float(np.mean(per_task)),
             "mean over the points": float(np.mean(plus)), "mean over the knots": float(np.mean(plus[knots])),
-            "mean while drawing": E / max(_simpson(t, drawing), 1e-12),
-            "smoothed P+ (ε = 1 W)": _simpson(t, smooth) / T,
-            "P+ of the summed power": _simpson(t, np.maximum(P.sum(axis=0), 0.0)) / T}
+            "mean while drawing": E / max(simpson(t, drawing), 1e-12),
+            "the cost's smoothed P+": simpson(t, smooth) / T,
+            "P+ of the summed power": simpson(t, np.maximum(P.sum(axis=0), 0.0)) / T}
 
 
 def paper_ratios(kind: str = "total") -> dict[str, float]:

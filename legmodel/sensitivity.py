@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .configurations import configuration
+from .paper import TABLE_IV
 from .params import LegParams
 from .progress import ticker
 from .results import write_json
@@ -34,12 +35,12 @@ from .verify import energies, verify
 
 __all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
            "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings", "good",
-           "reading_label", "value_text"]
+           "reading_label", "value_text", "grid_good"]
 
 #: Points per axis of the 2-D map (3 in the quick book).
 MAP_SIZE = 5
 #: The paper's config 0 (Table IV): E_total [J], T_total [s].
-PAPER_BASELINE = (1096.0, 12.33)
+PAPER_BASELINE = (float(TABLE_IV["E_total"][0]), float(TABLE_IV["T_total"][0]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,7 +184,8 @@ def apply(spec: RunSpec, name: str, value: object) -> RunSpec:
 
 def point_job(job: dict) -> dict:
     """One point of the map: the baseline's whole search with the job's readings (``changes``:
-    unknown -> value; empty for ours), checked like every result."""
+    unknown -> value; empty for ours), checked like every result; E_total [J] and T_total [s] as
+    Table IV counts them (``verify.energies``)."""
     spec: RunSpec = job["spec"]
     for name, value in job["changes"].items():
         spec = apply(spec, name, value)
@@ -291,7 +293,7 @@ def _map_sentence(data: dict, paper: bool) -> str:
     a, b = data["pair"]
     labels = {u["name"]: u["label"] for u in data["unknowns"]}
     E, T = grid_values(data, "E_total"), grid_values(data, "T_total")
-    ok = grid_values(data, "converged").astype(bool) & grid_values(data, "verified").astype(bool)
+    ok = grid_good(data)
     if not ok.any():
         return f"No cell of the map over {labels[a]} and {labels[b]} converged and passed every check."
     text = (f"Over the good cells of the map of {labels[a]} and {labels[b]}, E_total spans {E[ok].min():.4g}-"
@@ -333,6 +335,11 @@ def grid_values(data: dict, quantity: str) -> np.ndarray:
     return np.array([[float(found[_key({a: x, b: y})][quantity]) for y in data["grid"][b]] for x in data["grid"][a]])
 
 
+def grid_good(data: dict) -> np.ndarray:
+    """Which cells of the 2-D map are ``good`` (converged and verified), as ``grid_values`` lays them out."""
+    return grid_values(data, "converged").astype(bool) & grid_values(data, "verified").astype(bool)
+
+
 def planned_points(size: int = MAP_SIZE) -> int:
     """Solves of one map, estimated: ours, every alternative, and the 2-D grid less the cells already
     solved (ours and, for a pair with two alternatives each, their four)."""
@@ -346,7 +353,7 @@ def _run(jobs: list[dict], pool: Executor | object | None, progress: Callable[[s
     if progress:
         def line(r: dict) -> None:
             change = ", ".join(f"{k} = {value_text(v)}" for k, v in r["changes"].items()) or "our readings"
-            flag = "" if r["converged"] else f" NOT CONVERGED ({r['status']})"
+            flag = "" if good(r) else f" NOT GOOD ({r['status']}; failed: {', '.join(r['failed_checks']) or '-'})"
             progress(f"  {tick()}{what}, {change}: E_total {r['E_total']:.1f} J, T_total {r['T_total']:.2f} s "
                      f"({r['wall_s']:.0f} s){flag}")
     return run_map(point_job, jobs, pool, line)

@@ -247,19 +247,16 @@ def gap(summary: dict[int, dict]) -> pd.DataFrame:
 
 def readings(data: dict) -> pd.DataFrame:
     """The sensitivity map's single readings (``sensitivity.sensitivity_map``): E_total and T_total of
-    each alternative against ours, and whether its search converged and verified."""
+    ours and of each alternative against ours, and whether its search converged and verified."""
     ours = next(p for p in data["points"] if not p["changes"])
-    by = {u["name"]: u for u in data["unknowns"]}
-    rows = [{"unknown": "ours", "reading": "this book's choices", "E_total [J]": ours["E_total"],
-             "T_total [s]": ours["T_total"], "E / ours": 1.0, "T / ours": 1.0,
-             "converged": "✓" if ours["converged"] else "✗", "verified": "✓" if ours["verified"] else "✗"}]
-    for p in data["points"]:
-        if not p["changes"]:
-            continue
-        (name, value), = p["changes"].items()
-        label = reading_label(data["unknowns"], name, value)
-        rows.append({"unknown": by[name]["label"], "reading": label, "E_total [J]": p["E_total"],
-                     "T_total [s]": p["T_total"], "E / ours": p["E_total"] / ours["E_total"],
-                     "T / ours": p["T_total"] / ours["T_total"], "converged": "✓" if p["converged"] else "✗",
+    labels = {u["name"]: u["label"] for u in data["unknowns"]}
+    rows = []
+    for p in sorted(data["points"], key=lambda p: bool(p["changes"])):  # ours first
+        (name, value), = p["changes"].items() if p["changes"] else (("ours", None),)
+        rows.append({"unknown": labels.get(name, "ours"),
+                     "reading": reading_label(data["unknowns"], name, value) if p["changes"] else "this book's choices",
+                     "E_total [J]": p["E_total"], "T_total [s]": p["T_total"],
+                     "E / ours": p["E_total"] / ours["E_total"], "T / ours": p["T_total"] / ours["T_total"],
+                     "converged": "✓" if p["converged"] else "✗",
                      "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])})
     return pd.DataFrame(rows).set_index(["unknown", "reading"])

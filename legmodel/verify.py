@@ -15,7 +15,7 @@ from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem
 from .system import ActuatedSystem, get_system
 
-__all__ = ["fine_grid", "energies", "verify", "resimulate"]
+__all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson"]
 
 SUB = 8  # fine-grid intervals per segment
 
@@ -54,7 +54,7 @@ def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np
     return {"t": t, "s": s, "v": v, "a": acc, "u": u, "a_dynamics": f, "gamma": gamma}
 
 
-def _simpson(t: np.ndarray, y: np.ndarray) -> float:
+def simpson(t: np.ndarray, y: np.ndarray) -> float:
     """Composite Simpson on pairs of equal sub-intervals (the fine grid is uniform per segment)."""
     t0, tm, t1 = t[0:-1:2], t[1::2], t[2::2]
     y0, ym, y1 = y[..., 0:-1:2], y[..., 1::2], y[..., 2::2]
@@ -72,7 +72,7 @@ def energies(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dic
     P = np.array(sys_.power.map(n)(grid["s"], grid["v"], grid["u"], grid["gamma"]))
     P_plus = np.maximum(P, 0.0)
     kinds = np.array([a.kind for a in sys_.actuators])
-    per = np.array([_simpson(grid["t"], P_plus[i]) for i in range(P.shape[0])])
+    per = np.array([simpson(grid["t"], P_plus[i]) for i in range(P.shape[0])])
     T_total = float(np.sum(sol.T))
     e_sea, e_ma = float(per[kinds == "SEA"].sum()), float(per[kinds == "MA"].sum())
     out = {"E_SEA": e_sea, "E_MA": e_ma, "E_total": e_sea + e_ma, "T_total": T_total}
@@ -207,9 +207,9 @@ def energy_balance(problem: StageProblem, sol: Guess, grid: dict | None = None) 
            "residual_J": residual, "relative_residual": abs(residual) / scale, "tolerance": 1e-2}
     grid = grid or fine_grid(problem, sol)
     shaft, friction, source, total = _balance_terms(sys_, grid["s"], grid["v"], grid["u"], grid["gamma"])
-    fine = _simpson(grid["t"], shaft) - _simpson(grid["t"], friction) + _simpson(grid["t"], source) - d_e
+    fine = simpson(grid["t"], shaft) - simpson(grid["t"], friction) + simpson(grid["t"], source) - d_e
     out["fine_grid_residual_J"] = fine
-    out["fine_grid_relative_residual"] = abs(fine) / max(_simpson(grid["t"], np.abs(shaft)), 1e-9)
+    out["fine_grid_relative_residual"] = abs(fine) / max(simpson(grid["t"], np.abs(shaft)), 1e-9)
     return out
 
 

@@ -3,7 +3,6 @@ stand-in for the searches, whose answer is known), and what it says."""
 
 import math
 
-import numpy as np
 import pytest
 
 from legmodel import calibration as C
@@ -51,11 +50,6 @@ def test_the_fit_reaches_a_reachable_target_and_says_so(monkeypatch, tmp_path):
     cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
     assert cal["within"] <= C.TOL and 2 <= len(cal["evaluations"]) <= C.MAX_EVALS + 1  # it iterated
     assert "meets the target" in C.verdict(cal)
-    assert cal["tasks"]["name"] == "calibrated"
-    spec = C.fitted_spec(RunSpec(2, "paper"), cal)
-    np.testing.assert_allclose(spec.tasks.as_array(), cal["best"]["changes"]["depth"] * RunSpec(2, "paper").tasks
-                               .as_array(), rtol=1e-9)
-    assert spec.weights.w_time == cal["best"]["changes"]["w_time"]
 
 
 def test_a_target_beyond_the_depth_bound_stops_there_and_is_reported_missed(monkeypatch, tmp_path):

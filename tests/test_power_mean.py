@@ -22,7 +22,8 @@ def _dataset(T_task, power, points_per_task=5, ma=0.5):
     power = np.stack([P, ma * P], axis=1)
     return xr.Dataset({"power": (("time", "actuator"), power), "task": ("time", np.array(task)),
                        "knot": ("time", np.array(knot, np.int8)), "T_task": ("task_index", np.array(T_task, float))},
-                      coords={"time": np.array(t), "actuator": ["SEA1", "VAS"]})
+                      coords={"time": np.array(t), "actuator": ["SEA1", "VAS"]},
+                      attrs={"weights": '{"eps_power": 1.0}'})
 
 
 def test_constant_power_gives_one_mean_for_every_averaging():
@@ -66,7 +67,7 @@ def test_a_shared_supply_recovers_what_another_actuator_returns():
     c = pm.candidates(ds)
     assert c["E / T"] == pytest.approx(2.0) and c["P+ of the summed power"] == pytest.approx(1.0)
     smooth = 0.5 * 2.0 * (1 + np.tanh(2.0)) + 0.5 * -1.0 * (1 + np.tanh(-1.0))
-    assert c["smoothed P+ (ε = 1 W)"] == pytest.approx(smooth)
+    assert c["the cost's smoothed P+"] == pytest.approx(smooth)
     with pytest.raises(ValueError, match="choose SEA, MA or total"):
         pm.candidates(ds, "motor")
 
