@@ -18,6 +18,7 @@ from .progress import account, clock, phase, ticker
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
+           "prediction",
            "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -147,29 +148,33 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     main = groups[0].specs
     say = progress or (lambda _: None)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        say(f"book: solves, step 1/5: the search ({len(main)} configurations"
+        say(f"book: solves, step 1/6: the search ({len(main)} configurations"
             + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
         phase("search")
         reproduce_groups(groups, pool, progress)
-        say("book: solves, step 2/5: the slider sweep")
+        say("book: solves, step 2/6: the slider sweep")
         phase("sweep")
         run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
                   workers=jobs)
-        say("book: solves, step 3/5: the design landscapes")
+        say("book: solves, step 3/6: the design landscapes")
         phase("landscapes")
         landscapes(params, pool, progress)
-        say("book: solves, step 4/5: the sensitivity of the baseline to the paper's unknowns")
+        say("book: solves, step 4/6: the sensitivity of the baseline to the paper's unknowns")
         phase("sensitivity")
         sens = sensitivity(params, pool, progress)
-        say("book: solves, step 5/5: the baseline fitted to the paper's")
+        say("book: solves, step 5/6: the baseline fitted to the paper's")
         phase("calibration")
-        calibration(params, progress, sens)
+        cal = calibration(params, progress, sens, pool)
+        say("book: solves, step 6/6: configs 1-4 predicted from the fit")
+        phase("prediction")
+        prediction(params, pool, progress, cal)
     return out
 
 
 def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     """An estimate of the whole build's jobs per step, before it starts (cached results not
     counted; a cached sweep or landscape is found out when its step begins)."""
+    from .prediction import PREDICT_STARTS
     from .reproduce import planned_jobs as search_jobs
     from .sensitivity import planned_points
     from .sweep import FACTORS, SWEPT
@@ -180,7 +185,8 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
-            "sensitivity": planned_points(map_size(params)), "calibration": calibration_steps(params) + 1,
+            "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
+            "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
             "notebooks": len(NOTEBOOKS)}
 
 
@@ -239,11 +245,13 @@ def sensitivity(params: dict, pool: object | None = None, progress: Callable[[st
                            size=map_size(params), pool=pool, progress=progress)
 
 
-def calibration(params: dict, progress: Callable[[str], None] | None = print, sens: dict | None = None) -> dict | None:
-    """Config 0 fitted to the paper's (``calibration.calibrate``) from the sensitivity map ``sens``
-    (read from its cache if not given), cached beside the results; None when the map is not over
-    the fitted pair or config 0 is not shown."""
-    from .calibration import FIT, calibrate
+def calibration(params: dict, progress: Callable[[str], None] | None = print, sens: dict | None = None,
+                pool: object | None = None) -> dict | None:
+    """Config 0 fitted to the paper's (``calibration.calibrate``) under each of
+    ``calibration.READINGS`` (reading -> fit), from the sensitivity map ``sens`` (read from its cache
+    if not given), cached beside the results; None when the map is not over the fitted pair or
+    config 0 is not shown."""
+    from .calibration import FIT, READINGS, calibrate
 
     if 0 not in params["configs"]:
         return None
@@ -253,16 +261,41 @@ def calibration(params: dict, progress: Callable[[str], None] | None = print, se
             progress(f"calibration: the map is over {sens['pair']}, not {list(FIT)}: no fit")
         return None
     base = specs(params, configs=[0])[0]
-    return calibrate(base, sens, results_dir(params) / "calibration.json", segments=sweep_mesh(params),
-                     progress=progress, max_evals=calibration_steps(params))
+    return {name: calibrate(base, sens, results_dir(params) / f"calibration-{name}.json", segments=sweep_mesh(params),
+                            progress=progress, max_evals=calibration_steps(params), reading=name, pool=pool)
+            for name in READINGS}
+
+
+def prediction(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print,
+               cal: dict | None = None) -> dict[int, dict] | None:
+    """Every shown configuration searched on the summed-cost fit's problem (``prediction.predict``),
+    cached beside the results: summary entries by configuration, or None when that fit misses its
+    target (or there is no fit)."""
+    from .prediction import folder_for, meets_target, predict
+
+    cal = cal if cal is not None else calibration(params, progress=None)
+    fit = (cal or {}).get("sum")
+    if not meets_target(fit):
+        if progress and fit is not None:
+            progress("prediction: the fit misses its target, so nothing is predicted")
+        return None
+    return predict(specs(params), fit, folder_for(results_dir(params), fit), sweep_mesh(params), pool, progress)
+
+
+def calibration_jobs(params: dict) -> int:
+    """The fits' searches at most: each reading's start and steps, and the probes of the readings
+    the map does not cover."""
+    from .calibration import PROBES, READINGS
+
+    return len(READINGS) * (calibration_steps(params) + 1) + PROBES * sum(1 for r in READINGS.values() if r)
 
 
 def calibration_steps(params: dict) -> int:
-    """Steps of the fit after its start: ``calibration.MAX_EVALS`` (8), or 2 in the quick book, whose
+    """Steps of a fit after its start: ``calibration.MAX_EVALS`` (8), or 1 in the quick book, whose
     short tasks cannot be compared with the paper's numbers anyway (it shows the method)."""
     from .calibration import MAX_EVALS
 
-    return 2 if params.get("quick") else MAX_EVALS
+    return 1 if params.get("quick") else MAX_EVALS
 
 
 def sweep_mesh(params: dict) -> int:
@@ -432,7 +465,8 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
-    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity", "calibration")):
+    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity", "calibration",
+                                                                "prediction")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

@@ -23,24 +23,29 @@ from pathlib import Path
 
 import numpy as np
 
-from .progress import ticker
 from .results import write_json
-from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, grid_values, point_job
+from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, grid_values, run_points
 from .spec import RunSpec, digest
 from .tasks import TaskError
 
-__all__ = ["FIT", "depth_bound", "calibrate", "TOL", "MAX_EVALS", "TARGET_WITHIN",
-           "verdict", "evaluations", "start_from_map"]
+__all__ = ["FIT", "depth_bound", "calibrate", "TRUST", "MAX_EVALS", "TARGET_WITHIN",
+           "verdict", "evaluations", "start_from_map", "READINGS", "probe_design", "PROBES", "READING_WORDS"]
 
 #: The issue's target: config 0 within this relative distance of the paper's E_total and T_total.
 TARGET_WITHIN = 0.10
 
 #: The fitted unknowns, in the order of x.
 FIT = ("depth", "w_time")
-#: Stop when both E_total and T_total are within this relative distance of the target.
-TOL = 0.02
-#: Evaluations (searches of config 0) at most, besides the start.
+#: The largest step of one round in (depth, ln w_time): a secant through two basins can point
+#: anywhere (measured: a step to w_time = 1e5 from 4600).
+TRUST = np.array([0.1, math.log(2.0)])
+#: Evaluations (searches of config 0) at most, besides the start (two per round of the iteration).
 MAX_EVALS = 8
+#: The problem's readings a fit is tried under, as changes of the sensitivity map: ours, and the
+#: path cost of eq. (24) summed over the collocation points.
+READINGS: dict[str, dict] = {"integral": {}, "sum": {"path_cost": "sum"}}
+#: Probes that start the fit of a reading the map does not cover (``probe_design``).
+PROBES = 4
 
 
 def depth_bound(spec: RunSpec, hi: float = 2.0) -> float:
@@ -60,83 +65,126 @@ def _x(changes: dict) -> np.ndarray:
     return np.array([float(changes["depth"]), math.log(float(changes["w_time"]))])
 
 
-def _changes(x: np.ndarray) -> dict:
-    return {"depth": round(float(x[0]), 4), "w_time": round(float(math.exp(x[1])), 4)}
+def _changes(x: np.ndarray, reading: dict | None = None) -> dict:
+    return {**(reading or {}), "depth": round(float(x[0]), 4), "w_time": round(float(math.exp(x[1])), 4)}
 
 
 def _residual(point: dict, target: tuple[float, float]) -> np.ndarray:
     return np.array([math.log(point["E_total"] / target[0]), math.log(point["T_total"] / target[1])])
 
 
+def _loglinear(x: np.ndarray, E: np.ndarray, T: np.ndarray, target: tuple[float, float]) -> tuple:
+    """ln E and ln T fitted linear in x = (depth, ln w_time) by least squares: the point where the
+    fit meets ``target``, and its slopes (rows ln E, ln T)."""
+    A = np.column_stack([np.ones(len(x)), x])
+    coef = np.linalg.lstsq(A, np.column_stack([np.log(E), np.log(T)]), rcond=None)[0]
+    J = coef[1:].T
+    return np.linalg.solve(J, np.log(np.asarray(target)) - coef[0]), J
+
+
 def start_from_map(sens: dict, target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """A first guess and the slopes of r, from a log-linear fit over the map's converged and
-    verified cells (ln E and ln T linear in depth and ln w_time). A fit over every cell rather than
-    differences between neighbours: one cell in another basin (a motion that stands still) would
-    otherwise set the slopes."""
+    verified cells. A fit over every cell rather than differences between neighbours: one cell in
+    another basin (a motion that stands still) would otherwise set the slopes."""
     if list(sens["pair"]) != list(FIT):
         raise ValueError(f"the calibration needs a map over {FIT}, this one is over {sens['pair']}")
-    E, T = grid_values(sens, "E_total"), grid_values(sens, "T_total")
     ok = grid_good(sens)
     a, b = np.meshgrid(np.asarray(sens["grid"]["depth"]), np.log(np.asarray(sens["grid"]["w_time"])), indexing="ij")
-    A = np.column_stack([np.ones(ok.sum()), a[ok], b[ok]])
-    coef = np.linalg.lstsq(A, np.column_stack([np.log(E[ok]), np.log(T[ok])]), rcond=None)[0]
-    J = coef[1:].T  # rows ln E, ln T; columns depth, ln w_time
-    x = np.linalg.solve(J, np.log(np.asarray(target)) - coef[0])
-    return x, J
+    return _loglinear(np.column_stack([a[ok], b[ok]]), grid_values(sens, "E_total")[ok],
+                      grid_values(sens, "T_total")[ok], target)
+
+
+def probe_design(sens: dict, name: str, depth_max: float, target: tuple[float, float]) -> list[dict]:
+    """Four probes for a reading the map did not cover: depth 1 and 80 % of the way to its bound,
+    against two time weights. A summed path cost is much larger than the integral, so w_time = 1
+    leaves time nearly free; the probes take w_time where the time cost at the paper's T_total equals
+    the path cost of the reading's own point (its objective less its time cost), and four times that."""
+    reading = READINGS[name]
+    p = next(q for q in sens["points"] if q["changes"] == reading)
+    w_ref = max((p["objective"] - p["T_total"]) / target[1], 1.0)
+    depths = (1.0, round(1.0 + 0.8 * (depth_max - 1.0), 3))
+    return [{**reading, "depth": d, "w_time": round(w, 4)} for d in depths for w in (w_ref, 4 * w_ref)]
 
 
 def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
               target: tuple[float, float] = PAPER_BASELINE, progress: Callable[[str], None] | None = print,
-              use_cache: bool = True, max_evals: int = MAX_EVALS) -> dict:
+              use_cache: bool = True, max_evals: int = MAX_EVALS, reading: str = "integral",
+              pool: object | None = None) -> dict:
     """Fit (depth, w_time) so that config 0 reaches ``target`` (E_total [J], T_total [s]) in at most
-    ``max_evals`` steps after the start; cached in the JSON file ``out``. ``sens`` is the
-    sensitivity map over the same pair."""
+    ``max_evals`` steps after the start, under one of ``READINGS``; cached in the JSON file ``out``.
+    ``sens`` is the sensitivity map: it starts the fit of our reading, and its point of any other
+    reading sets that reading's probes (run on ``pool``)."""
+    if reading not in READINGS:
+        raise ValueError(f"reading {reading!r}: choose one of {', '.join(READINGS)}")
     base = baseline_spec(spec, segments)
-    key = digest([base.key(), sens["key"], list(target), TOL, max_evals, "broyden on (depth, ln w_time)"])
+    key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), max_evals, reading,
+                  "broyden on (depth, ln w_time), two per round"])
     out = Path(out)
     if use_cache and out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
             return cached
     t0 = time.perf_counter()
-    x, J0 = start_from_map(sens, target)
-    J = J0
     upper = depth_bound(base)
-    lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e3)])
-    evals = []
-    tick = ticker(max_evals + 1)
-    ours = next(p for p in sens["points"] if not p["changes"])
-    last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # where a step backs off to
-    for k in range(max_evals + 1):
-        changes = _changes(np.clip(x, lo, hi))
-        p = point_job({"spec": base, "changes": changes})
-        evals.append(p)
-        r = _residual(p, target)
-        if progress:
-            progress(f"  {tick()}calibration {k}: depth {changes['depth']:.4g}, w_time {changes['w_time']:.4g} "
-                     f"-> E_total {p['E_total']:.4g} J, T_total {p['T_total']:.3g} s ({p['wall_s']:.0f} s)"
-                     + ("" if good(p) else f" NOT GOOD ({p['status']}; failed: {', '.join(p['failed_checks'])})"))
-        if not good(p):  # back half-way towards the last good point
-            if last is None:
-                break
-            x = 0.5 * (_x(changes) + _x(last["changes"]))
-            continue
-        if np.all(np.abs(r) <= math.log(1 + TOL)):
-            break
-        if last is not None:
-            J = _broyden(J, J0, _x(changes) - _x(last["changes"]), r - _residual(last, target))
-        last = p
-        x = np.clip(_x(changes) + _step(J, r, _x(changes), lo, hi), lo, hi)
-        if np.isclose(_changes(x)["depth"], changes["depth"]) and np.isclose(_changes(x)["w_time"],
-                                                                               changes["w_time"]):
-            break  # at a bound, or the step is below the rounding: nothing new to try
-    ok = [p for p in evals if good(p)]
-    best = min(ok or evals, key=lambda p: float(np.abs(_residual(p, target)).max()))
-    data = {"key": key, "fit": list(FIT), "target": list(target), "segments": segments, "depth_bound": upper,
-            "evaluations": evals, "best": best, "best_good": good(best),
-            "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1), "wall_s": time.perf_counter() - t0}
+    probes, last = [], None
+    if READINGS[reading]:
+        jobs = [{"spec": base, "changes": c} for c in probe_design(sens, reading, upper, target)]
+        probes = run_points(jobs, pool, progress, f"calibration ({reading}), probe")
+        ok = [p for p in probes if good(p)] or probes
+        x, J0 = _loglinear(np.array([_x(p["changes"]) for p in ok]), np.array([p["E_total"] for p in ok]),
+                           np.array([p["T_total"] for p in ok]), target)
+        last = min((p for p in probes if good(p)), key=lambda p: np.abs(_residual(p, target)).max(), default=None)
+    else:
+        x, J0 = start_from_map(sens, target)
+        ours = next(p for p in sens["points"] if not p["changes"])
+        last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # where a step backs off to
+    evals = _iterate(base, READINGS[reading], x, J0, last, upper, target, max_evals, progress, pool)
+    tried = probes + evals
+    ok = [p for p in tried if good(p)]
+    best = min(ok or tried, key=lambda p: float(np.abs(_residual(p, target)).max()))
+    data = {"key": key, "fit": list(FIT), "reading": reading, "fixed": READINGS[reading], "target": list(target),
+            "segments": segments, "depth_bound": upper, "probes": probes, "evaluations": evals, "best": best,
+            "best_good": good(best), "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
+            "wall_s": time.perf_counter() - t0}
     write_json(data, out)
     return data
+
+
+def _iterate(base: RunSpec, reading: dict, x: np.ndarray, J0: np.ndarray, last: dict | None, upper: float,
+             target: tuple[float, float], max_evals: int, progress: Callable[[str], None] | None,
+             pool: object | None) -> list[dict]:
+    """The secant iteration from ``x``, each evaluation a search of config 0 under ``reading``.
+    Every round tries the step from ``last`` (the last good point) and half of it, side by side on
+    the pool: the coarse mesh's optimum can jump to another basin between neighbouring weights, and
+    the shorter step often stays in the good one. A round whose points all fail backs off to a
+    quarter of the step."""
+    lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e5)])
+    J, evals = J0, []
+    while len(evals) < max_evals + 1:
+        tries = [np.clip(x, lo, hi)] if last is None else [np.clip(x, lo, hi), np.clip(0.5 * (x + _x(last["changes"])),
+                                                                                       lo, hi)]
+        changes = list({json.dumps(_changes(t, reading), sort_keys=True): _changes(t, reading) for t in tries}.values())
+        pts = run_points([{"spec": base, "changes": c} for c in changes[:max_evals + 1 - len(evals)]], pool,
+                         progress, f"calibration ({'sum' if reading else 'integral'}) {len(evals)}")
+        evals += pts
+        ok = [p for p in pts if good(p)]
+        if not ok:
+            if last is None:
+                break
+            x = _x(last["changes"]) + 0.25 * (x - _x(last["changes"]))
+            continue
+        p = min(ok, key=lambda q: float(np.abs(_residual(q, target)).max()))
+        r = _residual(p, target)
+        if np.all(np.abs(r) <= math.log(1 + TARGET_WITHIN)):
+            break  # each evaluation is a search, and closer than this the basins' noise decides
+        if last is not None:
+            J = _broyden(J, J0, _x(p["changes"]) - _x(last["changes"]), r - _residual(last, target))
+        last = p
+        step = np.clip(_step(J, r, _x(p["changes"]), lo, hi), -TRUST, TRUST)
+        x = np.clip(_x(p["changes"]) + step, lo, hi)
+        if _changes(x) == {k: p["changes"][k] for k in FIT}:
+            break  # at a bound, or the step is below the rounding: nothing new to try
+    return evals
 
 
 def _broyden(J: np.ndarray, J0: np.ndarray, dx: np.ndarray, dr: np.ndarray) -> np.ndarray:
@@ -162,14 +210,21 @@ def _step(J: np.ndarray, r: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.nd
 
 
 def evaluations(cal: dict) -> list[dict]:
-    """Every evaluation of the fit as a table row: the two fitted values, config 0's E_total and
-    T_total, their distance from the target, and whether the search converged and verified."""
+    """Every search of the fit as a table row, its probes first: the two fitted values, config 0's
+    E_total and T_total, their distance from the target, and whether it converged and verified."""
     E0, T0 = cal["target"]
-    return [{"evaluation": k, "depth": p["changes"]["depth"], "w_time": p["changes"]["w_time"],
+    tried = [(f"probe {i + 1}", p) for i, p in enumerate(cal.get("probes", []))]
+    tried += [(str(k), p) for k, p in enumerate(cal["evaluations"])]
+    return [{"evaluation": name, "depth": p["changes"]["depth"], "w_time": p["changes"]["w_time"],
              "E_total [J]": p["E_total"], "T_total [s]": p["T_total"], "E vs paper [%]": 100 * (p["E_total"] / E0 - 1),
              "T vs paper [%]": 100 * (p["T_total"] / T0 - 1), "converged": "✓" if p["converged"] else "✗",
              "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])}
-            for k, p in enumerate(cal["evaluations"])]
+            for name, p in tried]
+
+
+#: The readings in words, for sentences.
+READING_WORDS = {"integral": "our reading of eq. (24), an integral over time",
+                 "sum": "eq. (24) summed over the collocation points"}
 
 
 def verdict(cal: dict) -> str:
@@ -177,7 +232,9 @@ def verdict(cal: dict) -> str:
     the evaluations show it) what bounds it."""
     best, (E0, T0) = cal["best"], cal["target"]
     c = best["changes"]
-    text = (f"The best of {len(cal['evaluations'])} evaluations holds depth x {c['depth']:g} and w_time = "
+    n = len(cal["evaluations"]) + len(cal.get("probes", []))
+    text = (f"Under {READING_WORDS[cal.get('reading', 'integral')]}, the best of {n} searches holds depth "
+            f"x {c['depth']:g} and w_time = "
             f"{c['w_time']:g}: config 0 uses {best['E_total']:.4g} J ({100 * (best['E_total'] / E0 - 1):+.0f} % "
             f"against {E0:g} J) in {best['T_total']:.3g} s ({100 * (best['T_total'] / T0 - 1):+.0f} % against "
             f"{T0:g} s), on {cal['segments']} segments per task. ")
@@ -187,7 +244,7 @@ def verdict(cal: dict) -> str:
     if cal["within"] <= TARGET_WITHIN:
         return text + f"That is within {100 * TARGET_WITHIN:.0f} % of both: the fit meets the target."
     text += f"That misses the {100 * TARGET_WITHIN:.0f} % target. "
-    ok = [p for p in cal["evaluations"] if good(p)]
+    ok = [p for p in cal.get("probes", []) + cal["evaluations"] if good(p)]
     deepest = max(ok, key=lambda p: p["changes"]["depth"])
     if best["E_total"] < E0 * (1 - TARGET_WITHIN) and abs(deepest["changes"]["depth"] - cal["depth_bound"]) < 1e-3:
         text += (f"At the depth bound (x {cal['depth_bound']:g}: the deepest waypoint at the ankle's joint limit or "
@@ -200,6 +257,5 @@ def verdict(cal: dict) -> str:
                  f"(w_time = {slowest['changes']['w_time']:g}), and the smallest time weight tried, "
                  f"{smallest['changes']['w_time']:g}, gave {smallest['T_total']:.3g} s: with time almost free the "
                  f"motion still does not slow to {T0:g} s. Plausibly a slower motion holds the load longer and pays "
-                 "more copper loss; then something else must make slow motions cheaper in the paper's problem (how "
-                 "its cost was summed over time is one suspect).")
+                 "more copper loss; then something else must make slow motions cheaper in the paper's problem.")
     return text.rstrip()

@@ -285,6 +285,7 @@ METHOD_CHOICES = {
     "model": ("paper", "complete"),
     "midpoint_control": ("mean", "mixed", "free"),
     "zmp": ("cart-table", "multibody"),
+    "path_cost": ("integral", "sum"),
 }
 
 
@@ -296,7 +297,10 @@ class Method:
     scheme: collocation scheme; formulation: ``separated`` (accelerations as variables, implicit
     dynamics) or ``compressed`` (explicit dynamics); model: ``paper`` (no Coriolis terms) or
     ``complete`` leg dynamics; midpoint_control: ``mean`` (piecewise-linear motor torques),
-    ``free`` or ``mixed`` (free for SEAs only); zmp: ``cart-table`` (design.md) or ``multibody``.
+    ``free`` or ``mixed`` (free for SEAs only); zmp: ``cart-table`` (design.md) or ``multibody``;
+    path_cost: eq. (24) as an ``integral`` (the scheme's quadrature) or as a ``sum`` over the
+    collocation points, each counted as one second at the paper's 50 segments per task (a reading of
+    the paper tested in the fidelity chapter; it changes the balance of power against time).
     """
 
     scheme: str = "hermite-simpson"
@@ -304,6 +308,7 @@ class Method:
     model: str = "paper"
     midpoint_control: str = "mean"
     zmp: str = "cart-table"
+    path_cost: str = "integral"
 
     def __post_init__(self) -> None:
         for name, choices in METHOD_CHOICES.items():

@@ -23,8 +23,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
     mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh else None
-    method = Method(scheme=args.scheme, formulation=args.formulation, model=args.model,
-                    midpoint_control=args.midpoint_control, zmp=args.zmp)
+    method = Method(**{name: getattr(args, name) for name in METHOD_CHOICES})
     specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
                       strategy=Strategy(mesh=mesh, starts=args.starts, seed=args.seed), overrides=args.set)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs, scheduler=args.scheduler)
@@ -48,7 +47,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
     p.add_argument("--configs", default="0,1,2,3,4",
                    help="comma-separated numbers, names or configuration files (JSON); default all five")
-    p.add_argument("--tasks", default="paper", help="task file (JSON), or 'paper' / 'short' / 'alt'")
+    p.add_argument("--tasks", default="paper",
+                   help="task file (JSON), or 'paper' / 'short' / 'alt' / 'calibrated' (the fidelity chapter's fit: "
+                        "it brings its reading, method.path_cost and weights.w_time, which --set can override)")
     p.add_argument("--segments", type=int, default=s.segments, help="collocation segments per task")
     p.add_argument("--out", default="results", help="output folder")
     p.add_argument("--t-max", type=float, default=s.T_max, help="bound on the total time [s]")

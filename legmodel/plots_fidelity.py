@@ -8,7 +8,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from .sensitivity import good, grid_good, grid_values, reach, value_text
 
-__all__ = ["plot_tornado", "plot_map"]
+__all__ = ["plot_tornado", "plot_map", "plot_fits"]
 
 _COLOURS = ("#1f77b4", "#d95f02")
 
@@ -93,4 +93,53 @@ def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Fig
     ax.margins(0.08, 0.12)
     fig.legend(fontsize=7.5, loc="outside lower center", ncols=3)
     ax.grid(alpha=0.3, which="both")
+    return fig
+
+
+_FIT_MARKERS = {"integral": ("D", "#1f77b4"), "sum": ("s", "#d95f02")}
+
+
+def plot_fits(fits: dict[str, dict], ours: dict | None = None, paper: bool = True) -> plt.Figure:
+    """Every search of each fit in the (T_total, E_total) plane, numbered in order (probes as p1-p4),
+    with the target's ±10 % box around the paper's point; a red ring marks a search that failed a
+    check, so that a reader sees where the fit could not go."""
+    from .calibration import READING_WORDS, TARGET_WITHIN, evaluations
+
+    fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
+    target = next(iter(fits.values()))["target"]
+    if paper:
+        lo, hi = 1 - TARGET_WITHIN, 1 + TARGET_WITHIN
+        ax.fill_between([target[1] * lo, target[1] * hi], target[0] * lo, target[0] * hi, color="magenta",
+                        alpha=0.12, lw=0, label=f"within {100 * TARGET_WITHIN:.0f} % of the paper")
+        ax.plot(target[1], target[0], "*", color="magenta", ms=14, label="the paper (config 0)")
+    if ours is not None:
+        ax.plot(ours["T_total"], ours["E_total"], "o", color="k", ms=7, label="our reading")
+    for name, fit in fits.items():
+        marker, colour = _FIT_MARKERS.get(name, ("o", "0.3"))
+        pts = fit.get("probes", []) + fit["evaluations"]
+        rows = evaluations(fit)
+        ax.plot([p["T_total"] for p in pts], [p["E_total"] for p in pts], marker, color=colour, mfc="white", ms=6,
+                ls="none", label=READING_WORDS[name])
+        bad = [p for p in pts if not good(p)]
+        if bad:
+            ax.plot([p["T_total"] for p in bad], [p["E_total"] for p in bad], "o", mfc="none", mec="red", ms=11,
+                    ls="none", label="failed a check" if name == list(fits)[-1] else None)
+        for p, row in zip(pts, rows, strict=True):
+            tag = row["evaluation"].replace("probe ", "p")
+            ax.annotate(tag, (p["T_total"], p["E_total"]), fontsize=7, color=colour, xytext=(5, 3),
+                        textcoords="offset points")
+        best = fit["best"]
+        ax.plot(best["T_total"], best["E_total"], marker, color=colour, ms=9, ls="none")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_minor_locator(LogLocator(subs=(3.0, 4.0, 6.0, 7.0, 8.0, 9.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("T_total [s]")
+    ax.set_ylabel("E_total [J]")
+    ax.grid(alpha=0.3, which="both")
+    ax.margins(0.08, 0.12)
+    fig.legend(fontsize=7.5, loc="outside lower center", ncols=2)
     return fig

@@ -45,11 +45,17 @@ def specs_for(configs: Sequence[int | str | Configuration | dict], tasks: str | 
               weights: Weights | None = None, settings: ProblemSettings | None = None, leg: LegParams | None = None,
               method: Method | None = None, strategy: Strategy | None = None,
               overrides: list[str] | dict | None = None) -> list[RunSpec]:
-    """One validated specification per configuration (every value checked before any solve)."""
+    """One validated specification per configuration (every value checked before any solve); a task
+    sequence's ``reading`` is applied first, then ``overrides``."""
     if not configs:
         raise ParameterError("no configuration requested")
     specs = [RunSpec(c, tasks, weights or Weights(), settings or ProblemSettings(), leg or LegParams(),
                      method or Method(), strategy or Strategy()) for c in configs]
+    if specs[0].tasks.reading:  # a fitted sequence brings the reading it was fitted under
+        try:
+            specs = [s.override(dict(s.tasks.reading)) for s in specs]
+        except ParameterError as err:
+            raise ParameterError(f"tasks {specs[0].tasks.name}: its reading: {err}") from None
     if overrides:
         specs = [s.override(overrides) for s in specs]
     return specs

@@ -35,7 +35,7 @@ from .verify import energies, verify
 
 __all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
            "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings", "good",
-           "reading_label", "value_text", "grid_good"]
+           "reading_label", "value_text", "grid_good", "run_points"]
 
 #: Points per axis of the 2-D map (3 in the quick book).
 MAP_SIZE = 5
@@ -87,6 +87,10 @@ UNKNOWNS: tuple[Unknown, ...] = (
     Unknown("w_time", "time weight w_time [1/s]", "1 (the paper's weight)",
             (("0.25", 0.25), ("4", 4.0)), "The paper's weight, but what it multiplies (and how the cost was "
             "scaled) is not said.", ours_value=1.0),
+    Unknown("path_cost", "path cost of eq. (24)", "an integral over time (Simpson's rule)",
+            (("summed over the collocation points", "sum"),),
+            "Eq. (24) is an integral, but a sum over the points is the simplest code of it. A sum weighs each "
+            "task by its mean power, not its energy, so that a slow task costs less.", scale=None),
     Unknown("zmp", "ZMP formula", "cart-table (design.md)", (("multibody", "multibody"),),
             "Eq. (37) is garbled; design.md's reading and the exact multibody ZMP.", scale=None),
     Unknown("zmp_box", "ZMP bound [m]", "[-0.2, 0.5]",
@@ -171,6 +175,7 @@ _APPLY: dict[str, Callable[[RunSpec, object], RunSpec]] = {
     "w_time": _field("weights", "w_time"),
     "eps_power": _field("weights", "eps_power"),
     "zmp": _field("method", "zmp", str),
+    "path_cost": _field("method", "path_cost", str),
     "zmp_box": _field("settings", "zmp_bounds", tuple),
 }
 
@@ -346,8 +351,9 @@ def planned_points(size: int = MAP_SIZE) -> int:
     return 1 + sum(len(u.values) for u in UNKNOWNS) + max(size * size - 5, 0)
 
 
-def _run(jobs: list[dict], pool: Executor | object | None, progress: Callable[[str], None] | None,
-         what: str) -> list[dict]:
+def run_points(jobs: list[dict], pool: Executor | object | None, progress: Callable[[str], None] | None,
+               what: str) -> list[dict]:
+    """``point_job`` mapped over ``jobs`` on ``pool``, a line per finished point labelled ``what``."""
     tick = ticker(len(jobs))
     line = None
     if progress:
@@ -379,7 +385,7 @@ def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: in
                                               for _, v in u.values]
     if progress:
         progress(f"sensitivity of config 0: {len(jobs)} searches on {segments} segments per task, one per reading")
-    points = _run(jobs, pool, progress, "reading")
+    points = run_points(jobs, pool, progress, "reading")
     pair = strongest(points)
     grid = {n: axis(n, size) for n in pair}
     done = {_key(p["changes"]) for p in points}
@@ -387,7 +393,7 @@ def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: in
     cells = [c for c in cells if _key(c) not in done]
     if progress and cells:
         progress(f"sensitivity of config 0: the strongest two, {pair[0]} and {pair[1]}, on a {size} x {size} grid")
-    mapped = _run([{"spec": base, "changes": c} for c in cells], pool, progress, "map")
+    mapped = run_points([{"spec": base, "changes": c} for c in cells], pool, progress, "map")
     data = {"key": key, "segments": segments, "size": size, "tasks": base.tasks.name, "unknowns": definition,
             "points": points, "pair": pair, "grid": grid, "map": mapped, "wall_s": time.perf_counter() - t0,
             "cpu_s": float(sum(p["wall_s"] for p in points + mapped)), "paper": list(PAPER_BASELINE)}

@@ -99,7 +99,7 @@ class RunSpec:
     def to_dict(self) -> dict:
         return {"config": self.config.to_dict(), "tasks": self.tasks.to_dict(),
                 "weights": dataclasses.asdict(self.weights), "settings": dataclasses.asdict(self.settings),
-                "leg": dataclasses.asdict(self.leg), "method": dataclasses.asdict(self.method),
+                "leg": dataclasses.asdict(self.leg), "method": _method_dict(self.method),
                 "strategy": dataclasses.asdict(self.strategy)}
 
     @classmethod
@@ -137,6 +137,15 @@ class RunSpec:
             else:
                 spec = spec.replace(**{section: _replace(getattr(spec, section), values)})
         return spec
+
+
+def _method_dict(method: Method) -> dict:
+    """The method's fields; ``path_cost`` (new in 0.7.1) only when it is not the integral, so that the
+    files and cache keys written before it stand."""
+    out = dataclasses.asdict(method)
+    if out["path_cost"] == "integral":
+        del out["path_cost"]
+    return out
 
 
 def _replace(obj: Any, values: dict[str, Any]) -> Any:

@@ -34,6 +34,9 @@ class TaskSequence:
     waypoints: tuple[tuple[float, float], ...]
     name: str = "custom"
     description: str = ""
+    #: the problem's reading a fitted sequence belongs to, as ``--set`` assignments (SECTION.FIELD,
+    #: value), applied by ``reproduce.specs_for`` before the caller's own overrides
+    reading: tuple[tuple[str, object], ...] = ()
 
     @property
     def n_tasks(self) -> int:
@@ -44,8 +47,10 @@ class TaskSequence:
         return np.vstack([[0.0, 0.0], np.asarray(self.waypoints, float)])
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "description": self.description,
-                "waypoints": [list(w) for w in self.waypoints]}
+        out = {"name": self.name, "description": self.description, "waypoints": [list(w) for w in self.waypoints]}
+        if self.reading:  # only then: the keys of sequences without one stand
+            out["reading"] = dict(self.reading)
+        return out
 
 
 def holding_hip_angle(theta1: float, theta2: float, params: LegParams | None = None,
@@ -105,14 +110,20 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
     except (KeyError, TypeError, ValueError) as err:
         raise TaskError(f"{default_name}: a task file needs a list 'waypoints' of [theta1, theta2] pairs "
                         f"({err})") from None
-    return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""))
+    reading = data.get("reading", {})
+    if not isinstance(reading, dict) or not all(isinstance(k, str) and "." in k for k in reading):
+        raise TaskError(f"{default_name}: 'reading' must map SECTION.FIELD names to values, e.g. "
+                        '{"weights.w_time": 2.0}')
+    return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""),
+                        tuple(sorted(reading.items())))
 
 
 def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,
                theta2_min: float = 0.0) -> TaskSequence:
     """A validated task sequence from a JSON file, a list of waypoints or a sequence.
 
-    ``"paper"``, ``"short"``, ``"alt"`` and ``"short-alt"`` name the packaged sequences.
+    ``"paper"``, ``"short"``, ``"alt"``, ``"short-alt"`` and ``"calibrated"`` name the packaged
+    sequences.
     """
     if isinstance(source, TaskSequence):
         tasks = source

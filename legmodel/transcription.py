@@ -23,6 +23,9 @@ from .layout import Layout
 from .nlp import Piece
 from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
 
+#: Segments per task at which each point of a summed path cost counts one second (the paper's mesh).
+SUM_SEGMENTS = 50
+
 __all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows", "linear_rows"]
 
 
@@ -105,8 +108,20 @@ class _Transcription:
         pb, K, N = self.pb, self.pb.K, self.pb.N
         k = np.arange(K + 1)
         w = pb.method.knot_weight
-        return np.vstack([np.where(k > 0, w, 0.0), np.where(k < K, w, 0.0),
-                          np.where((k % N == 0) & (k < K), float(N), 0.0)])  # T_i = N h at task i's first knot
+        time = np.where((k % N == 0) & (k < K), float(N), 0.0)  # T_i = N h at task i's first knot
+        if self.summed:
+            return np.vstack([np.full(K + 1, self.point_weight), np.zeros(K + 1), time])
+        return np.vstack([np.where(k > 0, w, 0.0), np.where(k < K, w, 0.0), time])
+
+    @property
+    def summed(self) -> bool:
+        return self.pb.method_options.path_cost == "sum"
+
+    @property
+    def point_weight(self) -> float:
+        """A collocation point's share of the summed path cost [s]: one second at the paper's
+        segments per task, so that a coarser mesh sums to about the same."""
+        return SUM_SEGMENTS / self.pb.N
 
     def _knot_piece(self) -> Piece:
         pb = self.pb
@@ -122,7 +137,8 @@ class _Transcription:
             _, L, c = pb.path.explicit(v["S"], v["V"], v["W"], g, wt)
             rows = []
         rows.append(Rows("C", c, c_lo, c_hi))  # eqs. (44), (45) at the knot
-        f = (d[0] * v["h_prev"] + d[1] * v["h_next"]) * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
+        share = d[0] if self.summed else d[0] * v["h_prev"] + d[1] * v["h_next"]
+        f = share * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
         return _piece("knot", gat, z, p, d, self._knot_data(), f, rows)
 
     def _segment_symbols(self) -> tuple:
@@ -173,6 +189,10 @@ class _Transcription:
         n = rows.shape[0] // len(SLACK_HULL)
         return [Rows(f"slack{j}", rows[j * n:(j + 1) * n], lo, np.inf) for j in range(len(SLACK_HULL))]
 
+    def _mid_share(self, v: dict) -> ca.SX:
+        """The midpoint's share of eq. (24): Simpson's 4h/6, or one point of the sum."""
+        return self.point_weight if self.summed else self.pb.method.mid_weight * v["h"]
+
     def pieces(self) -> list[Piece]:
         return [self._knot_piece(), self._segment_piece()]
 
@@ -200,7 +220,7 @@ class Separated(_Transcription):
             rows += [Rows("SCdef", (v["SC"] - sc) / sc_.s, 0.0, 0.0),  # the interpolant's midpoint
                      Rows("VCdef", (v["VC"] - vc) / sc_.v, 0.0, 0.0),
                      Rows("Rc", res, 0.0, 0.0)]  # eqs. (1), (4) at the midpoint
-            f, ac = method.mid_weight * v["h"] * Lc, v["AC"]
+            f, ac = self._mid_share(v) * Lc, v["AC"]
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         if method.has_midpoint:
@@ -226,7 +246,7 @@ class Compressed(_Transcription):
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
             ac, Lc, cc = pb.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
-            f = method.mid_weight * v["h"] * Lc
+            f = self._mid_share(v) * Lc
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         rows += self._slack_rows(v, a0, a1, ac, split=False)

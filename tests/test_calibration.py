@@ -46,14 +46,14 @@ def test_the_start_solves_the_maps_log_linear_fit():
 
 
 def test_the_fit_reaches_a_reachable_target_and_says_so(monkeypatch, tmp_path):
-    monkeypatch.setattr(C, "point_job", lambda job: _analytic(job["changes"]))
+    monkeypatch.setattr(S, "point_job", lambda job: _analytic(job["changes"]))
     cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
-    assert cal["within"] <= C.TOL and 2 <= len(cal["evaluations"]) <= C.MAX_EVALS + 1  # it iterated
+    assert cal["within"] <= C.TARGET_WITHIN and 2 <= len(cal["evaluations"]) <= C.MAX_EVALS + 1  # it iterated
     assert "meets the target" in C.verdict(cal)
 
 
 def test_a_target_beyond_the_depth_bound_stops_there_and_is_reported_missed(monkeypatch, tmp_path):
-    monkeypatch.setattr(C, "point_job", lambda job: _analytic(job["changes"]))
+    monkeypatch.setattr(S, "point_job", lambda job: _analytic(job["changes"]))
     cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(4000.0, 8.0), progress=None)
     assert cal["best"]["changes"]["depth"] == pytest.approx(cal["depth_bound"])
     assert cal["within"] > C.TARGET_WITHIN
@@ -70,7 +70,7 @@ def test_an_unverified_evaluation_is_never_the_answer(monkeypatch, tmp_path):
             p.update(verified=False, failed_checks=["zmp_m"])
         return p
 
-    monkeypatch.setattr(C, "point_job", flaky)
+    monkeypatch.setattr(S, "point_job", flaky)
     cal = C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", target=(700.0, 11.0), progress=None)
     assert cal["best_good"] and cal["best"]["changes"]["depth"] <= 1.1
     assert "meets the target" not in C.verdict(cal)
@@ -81,3 +81,40 @@ def test_a_map_over_another_pair_is_refused():
     m["pair"] = ["depth", "friction"]
     with pytest.raises(ValueError, match="needs a map over"):
         C.start_from_map(m, (1.0, 1.0))
+
+
+def _with_sum_point(m: dict) -> dict:
+    p = _analytic({"path_cost": "sum"})
+    p.update(objective=16030.0, T_total=30.0)  # a summed path cost of 16000 leaves time nearly free
+    return {**m, "points": m["points"] + [p]}
+
+
+def test_the_probes_of_the_summed_cost_span_depth_and_the_time_weight_where_time_matters():
+    spec = RunSpec(0, "paper")
+    probes = C.probe_design(_with_sum_point(_map()), "sum", 1.3, (1096.0, 12.33))
+    assert len(probes) == C.PROBES and all(p["path_cost"] == "sum" for p in probes)
+    w_ref = 16000.0 / 12.33  # the time cost at the paper's T_total equals the path cost
+    assert sorted({p["w_time"] for p in probes}) == pytest.approx([w_ref, 4 * w_ref], rel=1e-4)
+    assert sorted({p["depth"] for p in probes}) == [1.0, 1.24]
+    S.apply(spec, "depth", 1.24)  # every probe is a valid reconstruction
+
+
+def test_the_fit_under_the_summed_cost_starts_from_its_probes_and_holds_the_reading(monkeypatch, tmp_path):
+    seen = []
+
+    def job(j):
+        seen.append(j["changes"])
+        return _analytic(j["changes"])
+
+    monkeypatch.setattr(S, "point_job", job)
+    monkeypatch.setattr(S, "point_job", job)
+    cal = C.calibrate(RunSpec(0, "paper"), _with_sum_point(_map()), tmp_path / "c.json", target=(700.0, 2.0),
+                      progress=None, reading="sum")
+    assert len(cal["probes"]) == C.PROBES and cal["reading"] == "sum" and cal["fixed"] == {"path_cost": "sum"}
+    assert all(c["path_cost"] == "sum" for c in seen) and len(seen) == C.PROBES + len(cal["evaluations"])
+    assert cal["within"] <= C.TARGET_WITHIN and "meets the target" in C.verdict(cal)
+
+
+def test_an_unknown_reading_is_refused_before_any_search(tmp_path):
+    with pytest.raises(ValueError, match="choose one of integral, sum"):
+        C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", reading="mean")

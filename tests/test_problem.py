@@ -200,3 +200,32 @@ def test_muscle_slack_between_points_is_what_the_rows_see():
     violated = slack & (dipped < lbg - 1e-9)
     assert 1 <= np.sum(violated) <= 3  # rows of that segment ...
     assert np.all(lbg[violated] < 0.0)  # ... between the points, not at them
+
+
+def test_a_summed_path_cost_counts_every_point_once_whatever_the_durations():
+    """Eq. (24) as a sum: at a pose held still with constant torques the path cost is nearly one value
+    L at every point, so the integral is about L T_total and the sum (50 / N) (2K + 1) L; the sum
+    does not change when the same points take twice as long, the integral doubles."""
+    import dataclasses
+
+    from legmodel.layout import Guess
+    from legmodel.params import Method, Weights
+    from legmodel.pipeline import rigid_guess
+
+    st = ProblemSettings(segments=4, T_max=18.0)
+    path = {}
+    for cost in ("integral", "sum"):
+        p = StageProblem("rigid", 0, short_tasks(), settings=st, weights=Weights(w_time=0.0),
+                         method=Method(path_cost=cost))
+        g = rigid_guess(p)
+        K = g.S.shape[1] - 1
+        pose = np.repeat(g.S[:, st.segments:st.segments + 1], K + 1, axis=1)  # the first waypoint, inside the limits
+        zero = 0 * pose[:, :K]
+        still = Guess(T=np.ones(3), S=pose, V=np.zeros_like(g.V), U=np.full_like(g.U, 3.0),
+                      UC=np.full_like(g.UC, 3.0), A=np.zeros_like(pose), mid=(pose[:, :K], zero, zero))
+        path[cost] = [float(p.nlp.objective(p.pack(dataclasses.replace(still, T=f * still.T)), p.parameters()))
+                      for f in (1.0, 2.0)]
+    T = 3.0
+    assert path["integral"][1] == pytest.approx(2 * path["integral"][0], rel=1e-12)
+    assert path["sum"][1] == pytest.approx(path["sum"][0], rel=1e-12)
+    assert path["sum"][0] == pytest.approx(50 / st.segments * (2 * K + 1) * path["integral"][0] / T, rel=1e-5)

@@ -20,7 +20,16 @@ def test_round_trip_and_key():
     assert spec.key() != RunSpec(2, "short", settings=SMALL).key()
 
 
+def test_the_summed_path_cost_round_trips_and_the_integral_keeps_the_old_keys():
+    spec = RunSpec(0, "short", settings=SMALL)
+    assert "path_cost" not in spec.to_dict()["method"]  # files and caches written before it still match
+    summed = spec.override(["method.path_cost=sum"])
+    back = RunSpec.from_dict(json.loads(json.dumps(summed.to_dict())))
+    assert back == summed and back.method.path_cost == "sum" and back.key() != spec.key()
+
+
 @pytest.mark.parametrize(("override", "words"), [
+    ("method.path_cost=mean", ["Method.path_cost", "integral, sum"]),
     ("leg.m4=-1", ["LegParams.m4", "positive"]),
     ("leg.mass=3", ["unknown field", "valid fields are l1"]),
     ("motor.x=1", ["SECTION one of actuators, leg"]),
