@@ -14,11 +14,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from .progress import account, clock, phase, ticker
+from .progress import account, clock, phase, phase_over, ticker
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
-           "prediction",
+           "prediction", "designed",
            "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -130,45 +130,66 @@ def variants(params: dict, out: Path) -> dict[str, dict]:
 
 def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
             with_variants: bool = False) -> Path:
-    """Solve what is not cached for a parameter set: the reproduction, the slider sweep and, with
-    ``with_variants``, the reproduction-notes variants.
+    """Solve what is not cached for a parameter set: the reproduction, the slider sweep, the
+    landscapes and, with ``with_variants``, the reproduction-notes variants; and the fidelity
+    chapter's sensitivity map, fits and prediction.
 
-    Everything runs on one pool of ``jobs`` processes (default: the cores): the variants are
-    searched together with the reproduction (each step of the search maps over all of them), the
-    sweep after them.
+    Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
+    depend on nothing of each other, so they run side by side, each in its own thread feeding the
+    pool: a core that one chain's stragglers leave idle takes the other's next job.
     """
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
-    from .reproduce import default_jobs, reproduce_groups
-    from .sweep import run_sweep
+    from .reproduce import default_jobs
 
     jobs = jobs or default_jobs()
-    out = results_dir(params)
+    with ProcessPoolExecutor(max_workers=jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
+        runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants),
+                chains.submit(_fidelity_steps, params, pool, progress)]
+        for run in runs:
+            run.result()
+    return results_dir(params)
+
+
+def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callable[[str], None] | None,
+                        with_variants: bool) -> None:
+    """The search (with the variants), then the slider sweep and the design landscapes."""
+    from .reproduce import reproduce_groups
+    from .sweep import run_sweep
+
     groups = _groups(params, with_variants)
     main = groups[0].specs
     say = progress or (lambda _: None)
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        say(f"book: solves, step 1/6: the search ({len(main)} configurations"
-            + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
-        phase("search")
-        reproduce_groups(groups, pool, progress)
-        say("book: solves, step 2/6: the slider sweep")
-        phase("sweep")
-        run_sweep(out, [s.config.label for s in main], progress=progress, segments=sweep_mesh(params), pool=pool,
-                  workers=jobs)
-        say("book: solves, step 3/6: the design landscapes")
-        phase("landscapes")
-        landscapes(params, pool, progress)
-        say("book: solves, step 4/6: the sensitivity of the baseline to the paper's unknowns")
-        phase("sensitivity")
-        sens = sensitivity(params, pool, progress)
-        say("book: solves, step 5/6: the baseline fitted to the paper's")
-        phase("calibration")
-        cal = calibration(params, progress, sens, pool)
-        say("book: solves, step 6/6: configs 1-4 predicted from the fit")
-        phase("prediction")
-        prediction(params, pool, progress, cal)
-    return out
+    say(f"book: solves, reproduction 1/3: the search ({len(main)} configurations"
+        + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
+    phase("search")
+    reproduce_groups(groups, pool, progress)
+    say("book: solves, reproduction 2/3: the slider sweep")
+    phase("sweep")
+    run_sweep(results_dir(params), [s.config.label for s in main], progress=progress, segments=sweep_mesh(params),
+              pool=pool, workers=jobs)
+    say("book: solves, reproduction 3/3: the design landscapes")
+    phase("landscapes")
+    landscapes(params, pool, progress)
+    phase_over()
+
+
+def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
+    """The sensitivity of the baseline, its fits to the paper's, and the prediction from them."""
+    say = progress or (lambda _: None)
+    say("book: solves, fidelity 1/4: the sensitivity of the baseline to the paper's unknowns")
+    phase("sensitivity")
+    sens = sensitivity(params, pool, progress)
+    say("book: solves, fidelity 2/4: the baseline fitted to the paper's")
+    phase("calibration")
+    cal = calibration(params, progress, sens, pool)
+    say("book: solves, fidelity 3/4: configs 1-4 predicted from the fit")
+    phase("prediction")
+    prediction(params, pool, progress, cal)
+    say("book: solves, fidelity 4/4: the configurations on tasks designed to stretch GAS")
+    phase("mechanism")
+    designed(params, pool, progress)
+    phase_over()
 
 
 def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
@@ -187,6 +208,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
             "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
             "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
+            "mechanism": 2 * 3 if params.get("quick") else 2 * 7,
             "notebooks": len(NOTEBOOKS)}
 
 
@@ -280,6 +302,17 @@ def prediction(params: dict, pool: object | None = None, progress: Callable[[str
             progress("prediction: the fit misses its target, so nothing is predicted")
         return None
     return predict(specs(params), fit, folder_for(results_dir(params), fit), sweep_mesh(params), pool, progress)
+
+
+def designed(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict:
+    """Configs 0 and 2 searched on ``mechanism.DESIGNED``, the tasks that stretch GAS, on the sweep's
+    mesh, cached beside the results: entries by configuration."""
+    from .mechanism import DESIGNED, designed_specs
+    from .reproduce import Group, search_once
+
+    group = Group(designed_specs(specs(params), sweep_mesh(params), bool(params.get("quick"))),
+                  results_dir(params) / f"tasks-{DESIGNED}")
+    return {int(label): e for label, e in search_once(group, pool, progress).items()}
 
 
 def calibration_jobs(params: dict) -> int:
@@ -466,7 +499,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
     if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity", "calibration",
-                                                                "prediction")):
+                                                                "prediction", "mechanism")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

@@ -36,6 +36,8 @@ TARGET_WITHIN = 0.10
 
 #: The fitted unknowns, in the order of x.
 FIT = ("depth", "w_time")
+#: A round must bring the largest residual this much nearer, or the fit stops.
+PROGRESS = 0.01
 #: The largest step of one round in (depth, ln w_time): a secant through two basins can point
 #: anywhere (measured: a step to w_time = 1e5 from 4600).
 TRUST = np.array([0.1, math.log(2.0)])
@@ -117,7 +119,7 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     if reading not in READINGS:
         raise ValueError(f"reading {reading!r}: choose one of {', '.join(READINGS)}")
     base = baseline_spec(spec, segments)
-    key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), max_evals, reading,
+    key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), PROGRESS, max_evals, reading,
                   "broyden on (depth, ln w_time), two per round"])
     out = Path(out)
     if use_cache and out.exists():
@@ -157,7 +159,7 @@ def _iterate(base: RunSpec, reading: dict, x: np.ndarray, J0: np.ndarray, last: 
     Every round tries the step from ``last`` (the last good point) and half of it, side by side on
     the pool: the coarse mesh's optimum can jump to another basin between neighbouring weights, and
     the shorter step often stays in the good one. A round whose points all fail backs off to a
-    quarter of the step."""
+    quarter of the step; one that brings the fit no nearer ends it."""
     lo, hi = np.array([0.5, math.log(1e-3)]), np.array([upper, math.log(1e5)])
     J, evals = J0, []
     while len(evals) < max_evals + 1:
@@ -177,6 +179,8 @@ def _iterate(base: RunSpec, reading: dict, x: np.ndarray, J0: np.ndarray, last: 
         r = _residual(p, target)
         if np.all(np.abs(r) <= math.log(1 + TARGET_WITHIN)):
             break  # each evaluation is a search, and closer than this the basins' noise decides
+        if last is not None and np.abs(r).max() > np.abs(_residual(last, target)).max() - math.log(1 + PROGRESS):
+            break  # no nearer than the last good point: at a bound, or the slopes no longer lead anywhere
         if last is not None:
             J = _broyden(J, J0, _x(p["changes"]) - _x(last["changes"]), r - _residual(last, target))
         last = p

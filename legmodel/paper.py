@@ -24,3 +24,7 @@ TABLE_IV: dict[str, dict[int, float | None]] = {
     "P_mean_total": {0: 138.3, 1: 11.8, 2: 4.6, 3: 5.5, 4: 23.0},
     "T_total": {0: 12.33, 1: 24.40, 2: 21.80, 3: 29.96, 4: 29.99},
 }
+
+#: Section IV-B: GAS's share of the muscles' mean power P_MA per configuration [%] (the paper gives
+#: 99 % for SOL in config 1, and for config 3 RF's 64 % as the largest).
+GAS_POWER_SHARE: dict[int, float] = {2: 99, 3: 36, 4: 74}

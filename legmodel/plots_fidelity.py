@@ -8,7 +8,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from .sensitivity import good, grid_good, grid_values, reach, value_text
 
-__all__ = ["plot_tornado", "plot_map", "plot_fits"]
+__all__ = ["plot_tornado", "plot_map", "plot_fits", "plot_transfer"]
 
 _COLOURS = ("#1f77b4", "#d95f02")
 
@@ -142,4 +142,26 @@ def plot_fits(fits: dict[str, dict], ours: dict | None = None, paper: bool = Tru
     ax.grid(alpha=0.3, which="both")
     ax.margins(0.08, 0.12)
     fig.legend(fontsize=7.5, loc="outside lower center", ncols=2)
+    return fig
+
+
+def plot_transfer(ds, muscle: str) -> plt.Figure:
+    """The power a muscle's spring delivers to the ankle and the knee over a result, with the
+    stretches where the two have opposite signs (energy moved between them) shaded."""
+    from .mechanism import joint_powers
+
+    t, P = joint_powers(ds, muscle)
+    fig, ax = plt.subplots(figsize=(8.0, 3.4), layout="constrained")
+    ax.fill_between(t, 0, 1, where=P[0] * P[1] < 0, color="0.9", transform=ax.get_xaxis_transform(),
+                    label="energy moved between the joints")
+    for row, name, colour in ((0, "to the ankle", _COLOURS[0]), (1, "to the knee", _COLOURS[1])):
+        ax.plot(t, P[row], color=colour, lw=1.3, label=f"{muscle} spring {name}")
+    ends = np.cumsum(ds.T_task.values)[:-1]
+    for x in ends:
+        ax.axvline(x, color="0.6", lw=0.6, ls=":")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("time [s] (dotted: the ends of the tasks)")
+    ax.set_ylabel("power [W]")
+    ax.grid(alpha=0.3)
+    fig.legend(fontsize=7.5, loc="outside lower center", ncols=3)
     return fig

@@ -21,11 +21,11 @@ from .spec import RunSpec, Strategy, digest
 from .tasks import TaskSequence
 
 __all__ = ["PREDICT_STARTS", "meets_target", "fitted_changes", "calibrated_spec", "predict", "CUES", "cues",
-           "task_file", "errors", "verdict", "folder_for", "headline"]
+           "task_file", "errors", "verdict", "folder_for", "headline", "packaged_note"]
 
-#: Starts per configuration of the predicting search (the reproduction's: 6); the seeds from the
-#: other configurations and the certificate's repairs come on top, as in the reproduction.
-PREDICT_STARTS = 2
+#: Starts per configuration of the predicting search (the reproduction's: 6; one is the paper's own
+#: pipeline); the seeds from the other configurations and the certificate's repairs come on top.
+PREDICT_STARTS = 1
 
 #: The paper's timing cues for config 2 (Section IV-B), as task boundaries [s]: task 5 ends and the
 #: recovery (task 6, our reading of "a recovery after task 5 from 9 s to 14 s") follows; the GAS
@@ -59,13 +59,12 @@ def predict(specs: list[RunSpec], fit: dict, out: str | Path, segments: int, poo
             progress=print) -> dict[int, dict] | None:
     """Every configuration of ``specs`` searched on the fitted problem into ``out`` (cached like any
     reproduction); the summary entries by configuration number, or None when the fit misses."""
-    from .reproduce import Group, reproduce_groups
+    from .reproduce import Group, search_once
 
     if not meets_target(fit):
         return None
     group = Group([calibrated_spec(s, fit, segments) for s in specs], Path(out))
-    summary = reproduce_groups([group], pool, progress)[0]
-    return {int(label): entry for label, entry in summary.items()}
+    return {int(label): entry for label, entry in search_once(group, pool, progress).items()}
 
 
 def folder_for(results: Path, fit: dict) -> Path:
@@ -93,9 +92,13 @@ def task_file(tasks: TaskSequence, fit: dict, path: str | Path) -> Path:
                             f"fitted to the paper's config 0 alone (E_total {fit['target'][0]:g} J, T_total "
                             f"{fit['target'][1]:g} s) under the reading below, on {fit['segments']} segments per task: "
                             f"config 0 reached {best['E_total']:.4g} J in {best['T_total']:.3g} s."),
-            "waypoints": [list(w) for w in tasks.waypoints], "reading": reading}
+            "waypoints": [[round(float(v), 6) for v in w] for w in tasks.waypoints], "reading": reading}
+    text = json.dumps(data, indent=2)
+    pairs = ",\n".join(f"    {json.dumps(w)}" for w in data["waypoints"])  # one waypoint per line, as the others
+    start, end = text.index('"waypoints": ['), text.index('"reading"')
+    text = text[:start] + f'"waypoints": [\n{pairs}\n  ],\n  ' + text[end:]
     path = Path(path)
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    path.write_text(text + "\n")
     return path
 
 
@@ -117,9 +120,7 @@ def errors(pred: dict[int, dict]) -> list[dict]:
 def verdict(pred: dict[int, dict]) -> str:
     """What the prediction gets right and wrong, from the numbers: the errors, the ranking by
     energy, whether the muscle configurations are slower than the baseline, and GAS."""
-    from .configurations import configuration
-    from .nesting import used_muscles
-    from .paper import TABLE_IV
+    from .paper import GAS_POWER_SHARE, TABLE_IV
 
     held = [c for c in sorted(pred) if c != 0]
     err = {r["config"]: r for r in errors(pred)}
@@ -138,11 +139,12 @@ def verdict(pred: dict[int, dict]) -> str:
              + ("every one does too. " if len(slower) == len(held) else
                 (f"only configs {', '.join(map(str, slower))} do. " if slower else "none does. ")))
     gas = [c for c in held if "GAS" in pred[c]["k"]]
-    on = [c for c in gas if "GAS" in used_muscles(configuration(pred[c]["config"]), pred[c]["k"])]
-    text += (f"GAS (in configs {', '.join(map(str, gas))}) is "
-             + ("used in every one" if len(on) == len(gas) else
-                (f"used only in configs {', '.join(map(str, on))}" if on else "switched off in every one"))
-             + ", against 2.2e4-3.1e4 N/m in the paper's Table III.")
+    if gas:
+        ks = ", ".join(f"{pred[c]['k']['GAS']:.3g}" for c in gas)
+        es = ", ".join(f"{(pred[c].get('E_per_actuator') or {}).get('GAS', 0.0):.2g}" for c in gas)
+        share = ", ".join(f"{GAS_POWER_SHARE[c]:g} %" for c in gas if c in GAS_POWER_SHARE)
+        text += (f"GAS ends at k = {ks} N/m (configs {', '.join(map(str, gas))}) and carries {es} J; the paper's "
+                 f"Table III has it at 2.2e4-3.1e4 N/m, carrying {share} of the muscles' mean power.")
     return text
 
 
@@ -156,3 +158,18 @@ def headline(pred: dict[int, dict] | None, within: float = 0.25) -> str:
     t = sum(abs(r["T_total"]) <= 100 * within for r in held)
     return (f"its prediction of configs 1-4 puts {e} of {len(held)} within {100 * within:.0f} % of the paper's "
             f"E_total and {t} of {len(held)} within {100 * within:.0f} % of its T_total")
+
+
+def packaged_note(fit: dict) -> str:
+    """Whether the packaged ``tasks-calibrated.json`` holds this fit, in one sentence."""
+    from .tasks import load_tasks
+
+    shipped, paper = load_tasks("calibrated"), load_tasks("paper")
+    depth = float(np.asarray(shipped.waypoints)[0, 1] / np.asarray(paper.waypoints)[0, 1])
+    w = float(dict(shipped.reading).get("weights.w_time", float("nan")))
+    c = fit["best"]["changes"]
+    same = abs(depth / c["depth"] - 1) < 1e-4 and abs(w / c["w_time"] - 1) < 1e-4
+    return (f"The packaged task file (`tasks = \"calibrated\"`: depth x {depth:.4g}, w_time = {w:.4g}) "
+            + ("holds this fit." if same else
+               f"is not this build's fit (depth x {c['depth']:.4g}, w_time = {c['w_time']:.4g}); "
+               "`legmodel.prediction.task_file` writes it anew."))

@@ -21,12 +21,12 @@ from .configurations import Configuration
 from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
 from .progress import stamped, ticker
-from .results import ResultsFolder, result_attrs
-from .spec import RunSpec, Strategy
+from .results import ResultsFolder, result_attrs, write_json
+from .spec import RunSpec, Strategy, digest
 from .tasks import TaskSequence
 
 __all__ = ["reproduce", "reproduce_groups", "Group", "specs_for", "default_jobs", "planned_jobs", "INFEASIBLE",
-           "REPAIR_ROUNDS"]
+           "REPAIR_ROUNDS", "search_once"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 #: Rounds of the certificate's repair (a repaired configuration may in turn seed another).
@@ -357,6 +357,25 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
                     f"{e['objective']:.6g}, E_total = {e['E_total']:.4g} J, T_total = {e['T_total']:.3g} s")
     say(f"search: {time.perf_counter() - t0:.0f} s")
     return out
+
+
+def search_once(group: Group, pool: Executor | object | None = None,
+                progress: Callable[[str], None] | None = print) -> dict[str, dict]:
+    """``reproduce_groups`` for one group of a study, at most once: a configuration that did not
+    converge is reported from its file, not searched again by every later call (the book's
+    notebooks each ask). Summary entries by label."""
+    key = digest([s.key() for s in group.specs])
+    done = Path(group.out) / "searched.json"
+    try:
+        fresh = json.loads(done.read_text()).get("key") == key
+    except (OSError, ValueError):
+        fresh = False
+    if not (fresh and all(group.folder.exists(s.config) for s in group.specs)):
+        t0 = time.perf_counter()
+        reproduce_groups([group], pool, progress)
+        write_json({"key": key, "wall_s": time.perf_counter() - t0}, done)
+    summary = group.folder.summary()
+    return {s.config.label: summary[s.config.label] for s in group.specs}
 
 
 def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: Callable[[str], None] | None = print,

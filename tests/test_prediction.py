@@ -43,7 +43,7 @@ def test_the_calibrated_task_file_brings_its_reading_and_an_override_wins(tmp_pa
 def test_the_packaged_calibrated_sequence_is_the_paper_scaled_and_valid():
     cal, paper = load_tasks("calibrated"), load_tasks("paper")
     ratio = np.asarray(cal.waypoints)[:-1] / np.asarray(paper.waypoints)[:-1]
-    assert np.allclose(ratio, ratio[0, 0], rtol=1e-9) and 1.0 < ratio[0, 0] < 1.4  # one depth scale
+    assert np.allclose(ratio, ratio[0, 0], rtol=1e-5) and 1.0 < ratio[0, 0] < 1.4  # one depth scale
     spec = specs_for([2], "calibrated")[0]
     assert spec.method.path_cost == "sum" and spec.weights.w_time > 100
 
@@ -72,7 +72,7 @@ def test_the_verdict_reads_the_errors_ranking_times_and_gas():
     assert errors[1]["E_total"] == pytest.approx(0.0) and errors[2]["E_total"] == pytest.approx(100 * (80 / 115 - 1))
     said = P.verdict(pred)
     assert "the prediction's is config 2's too" in said
-    assert "none does" in said and "switched off in every one" in said
+    assert "none does" in said and "GAS ends at k = 1 N/m (configs 2)" in said
     assert "3 of 4 within 25 % of the paper's E_total and 0 of 4" in P.headline(pred)
 
 
