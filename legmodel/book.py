@@ -136,14 +136,17 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
     depend on nothing of each other, so they run side by side, each in its own thread feeding the
-    pool: a core that one chain's stragglers leave idle takes the other's next job.
+    pool: a core that one chain's stragglers leave idle takes the other's next job. The fidelity
+    chain's jobs go first (``scheduling.PriorityPool``): it is a sequence of small rounds, and behind
+    a batch of the reproduction's jobs each round would wait for the whole batch.
     """
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from concurrent.futures import ThreadPoolExecutor
 
     from .reproduce import default_jobs
+    from .scheduling import PriorityPool
 
     jobs = jobs or default_jobs()
-    with ProcessPoolExecutor(max_workers=jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
+    with PriorityPool(jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
         runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants),
                 chains.submit(_fidelity_steps, params, pool, progress)]
         for run in runs:
@@ -176,6 +179,13 @@ def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callabl
 
 def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
     """The sensitivity of the baseline, its fits to the paper's, and the prediction from them."""
+    from .scheduling import priority
+
+    with priority(0):
+        _fidelity_chain(params, pool, progress)
+
+
+def _fidelity_chain(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
     say = progress or (lambda _: None)
     say("book: solves, fidelity 1/4: the sensitivity of the baseline to the paper's unknowns")
     phase("sensitivity")
@@ -250,11 +260,10 @@ def landscapes(params: dict, pool: object | None = None, progress: Callable[[str
 
 
 def map_size(params: dict) -> int:
-    """Points per axis of the sensitivity map: ``map_size`` if given, else ``sensitivity.MAP_SIZE``
-    (5), or 3 in the quick book."""
+    """Points per axis of the sensitivity map: ``map_size`` if given, else ``sensitivity.MAP_SIZE`` (3)."""
     from .sensitivity import MAP_SIZE
 
-    return params.get("map_size") or (3 if params.get("quick") else MAP_SIZE)
+    return params.get("map_size") or MAP_SIZE
 
 
 def sensitivity(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict:
@@ -476,15 +485,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         solves_s = time.perf_counter() - t0
         print(f"book: solves ready after {clock(solves_s)}")
         phase("notebooks")
-        tick = ticker(len(NOTEBOOKS))
-        for name in NOTEBOOKS:
-            t = time.perf_counter()
-            out = GENERATED / f"{name}.ipynb"
-            stamp = out.stat().st_mtime_ns if out.exists() else None
-            execute(name, quick=quick, reuse=True)
-            kept = stamp == out.stat().st_mtime_ns
-            print(f"book: {tick()}" + (f"{name}: inputs unchanged, kept" if kept else
-                                       f"executed {name} in {time.perf_counter() - t:.0f} s"))
+        _notebooks(quick, jobs)
         if not html:
             return 0
         phase("html")
@@ -502,6 +503,28 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
                                                                 "prediction", "mechanism")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
+
+
+def _notebooks(quick: bool, jobs: int | None) -> None:
+    """Every notebook executed (or kept, ``execute``), as many at once as there are cores: their
+    solves are cached by now, and each kernel spends most of its time drawing."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from .reproduce import default_jobs
+
+    tick = ticker(len(NOTEBOOKS))
+
+    def run(name: str) -> str:
+        t = time.perf_counter()
+        out = GENERATED / f"{name}.ipynb"
+        stamp = out.stat().st_mtime_ns if out.exists() else None
+        execute(name, quick=quick, reuse=True)
+        kept = stamp == out.stat().st_mtime_ns
+        return f"{name}: inputs unchanged, kept" if kept else f"executed {name} in {time.perf_counter() - t:.0f} s"
+
+    with ThreadPoolExecutor(max_workers=jobs or default_jobs()) as threads:
+        for done in as_completed([threads.submit(run, name) for name in NOTEBOOKS]):
+            print(f"book: {tick()}{done.result()}")
 
 
 def source_archive(dest: Path = VENDOR, note: Path = GENERATED / "source.md") -> Path | None:

@@ -15,6 +15,7 @@ and passed every check (``sensitivity.good``) can end the fit or be its answer.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -48,6 +49,9 @@ MAX_EVALS = 8
 READINGS: dict[str, dict] = {"integral": {}, "sum": {"path_cost": "sum"}}
 #: Probes that start the fit of a reading the map does not cover (``probe_design``).
 PROBES = 4
+#: Starts of each search of such a fit: one, the paper's own pipeline (``search.start_plan``); the
+#: map's searches have the reproduction's, which its fit keeps.
+OFF_MAP_STARTS = 1
 
 
 def depth_bound(spec: RunSpec, hi: float = 2.0) -> float:
@@ -119,6 +123,8 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     if reading not in READINGS:
         raise ValueError(f"reading {reading!r}: choose one of {', '.join(READINGS)}")
     base = baseline_spec(spec, segments)
+    if READINGS[reading]:  # off the map: the pipeline of Fig. 5 alone, as the prediction searches
+        base = base.replace(strategy=dataclasses.replace(base.strategy, starts=OFF_MAP_STARTS))
     key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), PROGRESS, max_evals, reading,
                   "broyden on (depth, ln w_time), two per round"])
     out = Path(out)

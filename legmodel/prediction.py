@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from .calibration import TARGET_WITHIN
+from .calibration import OFF_MAP_STARTS, TARGET_WITHIN
 from .sensitivity import apply, good
 from .spec import RunSpec, Strategy, digest
 from .tasks import TaskSequence
@@ -23,9 +24,10 @@ from .tasks import TaskSequence
 __all__ = ["PREDICT_STARTS", "meets_target", "fitted_changes", "calibrated_spec", "predict", "CUES", "cues",
            "task_file", "errors", "verdict", "folder_for", "headline", "packaged_note"]
 
-#: Starts per configuration of the predicting search (the reproduction's: 6; one is the paper's own
-#: pipeline); the seeds from the other configurations and the certificate's repairs come on top.
-PREDICT_STARTS = 1
+#: Starts per configuration of the predicting search: the fit's (one, the paper's own pipeline;
+#: the reproduction's: 6); the seeds from the other configurations and the certificate's repairs
+#: come on top.
+PREDICT_STARTS = OFF_MAP_STARTS
 
 #: The paper's timing cues for config 2 (Section IV-B), as task boundaries [s]: task 5 ends and the
 #: recovery (task 6, our reading of "a recovery after task 5 from 9 s to 14 s") follows; the GAS
@@ -56,7 +58,7 @@ def calibrated_spec(spec: RunSpec, fit: dict, segments: int) -> RunSpec:
 
 
 def predict(specs: list[RunSpec], fit: dict, out: str | Path, segments: int, pool: object | None = None,
-            progress=print) -> dict[int, dict] | None:
+            progress: Callable[[str], None] | None = print) -> dict[int, dict] | None:
     """Every configuration of ``specs`` searched on the fitted problem into ``out`` (cached like any
     reproduction); the summary entries by configuration number, or None when the fit misses."""
     from .reproduce import Group, search_once

@@ -37,8 +37,9 @@ __all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_
            "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings", "good",
            "reading_label", "value_text", "grid_good", "run_points"]
 
-#: Points per axis of the 2-D map (3 in the quick book).
-MAP_SIZE = 5
+#: Points per axis of the 2-D map: the ends of each range and ours (5 took 150 core-s more than
+#: the book's time allowed once the prediction was added).
+MAP_SIZE = 3
 #: The paper's config 0 (Table IV): E_total [J], T_total [s].
 PAPER_BASELINE = (float(TABLE_IV["E_total"][0]), float(TABLE_IV["T_total"][0]))
 
