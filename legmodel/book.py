@@ -136,17 +136,16 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
     depend on nothing of each other, so they run side by side, each in its own thread feeding the
-    pool: a core that one chain's stragglers leave idle takes the other's next job. The fidelity
-    chain's jobs go first (``scheduling.PriorityPool``): it is a sequence of small rounds, and behind
-    a batch of the reproduction's jobs each round would wait for the whole batch.
+    pool: a core that one chain's stragglers leave idle takes the other's next job (measured: 93 %
+    of both cores busy over a whole paper-size build; giving the fidelity chain's jobs priority
+    finished it early and left the reproduction's stragglers alone, 1-2 min later in all).
     """
-    from concurrent.futures import ThreadPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     from .reproduce import default_jobs
-    from .scheduling import PriorityPool
 
     jobs = jobs or default_jobs()
-    with PriorityPool(jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
+    with ProcessPoolExecutor(max_workers=jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
         runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants),
                 chains.submit(_fidelity_steps, params, pool, progress)]
         for run in runs:
@@ -179,13 +178,6 @@ def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callabl
 
 def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
     """The sensitivity of the baseline, its fits to the paper's, and the prediction from them."""
-    from .scheduling import priority
-
-    with priority(0):
-        _fidelity_chain(params, pool, progress)
-
-
-def _fidelity_chain(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
     say = progress or (lambda _: None)
     say("book: solves, fidelity 1/4: the sensitivity of the baseline to the paper's unknowns")
     phase("sensitivity")
@@ -293,7 +285,7 @@ def calibration(params: dict, progress: Callable[[str], None] | None = print, se
         return None
     base = specs(params, configs=[0])[0]
     return {name: calibrate(base, sens, results_dir(params) / f"calibration-{name}.json", segments=sweep_mesh(params),
-                            progress=progress, max_evals=calibration_steps(params), reading=name, pool=pool)
+                            progress=progress, max_evals=calibration_steps(params, name), reading=name, pool=pool)
             for name in READINGS}
 
 
@@ -329,15 +321,17 @@ def calibration_jobs(params: dict) -> int:
     the map does not cover."""
     from .calibration import PROBES, READINGS
 
-    return len(READINGS) * (calibration_steps(params) + 1) + PROBES * sum(1 for r in READINGS.values() if r)
+    probes = PROBES * sum(1 for r in READINGS.values() if r)
+    return sum(calibration_steps(params, name) + 1 for name in READINGS) + probes
 
 
-def calibration_steps(params: dict) -> int:
-    """Steps of a fit after its start: ``calibration.MAX_EVALS`` (8), or 1 in the quick book, whose
-    short tasks cannot be compared with the paper's numbers anyway (it shows the method)."""
+def calibration_steps(params: dict, reading: str = "sum") -> int:
+    """Searches of a fit after its first: ``calibration.MAX_EVALS`` (8) for the summed cost; one
+    round for ours, whose limits the map already shows (the fit only confirms them beyond its grid);
+    1 in the quick book, whose short tasks cannot be compared with the paper's numbers anyway."""
     from .calibration import MAX_EVALS
 
-    return 1 if params.get("quick") else MAX_EVALS
+    return 1 if params.get("quick") or reading == "integral" else MAX_EVALS
 
 
 def sweep_mesh(params: dict) -> int:

@@ -7,10 +7,12 @@ tuned, and no other configuration enters the fit, so that configs 1-4 solved on 
 that meets the target would predict the paper's Tables III and IV from numbers the fit never saw.
 
 The fit is a secant (Broyden) iteration on r(x) = (ln E_total - ln E*, ln T_total - ln T*) over
-x = (depth, ln w_time), started from a log-linear fit over the map's good cells; depth is bounded
-by the joint limits and holdability of the deepest waypoint. Every evaluation is a whole search of
-config 0 (``sensitivity.point_job``), and every one is recorded; only evaluations that converged
-and passed every check (``sensitivity.good``) can end the fit or be its answer.
+x = (depth, ln w_time); depth is bounded by the joint limits and holdability of the deepest
+waypoint. It runs under one of ``READINGS`` of the problem: ours, started from a log-linear fit
+over the map's good cells, or eq. (24) summed over the points, which the map does not cover,
+started from four probes. Every evaluation is a whole search of config 0
+(``sensitivity.point_job``), and every one is recorded; only evaluations that converged and passed
+every check (``sensitivity.good``) can end the fit or be its answer.
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, 
 from .spec import RunSpec, digest
 from .tasks import TaskError
 
-__all__ = ["FIT", "depth_bound", "calibrate", "TRUST", "MAX_EVALS", "TARGET_WITHIN",
-           "verdict", "evaluations", "start_from_map", "READINGS", "probe_design", "PROBES", "READING_WORDS"]
+__all__ = ["FIT", "depth_bound", "calibrate", "TRUST", "MAX_EVALS", "TARGET_WITHIN", "verdict", "evaluations",
+           "start_from_map", "READINGS", "probe_design", "PROBES", "READING_WORDS", "PROGRESS", "OFF_MAP_STARTS"]
 
 #: The issue's target: config 0 within this relative distance of the paper's E_total and T_total.
 TARGET_WITHIN = 0.10

@@ -71,9 +71,14 @@ DESIGNED = "ankle-led"
 DESIGNED_CONFIGS = ("0", "2")
 
 
+#: Starts of each search on it: one, the paper's own pipeline (measured at paper size: the best of
+#: six for config 2 was that one, 10.837 against 10.839-11.59).
+DESIGNED_STARTS = 1
+
+
 def designed_specs(specs: list, segments: int, quick: bool = False) -> list:
-    """``specs`` of ``DESIGNED_CONFIGS`` on the designed sequence, on one mesh of ``segments`` (5 and
-    two starts in the quick book, to show the method)."""
+    """``specs`` of ``DESIGNED_CONFIGS`` on the designed sequence, on one mesh of ``segments`` (5 in
+    the quick book, to show the method), searched from ``DESIGNED_STARTS``."""
     import dataclasses
 
     from .spec import Strategy
@@ -84,6 +89,6 @@ def designed_specs(specs: list, segments: int, quick: bool = False) -> list:
         if s.config.label not in DESIGNED_CONFIGS:
             continue
         st = dataclasses.replace(s.settings, segments=5 if quick else segments)
-        strategy = Strategy(mesh=(st.segments,), starts=2 if quick else s.strategy.starts, seed=s.strategy.seed)
+        strategy = Strategy(mesh=(st.segments,), starts=DESIGNED_STARTS, seed=s.strategy.seed)
         out.append(s.replace(tasks=load_tasks(DESIGNED, s.leg, st.theta2_min), settings=st, strategy=strategy))
     return out

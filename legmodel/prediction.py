@@ -124,14 +124,18 @@ def verdict(pred: dict[int, dict]) -> str:
     energy, whether the muscle configurations are slower than the baseline, and GAS."""
     from .paper import GAS_POWER_SHARE, TABLE_IV
 
-    held = [c for c in sorted(pred) if c != 0]
+    held = [c for c in sorted(pred) if c != 0 and pred[c].get("converged", True)]
+    left = [c for c in sorted(pred) if c != 0 and c not in held]
+    if not held or not pred.get(0, {}).get("converged", True):
+        return "The predicting search did not converge for config 0 or for every held-out configuration."
     err = {r["config"]: r for r in errors(pred)}
     worst_e = max(held, key=lambda c: abs(err[c]["E_total"]))
     worst_t = max(held, key=lambda c: abs(err[c]["T_total"]))
     text = (f"Held out, configs {', '.join(map(str, held))} are predicted with E_total errors of "
             + ", ".join(f"{err[c]['E_total']:+.0f} %" for c in held)
             + " and T_total errors of " + ", ".join(f"{err[c]['T_total']:+.0f} %" for c in held)
-            + f" (the largest: config {worst_e} in energy, config {worst_t} in time). ")
+            + f" (the largest: config {worst_e} in energy, config {worst_t} in time)"
+            + (f"; config(s) {', '.join(map(str, left))} did not converge and are left out. " if left else ". "))
     ours_best = min(held, key=lambda c: pred[c]["E_total"])
     theirs_best = min(held, key=lambda c: TABLE_IV["E_total"][c])
     text += (f"The paper's least energy is config {theirs_best}'s; the prediction's is config {ours_best}'s"
@@ -155,11 +159,11 @@ def headline(pred: dict[int, dict] | None, within: float = 0.25) -> str:
     within ``within`` of the paper's E_total and T_total."""
     if pred is None:
         return "the fit misses the paper's baseline, so nothing is predicted from it"
-    held = [r for r in errors(pred) if r["config"] != 0]
+    held = [r for r in errors(pred) if r["config"] != 0 and pred[r["config"]].get("converged", True)]
     e = sum(abs(r["E_total"]) <= 100 * within for r in held)
     t = sum(abs(r["T_total"]) <= 100 * within for r in held)
-    return (f"its prediction of configs 1-4 puts {e} of {len(held)} within {100 * within:.0f} % of the paper's "
-            f"E_total and {t} of {len(held)} within {100 * within:.0f} % of its T_total")
+    return (f"its prediction of configs 1-4 puts {e} of the {len(held)} that converged within {100 * within:.0f} % of "
+            f"the paper's E_total and {t} within {100 * within:.0f} % of its T_total")
 
 
 def packaged_note(fit: dict) -> str:

@@ -283,8 +283,17 @@ def findings(data: dict, paper: bool = True) -> dict[str, str]:
                  f"{len(both)} of {len(alts)} raise both by more than 2 %"
                  + (": " + "; ".join(f"{said(p)} (x {ratio(p, 'E_total'):.2f} and x {ratio(p, 'T_total'):.2f})"
                                      for p in both) if both else "")
-                 + f". None takes T_total beyond x {max(ratio(p, 'T_total') for p in alts):.2f} of ours")
-        text += (f"; the paper's baseline is at x {data['paper'][1] / ours['T_total']:.2f}." if paper else ".")
+                 + ". ")
+        slow = max(ratio(p, "T_total") for p in alts)
+        pt = data["paper"][1] / ours["T_total"]
+        beyond = [p for p in alts if ratio(p, "T_total") >= pt]
+        if not paper:
+            text += f"None takes T_total beyond x {slow:.2f} of ours."
+        elif beyond:
+            text += (f"The paper's baseline takes x {pt:.2f} of our time; only "
+                     + "; ".join(f"{said(p)} (x {ratio(p, 'T_total'):.2f})" for p in beyond) + " takes as long.")
+        else:
+            text += f"None takes T_total beyond x {slow:.2f} of ours; the paper's baseline is at x {pt:.2f}."
     out["single"] = text
     bad = [p for p in data["points"] + data["map"] if not good(p)]
     if bad:

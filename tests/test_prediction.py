@@ -73,7 +73,10 @@ def test_the_verdict_reads_the_errors_ranking_times_and_gas():
     said = P.verdict(pred)
     assert "the prediction's is config 2's too" in said
     assert "none does" in said and "GAS ends at k = 1 N/m (configs 2)" in said
-    assert "3 of 4 within 25 % of the paper's E_total and 0 of 4" in P.headline(pred)
+    assert "3 of the 4 that converged within 25 % of the paper's E_total and 0 within" in P.headline(pred)
+    pred[4]["converged"] = False
+    assert "config(s) 4 did not converge and are left out" in P.verdict(pred)
+    assert "of the 3 that converged" in P.headline(pred)
 
 
 @pytest.mark.slow

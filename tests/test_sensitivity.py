@@ -104,6 +104,10 @@ def test_findings_rest_on_good_points_only():
     assert "depth of the reconstructed squats set to “every waypoint x 1.25” (x 1.70)" in said["single"]
     assert "beyond x 1.30 of ours" in said["single"] and "friction" not in said["single"]
     assert "1 of 4 searches did not converge or failed a check" in said["failed"]
+    slow = {**data, "points": points + [_fake({"path_cost": "sum"}, 130, 30)]}
+    said = S.findings(slow)
+    assert "only the path cost of eq. (24) set to “summed over the collocation points” (x 6.00) takes as long" \
+        in said["single"]
 
 
 @pytest.mark.slow
