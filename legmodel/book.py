@@ -210,7 +210,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
             "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
             "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
-            "mechanism": 2 * 3 if params.get("quick") else 2 * 7,
+            "mechanism": 2 * 3,  # configs 0 and 2: stage (c), one start, its refinement
             "notebooks": len(NOTEBOOKS)}
 
 
@@ -500,25 +500,26 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
 
 
 def _notebooks(quick: bool, jobs: int | None) -> None:
-    """Every notebook executed (or kept, ``execute``), as many at once as there are cores: their
-    solves are cached by now, and each kernel spends most of its time drawing."""
-    from concurrent.futures import ThreadPoolExecutor, as_completed
+    """Every notebook executed (or kept, ``execute``), two at a time, each in its own process
+    (papermill changes the working directory of the process it runs in): their solves are cached
+    by now, and each kernel spends most of its time drawing."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from .reproduce import default_jobs
 
     tick = ticker(len(NOTEBOOKS))
-
-    def run(name: str) -> str:
-        t = time.perf_counter()
-        out = GENERATED / f"{name}.ipynb"
-        stamp = out.stat().st_mtime_ns if out.exists() else None
-        execute(name, quick=quick, reuse=True)
-        kept = stamp == out.stat().st_mtime_ns
-        return f"{name}: inputs unchanged, kept" if kept else f"executed {name} in {time.perf_counter() - t:.0f} s"
-
-    with ThreadPoolExecutor(max_workers=jobs or default_jobs()) as threads:
-        for done in as_completed([threads.submit(run, name) for name in NOTEBOOKS]):
+    with ProcessPoolExecutor(max_workers=min(2, jobs or default_jobs())) as pool:
+        for done in as_completed([pool.submit(_notebook_job, name, quick) for name in NOTEBOOKS]):
             print(f"book: {tick()}{done.result()}")
+
+
+def _notebook_job(name: str, quick: bool) -> str:
+    t = time.perf_counter()
+    out = GENERATED / f"{name}.ipynb"
+    stamp = out.stat().st_mtime_ns if out.exists() else None
+    execute(name, quick=quick, reuse=True)
+    kept = stamp == out.stat().st_mtime_ns
+    return f"{name}: inputs unchanged, kept" if kept else f"executed {name} in {time.perf_counter() - t:.0f} s"
 
 
 def source_archive(dest: Path = VENDOR, note: Path = GENERATED / "source.md") -> Path | None:

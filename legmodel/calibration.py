@@ -137,18 +137,27 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     t0 = time.perf_counter()
     upper = depth_bound(base)
     probes, last = [], None
-    if READINGS[reading]:
-        jobs = [{"spec": base, "changes": c} for c in probe_design(sens, reading, upper, target)]
-        probes = run_points(jobs, pool, progress, f"calibration ({reading}), probe")
-        ok = [p for p in probes if good(p)] or probes
-        x, J0 = _loglinear(np.array([_x(p["changes"]) for p in ok]), np.array([p["E_total"] for p in ok]),
-                           np.array([p["T_total"] for p in ok]), target)
-        last = min((p for p in probes if good(p)), key=lambda p: np.abs(_residual(p, target)).max(), default=None)
-    else:
-        x, J0 = start_from_map(sens, target)
-        ours = next(p for p in sens["points"] if not p["changes"])
-        last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # where a step backs off to
-    evals = _iterate(base, READINGS[reading], x, J0, last, upper, target, max_evals, progress, pool)
+    try:
+        if READINGS[reading]:
+            jobs = [{"spec": base, "changes": c} for c in probe_design(sens, reading, upper, target)]
+            probes = run_points(jobs, pool, progress, f"calibration ({reading}), probe")
+            ok = [p for p in probes if good(p)]
+            if len(ok) < 3:
+                raise ValueError("fewer than three probes converged and verified")
+            x, J0 = _loglinear(np.array([_x(p["changes"]) for p in ok]), np.array([p["E_total"] for p in ok]),
+                               np.array([p["T_total"] for p in ok]), target)
+            last = min(ok, key=lambda p: np.abs(_residual(p, target)).max())
+        else:
+            x, J0 = start_from_map(sens, target)
+            ours = next(p for p in sens["points"] if not p["changes"])
+            last = {**ours, "changes": {"depth": 1.0, "w_time": 1.0}} if good(ours) else None  # a step backs off to it
+        evals = _iterate(base, READINGS[reading], x, J0, last, upper, target, max_evals, progress, pool, reading)
+    except (ValueError, np.linalg.LinAlgError) as err:  # no start: the probes or the map's cells say why
+        if progress:
+            progress(f"calibration ({reading}): no start for the fit ({err}); reported without one")
+        evals = []
+    if not probes + evals:  # ours, so that the record has a point to show
+        probes = [{**p, "changes": {"depth": 1.0, "w_time": 1.0}} for p in sens["points"] if not p["changes"]]
     tried = probes + evals
     ok = [p for p in tried if good(p)]
     best = min(ok or tried, key=lambda p: float(np.abs(_residual(p, target)).max()))
@@ -162,7 +171,7 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
 
 def _iterate(base: RunSpec, reading: dict, x: np.ndarray, J0: np.ndarray, last: dict | None, upper: float,
              target: tuple[float, float], max_evals: int, progress: Callable[[str], None] | None,
-             pool: object | None) -> list[dict]:
+             pool: object | None, name: str) -> list[dict]:
     """The secant iteration from ``x``, each evaluation a search of config 0 under ``reading``.
     Every round tries the step from ``last`` (the last good point) and half of it, side by side on
     the pool: the coarse mesh's optimum can jump to another basin between neighbouring weights, and
@@ -175,7 +184,7 @@ def _iterate(base: RunSpec, reading: dict, x: np.ndarray, J0: np.ndarray, last: 
                                                                                        lo, hi)]
         changes = list({json.dumps(_changes(t, reading), sort_keys=True): _changes(t, reading) for t in tries}.values())
         pts = run_points([{"spec": base, "changes": c} for c in changes[:max_evals + 1 - len(evals)]], pool,
-                         progress, f"calibration ({'sum' if reading else 'integral'}) {len(evals)}")
+                         progress, f"calibration ({name}) {len(evals)}")
         evals += pts
         ok = [p for p in pts if good(p)]
         if not ok:

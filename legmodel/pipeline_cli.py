@@ -26,6 +26,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     method = Method(**{name: getattr(args, name) for name in METHOD_CHOICES})
     specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
                       strategy=Strategy(mesh=mesh, starts=args.starts, seed=args.seed), overrides=args.set)
+    if specs[0].tasks.reading:  # it replaces the weights and method given above; only --set beats it
+        print(f"tasks {specs[0].tasks.name}: its reading applies: "
+              + ", ".join(f"{k}={v}" for k, v in specs[0].tasks.reading) + " (change it with --set)", file=sys.stderr)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs, scheduler=args.scheduler)
     status = 0
     failed = [c for c, e in summary.items() if not e["converged"]]

@@ -108,7 +108,7 @@ def plot_fits(fits: dict[str, dict], ours: dict | None = None, paper: bool = Tru
     fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
     target = next(iter(fits.values()))["target"]
     if paper:
-        lo, hi = 1 - TARGET_WITHIN, 1 + TARGET_WITHIN
+        lo, hi = 1 / (1 + TARGET_WITHIN), 1 + TARGET_WITHIN  # the fit's test: |ln(x / x*)| <= ln 1.1
         ax.fill_between([target[1] * lo, target[1] * hi], target[0] * lo, target[0] * hi, color="magenta",
                         alpha=0.12, lw=0, label=f"within {100 * TARGET_WITHIN:.0f} % of the paper")
         ax.plot(target[1], target[0], "*", color="magenta", ms=14, label="the paper (config 0)")

@@ -124,7 +124,7 @@ def verdict(pred: dict[int, dict]) -> str:
     energy, whether the muscle configurations are slower than the baseline, and GAS."""
     from .paper import GAS_POWER_SHARE, TABLE_IV
 
-    held = [c for c in sorted(pred) if c != 0 and pred[c].get("converged", True)]
+    held = [c for c in sorted(pred) if c != 0 and c in TABLE_IV["E_total"] and pred[c].get("converged", True)]
     left = [c for c in sorted(pred) if c != 0 and c not in held]
     if not held or not pred.get(0, {}).get("converged", True):
         return "The predicting search did not converge for config 0 or for every held-out configuration."
@@ -137,7 +137,7 @@ def verdict(pred: dict[int, dict]) -> str:
             + f" (the largest: config {worst_e} in energy, config {worst_t} in time)"
             + (f"; config(s) {', '.join(map(str, left))} did not converge and are left out. " if left else ". "))
     ours_best = min(held, key=lambda c: pred[c]["E_total"])
-    theirs_best = min(held, key=lambda c: TABLE_IV["E_total"][c])
+    theirs_best = min((c for c in TABLE_IV["E_total"] if c != 0), key=lambda c: TABLE_IV["E_total"][c])
     text += (f"The paper's least energy is config {theirs_best}'s; the prediction's is config {ours_best}'s"
              + (" too. " if ours_best == theirs_best else ". "))
     slower = [c for c in held if pred[c]["T_total"] > pred[0]["T_total"]]
@@ -147,10 +147,11 @@ def verdict(pred: dict[int, dict]) -> str:
     gas = [c for c in held if "GAS" in pred[c]["k"]]
     if gas:
         ks = ", ".join(f"{pred[c]['k']['GAS']:.3g}" for c in gas)
-        es = ", ".join(f"{(pred[c].get('E_per_actuator') or {}).get('GAS', 0.0):.2g}" for c in gas)
+        energy = [(pred[c].get("E_per_actuator") or {}).get("GAS") for c in gas]
+        carries = (" and carries " + ", ".join(f"{e:.2g}" for e in energy) + " J") if None not in energy else ""
         share = ", ".join(f"{GAS_POWER_SHARE[c]:g} %" for c in gas if c in GAS_POWER_SHARE)
-        text += (f"GAS ends at k = {ks} N/m (configs {', '.join(map(str, gas))}) and carries {es} J; the paper's "
-                 f"Table III has it at 2.2e4-3.1e4 N/m, carrying {share} of the muscles' mean power.")
+        text += (f"GAS ends at k = {ks} N/m (configs {', '.join(map(str, gas))}){carries}; the paper's Table III has "
+                 "it at 2.2e4-3.1e4 N/m" + (f", carrying {share} of the muscles' mean power." if share else "."))
     return text
 
 
@@ -158,8 +159,9 @@ def headline(pred: dict[int, dict] | None, within: float = 0.25) -> str:
     """The prediction in one clause for other chapters: how many held-out configurations land
     within ``within`` of the paper's E_total and T_total."""
     if pred is None:
-        return "the fit misses the paper's baseline, so nothing is predicted from it"
-    held = [r for r in errors(pred) if r["config"] != 0 and pred[r["config"]].get("converged", True)]
+        return "this build predicts nothing from it (the fit did not meet its target, or there is no fit)"
+    held = [r for r in errors(pred) if r["config"] != 0 and r["E_total"] is not None
+            and pred[r["config"]].get("converged", True)]
     e = sum(abs(r["E_total"]) <= 100 * within for r in held)
     t = sum(abs(r["T_total"]) <= 100 * within for r in held)
     return (f"its prediction of configs 1-4 puts {e} of the {len(held)} that converged within {100 * within:.0f} % of "

@@ -291,7 +291,8 @@ def findings(data: dict, paper: bool = True) -> dict[str, str]:
             text += f"None takes T_total beyond x {slow:.2f} of ours."
         elif beyond:
             text += (f"The paper's baseline takes x {pt:.2f} of our time; only "
-                     + "; ".join(f"{said(p)} (x {ratio(p, 'T_total'):.2f})" for p in beyond) + " takes as long.")
+                     + "; ".join(f"{said(p)} (x {ratio(p, 'T_total'):.2f})" for p in beyond)
+                     + (" takes" if len(beyond) == 1 else " take") + " as long.")
         else:
             text += f"None takes T_total beyond x {slow:.2f} of ours; the paper's baseline is at x {pt:.2f}."
     out["single"] = text

@@ -118,3 +118,14 @@ def test_the_fit_under_the_summed_cost_starts_from_its_probes_and_holds_the_read
 def test_an_unknown_reading_is_refused_before_any_search(tmp_path):
     with pytest.raises(ValueError, match="choose one of integral, sum"):
         C.calibrate(RunSpec(0, "paper"), _map(), tmp_path / "c.json", reading="mean")
+
+
+def test_probes_that_fail_give_a_record_without_a_fit_not_an_error(monkeypatch, tmp_path):
+    def failing(job):
+        return {**_analytic(job["changes"]), "verified": False, "failed_checks": ["joint_limits_rad"]}
+
+    monkeypatch.setattr(S, "point_job", failing)
+    cal = C.calibrate(RunSpec(0, "paper"), _with_sum_point(_map()), tmp_path / "c.json", target=(700.0, 2.0),
+                      progress=None, reading="sum")
+    assert cal["evaluations"] == [] and len(cal["probes"]) == C.PROBES and not cal["best_good"]
+    assert "No evaluation converged and passed every check" in C.verdict(cal)

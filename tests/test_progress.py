@@ -63,7 +63,7 @@ def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     assert plan["sensitivity"] == 1 + 21 + 3 * 3 - 5  # ours, the alternatives, the 3 x 3 map less those
     assert plan["calibration"] == 2 * (1 + 1) + 4  # per reading the start and one step; the summed cost's probes
     assert plan["prediction"] == 0  # the quick book's fit aims at the paper's numbers with other tasks: it misses
-    assert plan["mechanism"] == 2 * 3  # configs 0 and 2 on the designed tasks, two starts each and a refinement
+    assert plan["mechanism"] == 2 * 3  # configs 0 and 2 on the designed tasks: stage (c), a start, a refinement
     assert plan["notebooks"] == len(book.NOTEBOOKS)
     cached = book.planned_jobs(book.defaults(quick=True))
     assert cached["search"] <= plan["search"]
