@@ -13,6 +13,20 @@ __all__ = ["plot_tornado", "plot_map", "plot_fits", "plot_transfer"]
 _COLOURS = ("#1f77b4", "#d95f02")
 
 
+def _te_axes(ax: plt.Axes) -> None:
+    """The (T_total, E_total) plane, both axes logarithmic with plainly labelled 1-2-5 ticks."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_minor_locator(LogLocator(subs=(3.0, 4.0, 6.0, 7.0, 8.0, 9.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("T_total [s]")
+    ax.set_ylabel("E_total [J]")
+    ax.margins(0.08, 0.12)
+
+
 def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
     """One bar per alternative reading, from ours (ratio 1) to its E_total (left) and T_total
     (right) as ratios to ours on a log axis; unknowns ordered by reach, the paper's ratio dashed,
@@ -81,16 +95,7 @@ def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Fig
                 label="the fit's evaluations")
         for k, p in enumerate(pts):
             ax.annotate(str(k), (p["T_total"], p["E_total"]), fontsize=7, xytext=(5, 3), textcoords="offset points")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    for axis in (ax.xaxis, ax.yaxis):  # 1-2-5 ticks, plainly labelled
-        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_minor_locator(LogLocator(subs=(3.0, 4.0, 6.0, 7.0, 8.0, 9.0)))
-        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        axis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("T_total [s]")
-    ax.set_ylabel("E_total [J]")
-    ax.margins(0.08, 0.12)
+    _te_axes(ax)
     fig.legend(fontsize=7.5, loc="outside lower center", ncols=3)
     ax.grid(alpha=0.3, which="both")
     return fig
@@ -130,17 +135,8 @@ def plot_fits(fits: dict[str, dict], ours: dict | None = None, paper: bool = Tru
                         textcoords="offset points")
         best = fit["best"]
         ax.plot(best["T_total"], best["E_total"], marker, color=colour, ms=9, ls="none")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_minor_locator(LogLocator(subs=(3.0, 4.0, 6.0, 7.0, 8.0, 9.0)))
-        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        axis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("T_total [s]")
-    ax.set_ylabel("E_total [J]")
+    _te_axes(ax)
     ax.grid(alpha=0.3, which="both")
-    ax.margins(0.08, 0.12)
     fig.legend(fontsize=7.5, loc="outside lower center", ncols=2)
     return fig
 
