@@ -17,7 +17,6 @@ every check (``sensitivity.good``) can end the fit or be its answer.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -126,7 +125,7 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
         raise ValueError(f"reading {reading!r}: choose one of {', '.join(READINGS)}")
     base = baseline_spec(spec, segments)
     if READINGS[reading]:  # off the map: the pipeline of Fig. 5 alone, as the prediction searches
-        base = base.replace(strategy=dataclasses.replace(base.strategy, starts=OFF_MAP_STARTS))
+        base = base.on_one_mesh(segments, OFF_MAP_STARTS)
     key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), PROGRESS, max_evals, reading,
                   "broyden on (depth, ln w_time), two per round"])
     out = Path(out)

@@ -79,16 +79,12 @@ DESIGNED_STARTS = 1
 def designed_specs(specs: list, segments: int, quick: bool = False) -> list:
     """``specs`` of ``DESIGNED_CONFIGS`` on the designed sequence, on one mesh of ``segments`` (5 in
     the quick book, to show the method), searched from ``DESIGNED_STARTS``."""
-    import dataclasses
-
-    from .spec import Strategy
     from .tasks import load_tasks
 
     out = []
     for s in specs:
         if s.config.label not in DESIGNED_CONFIGS:
             continue
-        st = dataclasses.replace(s.settings, segments=5 if quick else segments)
-        strategy = Strategy(mesh=(st.segments,), starts=DESIGNED_STARTS, seed=s.strategy.seed)
-        out.append(s.replace(tasks=load_tasks(DESIGNED, s.leg, st.theta2_min), settings=st, strategy=strategy))
+        s = s.on_one_mesh(5 if quick else segments, DESIGNED_STARTS)
+        out.append(s.replace(tasks=load_tasks(DESIGNED, s.leg, s.settings.theta2_min)))
     return out

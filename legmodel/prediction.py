@@ -9,7 +9,6 @@ entry, are then a prediction; the paper's timing cues for config 2 are a check i
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 
 from .calibration import OFF_MAP_STARTS, TARGET_WITHIN
 from .sensitivity import apply, good
-from .spec import RunSpec, Strategy, digest
+from .spec import RunSpec, digest
 from .tasks import TaskSequence
 
 __all__ = ["PREDICT_STARTS", "meets_target", "fitted_changes", "calibrated_spec", "predict", "CUES", "cues",
@@ -49,9 +48,7 @@ def fitted_changes(fit: dict) -> dict:
 
 def calibrated_spec(spec: RunSpec, fit: dict, segments: int) -> RunSpec:
     """``spec`` on the fitted problem, searched on one mesh of ``segments`` with ``PREDICT_STARTS``."""
-    st = dataclasses.replace(spec.settings, segments=segments)
-    spec = spec.replace(settings=st, strategy=Strategy(mesh=(segments,), starts=PREDICT_STARTS,
-                                                       seed=spec.strategy.seed))
+    spec = spec.on_one_mesh(segments, PREDICT_STARTS)
     for name, value in fitted_changes(fit).items():
         spec = apply(spec, name, value)
     return spec

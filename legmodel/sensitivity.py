@@ -29,7 +29,7 @@ from .params import LegParams
 from .progress import ticker
 from .results import write_json
 from .search import run_map, run_pipeline
-from .spec import RunSpec, Strategy, digest
+from .spec import RunSpec, digest
 from .tasks import TaskSequence, load_tasks
 from .verify import energies, verify
 
@@ -207,9 +207,7 @@ def point_job(job: dict) -> dict:
 
 def baseline_spec(spec: RunSpec, segments: int) -> RunSpec:
     """Config 0 of ``spec`` searched on one mesh of ``segments`` per task."""
-    st = dataclasses.replace(spec.settings, segments=segments)
-    return spec.replace(config=configuration(0, spec.config.params), settings=st,
-                        strategy=Strategy(mesh=(segments,), starts=spec.strategy.starts, seed=spec.strategy.seed))
+    return spec.replace(config=configuration(0, spec.config.params)).on_one_mesh(segments)
 
 
 def good(p: dict) -> bool:

@@ -116,6 +116,13 @@ class RunSpec:
 
         return digest({"spec": self.to_dict(), "version": __version__})
 
+    def on_one_mesh(self, segments: int, starts: int | None = None) -> RunSpec:
+        """This specification searched on one mesh of ``segments`` per task, from ``starts`` (default:
+        its own), the same seed: what the studies on the coarse mesh solve."""
+        st = dataclasses.replace(self.settings, segments=segments)
+        strategy = Strategy(mesh=(segments,), starts=starts or self.strategy.starts, seed=self.strategy.seed)
+        return self.replace(settings=st, strategy=strategy)
+
     def replace(self, **changes: Any) -> RunSpec:
         return dataclasses.replace(self, **changes)
 

@@ -128,3 +128,11 @@ def test_a_shared_build_is_billed_once():
     b = second.solve(guess, options=ipopt.cold(SMALL))
     assert a.build_s >= p.build_s > 0
     assert b.build_s <= a.build_s - p.build_s + 0.05  # only its own nlpsol set-up (tens of ms at most)
+
+
+def test_one_mesh_keeps_everything_but_the_mesh_and_the_starts():
+    spec = RunSpec(2, "short", settings=SMALL, strategy=Strategy(starts=6, seed=3))
+    one = spec.on_one_mesh(4, 1)
+    assert one.settings.segments == 4 and one.mesh == (4,) and one.strategy.starts == 1 and one.strategy.seed == 3
+    assert one.settings.T_max == spec.settings.T_max and one.config == spec.config
+    assert spec.on_one_mesh(4).strategy.starts == 6
