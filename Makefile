@@ -8,6 +8,9 @@ PYTEST_ARGS ?=
 
 NODE_STAMP := node_modules/.installed
 
+# the NLP's derivatives compiled by gcc once, kept with the clone's other caches (legmodel/compiled.py)
+export LEGMODEL_COMPILED ?= $(CURDIR)/cache/compiled
+
 .PHONY: venv test test-fast chromium lint book bench reproduce clean
 
 venv: $(STAMP)

@@ -4,7 +4,8 @@ Each measurement runs the pipeline of Fig. 5 in a fresh process (so that peak me
 solve's own), with the reproduction's mesh continuation (10 -> 25 -> 50 at paper size), from the
 same start; one starting design, so that both formulations solve the same sequence of problems.
 Reported: medians of several runs of wall time per stage and in total, iterations, status,
-peak resident memory, and the ratio textbook / chosen. A stage still running at the cap is
+peak resident memory, and the ratios textbook / chosen and uncompiled / chosen (the chosen one
+with its derivatives in CasADi's virtual machine instead of compiled code). A stage still running at the cap is
 reported as such; a run still going at the budget is stopped and counted at the budget (its
 time is then a lower bound, printed with ">", and so is the ratio).
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -28,6 +30,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mean"},
                 "textbook": {"formulation": "compressed", "midpoint_control": "free"}}
+FORMULATIONS["uncompiled"] = FORMULATIONS["chosen"]
+#: the environment of each variant's process: "uncompiled" evaluates the derivatives in CasADi's
+#: virtual machine instead of gcc's code (legmodel/compiled.py), the same iterates bit for bit
+ENVIRONMENT = {"uncompiled": {"LEGMODEL_COMPILED": "off"}}
 
 
 def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> dict:
@@ -96,7 +102,8 @@ def _peak_mb(pid: int) -> float:
 def measure(config: int, tasks: str, segments: int, variant: str, cap_s: float, budget_s: float) -> dict:
     """One run in a fresh process, stopped at ``budget_s`` (then counted as unconverged at the budget)."""
     cmd = [sys.executable, str(Path(__file__)), "--one", str(config), tasks, str(segments), variant, str(cap_s)]
-    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+    env = {**os.environ, **ENVIRONMENT.get(variant, {})}
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) as proc:
         try:
             out, err = proc.communicate(timeout=budget_s)
         except subprocess.TimeoutExpired:
@@ -162,11 +169,13 @@ def main() -> int:
                 }
             ratio = med["textbook"]["total_s"] / med["chosen"]["total_s"]
             bound = med["textbook"]["at_budget"] and not med["chosen"]["at_budget"]
+            vm_ratio = med["uncompiled"]["total_s"] / med["chosen"]["total_s"]
             rows.append({"tasks": tasks, "segments": n, "config": c, **{f"{v}_{k}": x for v in med for k, x in
                                                                         med[v].items()},
-                         "ratio": ratio, "ratio_is_lower_bound": bound})
+                         "ratio": ratio, "ratio_is_lower_bound": bound, "uncompiled_ratio": vm_ratio})
             print(f"{tasks:5s} x {n:2d}  config {c}:  " + "   ".join(_cell(v, med[v], args.repeat) for v in med)
-                  + f"   ratio {'>' if bound else ' '}{ratio:5.2f}", flush=True)
+                  + f"   textbook/chosen {'>' if bound else ' '}{ratio:5.2f}   uncompiled/chosen {vm_ratio:5.2f}",
+                  flush=True)
     sweep = None
     if args.sweep:
         c, tasks, n, k = args.sweep.split(":")

@@ -21,6 +21,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
+from .compiled import compile_all
+
 __all__ = ["Piece", "SeparableNLP"]
 
 
@@ -69,6 +71,21 @@ def _nonzeros(expr: ca.SX) -> tuple[ca.SX, np.ndarray, np.ndarray]:
     return ca.vertcat(*expr.nonzeros()) if sp.nnz() else ca.SX(0, 1), rows, cols
 
 
+def _derivatives(pc: Piece) -> tuple[list[ca.Function], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A piece's gradient, Jacobian and Hessian of the Lagrangian (nonzeros only) as Functions,
+    with the rows and columns of those nonzeros."""
+    z, pp, d = (ca.SX.sym(nm, pc.fn.size1_in(i)) for i, nm in enumerate(("z", "p", "d")))
+    sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", pc.n_g)
+    f_i, g_i = pc.fn(z, pp, d)
+    jac_nz, jr, jc = _nonzeros(ca.jacobian(g_i, z))
+    hess_nz, hr, hc = _nonzeros(ca.hessian(sigma * f_i + ca.dot(lam, g_i), z)[0])
+    name = pc.fn.name()
+    functions = [ca.Function(f"grad_{name}", [z, pp, d], [ca.gradient(f_i, z)]),
+                 ca.Function(f"jac_{name}", [z, pp, d], [jac_nz]),
+                 ca.Function(f"hess_{name}", [z, pp, d, sigma, lam], [hess_nz])]
+    return functions, jr, jc, hr, hc
+
+
 def _row_order(pieces: list[Piece], order: tuple[str, ...], n_linear: int) -> np.ndarray:
     """Rows of g grouped as ``order`` says, each group instance by instance, the linear rows last:
     for each position of the NLP's g, the row of the pieces' natural stacking it takes."""
@@ -113,26 +130,23 @@ class SeparableNLP:
         grad_rows, grad_parts = [], []
         jac_rows, jac_cols, jac_parts = [], [], []
         hess_rows, hess_cols, hess_parts = [], [], []
+        derived = [_derivatives(pc) for pc in self.pieces]
+        # the derivatives compiled (one gcc each, in parallel); f and g stay in the virtual machine, where
+        # CasADi can still differentiate them (nlpsol asks for their gradient at set-up)
+        functions = iter(compile_all([f for d in derived for f in d[0]]))
         row0 = 0
-        for pc in self.pieces:
+        for pc, (_, jr, jc, hr, hc) in zip(self.pieces, derived, strict=True):
             n_z, count, n_g = pc.index.shape[0], pc.count, pc.n_g
-            z, pp, d = (ca.SX.sym(nm, pc.fn.size1_in(i)) for i, nm in enumerate(("z", "p", "d")))
-            sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", n_g)
-            f_i, g_i = pc.fn(z, pp, d)
-            grad_i = ca.gradient(f_i, z)
-            jac_nz, jr, jc = _nonzeros(ca.jacobian(g_i, z))
-            hess_nz, hr, hc = _nonzeros(ca.hessian(sigma * f_i + ca.dot(lam, g_i), z)[0])
-            name = pc.fn.name()
+            grad_fn, jac_fn, hess_fn = (next(functions) for _ in range(3))
             Z = ca.reshape(x[pc.index.ravel(order="F").tolist()], n_z, count)
             D = ca.DM(pc.data)
             F, G = pc.fn.map(count)(Z, p, D)
             f_terms.append(ca.sum2(F))
             g_terms.append(ca.vec(G))
             LAM = ca.reshape(self.lam_g[self.inv[row0:row0 + n_g * count].tolist()], n_g, count)
-            dG = ca.Function(f"grad_{name}", [z, pp, d], [grad_i]).map(count)(Z, p, D)
-            dJ = ca.Function(f"jac_{name}", [z, pp, d], [jac_nz]).map(count)(Z, p, D)
-            dH = ca.Function(f"hess_{name}", [z, pp, d, sigma, lam], [hess_nz]).map(count)(Z, p, D, self.lam_f * p[0],
-                                                                                          LAM)
+            dG = grad_fn.map(count)(Z, p, D)
+            dJ = jac_fn.map(count)(Z, p, D)
+            dH = hess_fn.map(count)(Z, p, D, self.lam_f * p[0], LAM)
             # where each instance's entries go in the global matrices
             inst = np.arange(count)
             grad_rows.append(pc.index.ravel(order="F"))
