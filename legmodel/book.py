@@ -140,12 +140,13 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     of both cores busy over a whole paper-size build; giving the fidelity chain's jobs priority
     finished it early and left the reproduction's stragglers alone, 1-2 min later in all).
     """
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from concurrent.futures import ThreadPoolExecutor
 
+    from .pool import process_pool
     from .reproduce import default_jobs
 
     jobs = jobs or default_jobs()
-    with ProcessPoolExecutor(max_workers=jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
+    with process_pool(jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
         runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants),
                 chains.submit(_fidelity_steps, params, pool, progress)]
         for run in runs:
@@ -503,12 +504,13 @@ def _notebooks(quick: bool, jobs: int | None) -> None:
     """Every notebook executed (or kept, ``execute``), two at a time, each in its own process
     (papermill changes the working directory of the process it runs in): their solves are cached
     by now, and each kernel spends most of its time drawing."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
+    from .pool import process_pool
     from .reproduce import default_jobs
 
     tick = ticker(len(NOTEBOOKS))
-    with ProcessPoolExecutor(max_workers=min(2, jobs or default_jobs())) as pool:
+    with process_pool(min(2, jobs or default_jobs())) as pool:
         for done in as_completed([pool.submit(_notebook_job, name, quick) for name in NOTEBOOKS]):
             print(f"book: {tick()}{done.result()}")
 

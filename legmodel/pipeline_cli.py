@@ -102,9 +102,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def _landscape(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
     from .landscape import landscape
+    from .pool import process_pool
     from .reproduce import default_jobs
     from .results import ResultsFolder
 
@@ -117,7 +116,7 @@ def _landscape(args: argparse.Namespace) -> int:
         with Client(args.scheduler) as client:
             data = landscape(ds, args.muscle, out, args.size, args.segments, client)
     else:
-        with ProcessPoolExecutor(max_workers=args.jobs or default_jobs()) as pool:
+        with process_pool(args.jobs or default_jobs()) as pool:
             data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
     bad = sum(not p["converged"] for p in data["points"])
     print(f"{out}: {len(data['points'])} points, {bad} not converged, {data['wall_s']:.0f} s")

@@ -13,13 +13,14 @@ import json
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from pathlib import Path
 
 from . import search
 from .configurations import Configuration
 from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
+from .pool import process_pool
 from .progress import stamped, ticker
 from .results import ResultsFolder, result_attrs, write_json
 from .spec import RunSpec, Strategy, digest
@@ -392,6 +393,6 @@ def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: C
         with Client(scheduler) as client:
             return reproduce_groups([group], client, progress, use_cache)[0]
     if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with process_pool(jobs) as pool:
             return reproduce_groups([group], pool, progress, use_cache)[0]
     return reproduce_groups([group], None, progress, use_cache)[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ import xarray as xr
 from . import ipopt
 from .params import Weights
 from .pipeline import stage_problem
+from .pool import process_pool
 from .problem import StageProblem
 from .progress import ticker
 from .results import ResultsFolder, guess_from_dataset, spec_of, write_json
@@ -168,7 +169,7 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
             points = client.gather(client.map(solve_point, jobs, pure=False))
     elif workers > 1 or pool is not None:
         own = pool is None
-        pool = pool or ProcessPoolExecutor(max_workers=workers)
+        pool = pool or process_pool(workers)
         try:
             points, tick = [], ticker(len(jobs))
             for p in pool.map(solve_point, jobs):  # each worker builds a configuration once (cached_problem)

@@ -1,0 +1,20 @@
+"""Local process pools whose workers start from a clean process.
+
+Why: the book runs its two chains of steps in threads of one process, and both build CasADi
+objects there. A worker forked from that process while another thread held one of CasADi's locks
+waited for it forever (measured: a quick book hung with one worker idle from its start, blocked
+in ``casadi::Sparsity::cachingmap_mtx``). ``forkserver`` workers are forked from a server process
+that runs no other thread.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["process_pool"]
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes, each forked from the clean forkserver process."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("forkserver"))
