@@ -28,7 +28,7 @@ import casadi as ca
 __all__ = ["FLAGS", "cache_dir", "compile_all", "enabled"]
 
 #: gcc's flags: optimised, but every floating-point operation as written (see the module's docstring)
-FLAGS = ("-O1", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC")
+FLAGS = ("-O0", "-ffp-contract=off", "-shared", "-fPIC")
 _OFF = ("0", "off", "no", "false")
 _failed: list[str] = []  # a compiler that failed once is not tried again in this process
 
