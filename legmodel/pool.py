@@ -15,6 +15,12 @@ from concurrent.futures import ProcessPoolExecutor
 __all__ = ["process_pool"]
 
 
+#: imported once by the server, so that its workers start with them loaded (about 1 s each otherwise)
+PRELOAD = ["legmodel.reproduce", "legmodel.sweep", "legmodel.book"]
+
+
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` processes, each forked from the clean forkserver process."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("forkserver"))
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(PRELOAD)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
