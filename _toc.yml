@@ -8,6 +8,7 @@ chapters:
   - file: book/generated/results
   - file: book/generated/search
   - file: book/generated/fidelity
+  - file: book/generated/beyond
   - file: book/generated/explore
   - file: book/generated/reproduction_notes
   - file: book/how_to_rerun

@@ -135,6 +135,7 @@ def main() -> int:
     parser.add_argument("--cap", type=float, default=300.0, help="wall-time cap per stage [s]")
     parser.add_argument("--budget", type=float, default=600.0, help="wall-time budget per run [s]")
     parser.add_argument("--configs", default="0,2")
+    parser.add_argument("--variants", default=",".join(FORMULATIONS), help="which of chosen, textbook, uncompiled")
     parser.add_argument("--cases", default="short:20,paper:50", help="task sequence:segments pairs to run")
     parser.add_argument("--out", default=str(HERE / "results.json"))
     parser.add_argument("--sweep", default="2:paper:10:12",
@@ -148,11 +149,15 @@ def main() -> int:
     if args.quick:
         cases = [("short", 20)]
     configs = [int(c) for c in args.configs.split(",")]
+    variants = [v for v in args.variants.split(",") if v]
+    unknown = sorted(set(variants) - set(FORMULATIONS)) or ([] if "chosen" in variants else ["(chosen is needed)"])
+    if unknown:
+        parser.error(f"--variants: {', '.join(unknown)}; choose from {', '.join(FORMULATIONS)}")
     rows, raw = [], []
     for tasks, n in cases:
         for c in configs:
             med = {}
-            for variant in FORMULATIONS:
+            for variant in variants:
                 runs = [measure(c, tasks, n, variant, args.cap, args.budget) for _ in range(args.repeat)]
                 raw.extend(runs)
                 total = statistics.median(r["total_s"] for r in runs)
@@ -167,9 +172,10 @@ def main() -> int:
                     "converged": sum(r["converged"] for r in runs),
                     "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
                 }
-            ratio = med["textbook"]["total_s"] / med["chosen"]["total_s"]
-            bound = med["textbook"]["at_budget"] and not med["chosen"]["at_budget"]
-            vm_ratio = med["uncompiled"]["total_s"] / med["chosen"]["total_s"]
+            nan = {"total_s": float("nan"), "at_budget": False}
+            ratio = med.get("textbook", nan)["total_s"] / med["chosen"]["total_s"]
+            bound = med.get("textbook", nan)["at_budget"] and not med["chosen"]["at_budget"]
+            vm_ratio = med.get("uncompiled", nan)["total_s"] / med["chosen"]["total_s"]
             rows.append({"tasks": tasks, "segments": n, "config": c, **{f"{v}_{k}": x for v in med for k, x in
                                                                         med[v].items()},
                          "ratio": ratio, "ratio_is_lower_bound": bound, "uncompiled_ratio": vm_ratio})

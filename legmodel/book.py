@@ -18,11 +18,11 @@ from .progress import account, clock, phase, phase_over, ticker
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
-           "prediction", "designed",
+           "prediction", "designed", "pretension", "pretension_dir",
            "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "explore",
+NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "beyond", "explore",
              "reproduction_notes")
 #: Notebooks that stand alone: no run of the leg, only their own parameters (and ``quick``).
 STANDALONE = {"pendulum": {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}}
@@ -156,22 +156,25 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 
 def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callable[[str], None] | None,
                         with_variants: bool) -> None:
-    """The search (with the variants), then the slider sweep and the design landscapes."""
+    """The search (with the variants), then the start with pretension, the slider sweep and the design landscapes."""
     from .reproduce import reproduce_groups
     from .sweep import run_sweep
 
     groups = _groups(params, with_variants)
     main = groups[0].specs
     say = progress or (lambda _: None)
-    say(f"book: solves, reproduction 1/3: the search ({len(main)} configurations"
+    say(f"book: solves, reproduction 1/4: the search ({len(main)} configurations"
         + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
     phase("search")
     reproduce_groups(groups, pool, progress)
-    say("book: solves, reproduction 2/3: the slider sweep")
+    say("book: solves, reproduction 2/4: the start with pretension")
+    phase("pretension")
+    pretension(params, pool, progress)
+    say("book: solves, reproduction 3/4: the slider sweep")
     phase("sweep")
     run_sweep(results_dir(params), [s.config.label for s in main], progress=progress, segments=sweep_mesh(params),
               pool=pool, workers=jobs)
-    say("book: solves, reproduction 3/3: the design landscapes")
+    say("book: solves, reproduction 4/4: the design landscapes")
     phase("landscapes")
     landscapes(params, pool, progress)
     phase_over()
@@ -208,6 +211,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     rebase = sweep_mesh(params) != params["segments"]  # the base re-solved on the sweep's mesh
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
+            "pretension": sum(1 for s in main if s.config.codesigned),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
             "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
             "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
@@ -250,6 +254,20 @@ def landscapes(params: dict, pool: object | None = None, progress: Callable[[str
     ds = ResultsFolder(out).read(config)
     return {m: landscape(ds, m, out / f"landscape-{config}-{m}.json", size=size, pool=pool, progress=progress)
             for m in muscles}
+
+
+def pretension_dir(params: dict) -> Path:
+    """Where the results with periodic pretension are kept: beside the reproduction's."""
+    return results_dir(params) / "pretension-periodic"
+
+
+def pretension(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print):
+    """Every shown configuration with muscles solved with periodic pretension (``pretension.study``)."""
+    from .pretension import study
+    from .results import ResultsFolder
+
+    return study(ResultsFolder(results_dir(params)), pretension_dir(params), [str(c) for c in params["configs"]],
+                 pool, progress)
 
 
 def map_size(params: dict) -> int:

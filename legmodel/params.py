@@ -286,6 +286,7 @@ METHOD_CHOICES = {
     "midpoint_control": ("mean", "mixed", "free"),
     "zmp": ("cart-table", "multibody"),
     "path_cost": ("integral", "sum"),
+    "pretension": ("zero", "periodic"),
 }
 
 
@@ -300,7 +301,10 @@ class Method:
     ``free`` or ``mixed`` (free for SEAs only); zmp: ``cart-table`` (design.md) or ``multibody``;
     path_cost: eq. (24) as an ``integral`` (the scheme's quadrature) or as a ``sum`` over the
     collocation points, each counted as one second at the paper's 50 segments per task (a reading of
-    the paper tested in the fidelity chapter; it changes the balance of power against time).
+    the paper tested in the fidelity chapter; it changes the balance of power against time);
+    pretension: the muscles' motor positions at both ends, ``zero`` (the paper: no stored energy at
+    the start) or ``periodic`` (free but equal at both ends, still at rest: the start with
+    pretension the paper tried, Section V-C).
     """
 
     scheme: str = "hermite-simpson"
@@ -309,6 +313,7 @@ class Method:
     midpoint_control: str = "mean"
     zmp: str = "cart-table"
     path_cost: str = "integral"
+    pretension: str = "zero"
 
     def __post_init__(self) -> None:
         for name, choices in METHOD_CHOICES.items():

@@ -151,6 +151,13 @@ class StageProblem:
             return []
         return [i for i, a in enumerate(self.system.actuators) if a.kind == "SEA"]
 
+    @property
+    def periodic_rows(self) -> list[int]:
+        """Rows of S free at both ends but equal (``Method.pretension = "periodic"``): the muscles' motor positions."""
+        if self.method_options.pretension != "periodic" or self.stage == "rigid":
+            return []
+        return [3 + i for i, a in enumerate(self.system.actuators) if a.kind == "MA"]
+
     def _declare(self) -> None:
         sys_, st, sc, K, N = self.system, self.settings, self.path.scales, self.K, self.N
         n_s, n_u = sys_.n_s, sys_.n_u
@@ -163,6 +170,7 @@ class StageProblem:
             s_lb[:2, i * N] = s_ub[:2, i * N] = (th1, th2)
         for k in (0, K):  # x(0) = x(T_total) = 0: upright, at rest, no stored energy
             s_lb[:, k] = s_ub[:, k] = v_lb[:, k] = v_ub[:, k] = 0.0
+            s_lb[self.periodic_rows, k], s_ub[self.periodic_rows, k] = -np.inf, np.inf  # equal ends: linear_rows
         # one step length per segment, equal within a task (a dense T column would couple the
         # whole task in the KKT matrix; the chain h_k = h_k+1 keeps it banded)
         lay.add("h", (1, K), 0.05, st.T_task_min / N, st.T_max / N)  # eq. (41)
@@ -191,7 +199,7 @@ class StageProblem:
 
     def _assemble(self) -> SeparableNLP:
         method = transcription(self.method_options.formulation)(self)
-        A, lo, hi = linear_rows(self.layout, self.N, self.tasks.n_tasks, self.settings.T_max)
+        A, lo, hi = linear_rows(self.layout, self.N, self.tasks.n_tasks, self.settings.T_max, self.periodic_rows)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:

@@ -147,11 +147,12 @@ class RunSpec:
 
 
 def _method_dict(method: Method) -> dict:
-    """The method's fields; ``path_cost`` (new in 0.7.1) only when it is not the integral, so that the
-    files and cache keys written before it stand."""
+    """The method's fields; ``path_cost`` (new in 0.7.1) and ``pretension`` (after 0.8.0) only away from
+    their defaults, so that the files and cache keys written before them stand."""
     out = dataclasses.asdict(method)
-    if out["path_cost"] == "integral":
-        del out["path_cost"]
+    for name, default in (("path_cost", "integral"), ("pretension", "zero")):
+        if out[name] == default:
+            del out[name]
     return out
 
 

@@ -265,8 +265,10 @@ def transcription(name: str) -> type[_Transcription]:
         raise ValueError(f"unknown formulation {name!r}; choose {' or '.join(TRANSCRIPTIONS)}") from None
 
 
-def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float) -> tuple[ca.DM, np.ndarray, np.ndarray]:
-    """Equal steps within a task, eq. (42) on T_total, and the design chain of eq. (25)."""
+def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float,
+                periodic: list[int] | tuple[int, ...] = ()) -> tuple[ca.DM, np.ndarray, np.ndarray]:
+    """Equal steps within a task, eq. (42) on T_total, the design chain of eq. (25), and the rows
+    ``periodic`` of S equal at both ends."""
     K = lay["h"].shape[1]
     h = lay["h"]
     rows, cols, vals, lo, hi = [], [], [], [], []
@@ -289,4 +291,7 @@ def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float) -> tuple[ca.DM,
         for k in range(K):
             for j in range(g.shape[0]):
                 row([(g[j, k + 1], 1.0), (g[j, k], -1.0)], 0.0, 0.0)
+    s, sc = lay["S"].columns(), lay["S"].scale
+    for j in periodic:
+        row([(s[j, 0], sc[j, 0]), (s[j, -1], -sc[j, -1])], 0.0, 0.0)
     return ca.DM.triplet(rows, cols, vals, len(lo), lay.size), np.array(lo), np.array(hi)

@@ -101,7 +101,9 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     way = problem.tasks.as_array()
     at = sol.S[:2, ::problem.N]
     viol["waypoints_rad"] = float(np.max(np.abs(at - way.T)))
-    viol["boundary"] = float(max(np.abs(sol.S[:, [0, -1]]).max(), np.abs(sol.V[:, [0, -1]]).max()))
+    ends = np.abs(sol.S[:, [0, -1]])
+    ends[problem.periodic_rows] = np.abs(sol.S[problem.periodic_rows, 0] - sol.S[problem.periodic_rows, -1])[:, None]
+    viol["boundary"] = float(max(ends.max(), np.abs(sol.V[:, [0, -1]]).max()))  # periodic rows: equal ends
     # dynamics between collocation points: interpolated acceleration against eq. (1)/(4)
     scale = problem.path.scales.a[:, None]
     viol["dynamics_fine_grid_scaled"] = float(np.max(np.abs(grid["a"] - grid["a_dynamics"]) / scale))

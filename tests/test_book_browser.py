@@ -75,6 +75,7 @@ def test_no_page_shows_a_markdown_table_as_text():
     ("book/generated/results.html", 7),  # III, IV, change against config 0, findings, checks, diagnostics
     ("book/generated/search.html", 4),  # the optima per configuration, the certificate, the cost
     ("book/generated/fidelity.html", 6),  # the gap, the unknowns, the readings, the P_mean candidates and ratios
+    ("book/generated/beyond.html", 2),  # without and with pretension
     ("book/generated/modelling.html", 2),  # the muscles
     ("book/generated/trajectory_optimisation.html", 2),  # the stages
     ("book/generated/reproduction_notes.html", 3),  # the choices, the sensitivity
@@ -92,7 +93,7 @@ def chapters() -> list[Path]:
 
 def test_every_chapter_says_with_which_parameters_and_build_it_was_made():
     quick = {p.name: 'class="admonition warning quick-build"' in p.read_text() for p in chapters()}
-    assert len(quick) == 7 and len(set(quick.values())) == 1, f"the quick-build box on some chapters only: {quick}"
+    assert len(quick) == 8 and len(set(quick.values())) == 1, f"the quick-build box on some chapters only: {quick}"
     for p in chapters():
         text = p.read_text()
         assert 'class="effective-parameters"' in text, f"{p.name}: no parameter table"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from legmodel.collocation import HermiteSimpson, Trapezoidal
-from legmodel.params import ProblemSettings
+from legmodel.params import Method, ProblemSettings
 from legmodel.problem import SolveError, StageProblem
 from legmodel.tasks import TaskError, load_tasks, short_tasks
 
@@ -229,3 +229,27 @@ def test_a_summed_path_cost_counts_every_point_once_whatever_the_durations():
     assert path["integral"][1] == pytest.approx(2 * path["integral"][0], rel=1e-12)
     assert path["sum"][1] == pytest.approx(path["sum"][0], rel=1e-12)
     assert path["sum"][0] == pytest.approx(50 / st.segments * (2 * K + 1) * path["integral"][0] / T, rel=1e-5)
+
+
+def test_periodic_pretension_frees_the_muscles_ends_but_keeps_them_equal():
+    from legmodel import ipopt
+    from legmodel.search import run_pipeline
+    from legmodel.spec import RunSpec, Strategy
+    from legmodel.verify import verify
+
+    settings = ProblemSettings(segments=6, T_max=9.0)
+    base = run_pipeline(RunSpec(2, short_tasks(), settings=settings, strategy=Strategy(mesh=(6,), starts=1)),
+                        progress=None).final
+    assert StageProblem("codesign", 2, short_tasks(), settings=settings).periodic_rows == []
+    p = StageProblem("codesign", 2, short_tasks(), settings=settings, method=Method(pretension="periodic"))
+    muscles = [3 + i for i, a in enumerate(p.system.actuators) if a.kind == "MA"]
+    assert p.periodic_rows == muscles and len(muscles) == 2
+    r = p.solve(base.solution, options=ipopt.warm(settings))
+    assert r.success
+    S, V = r.solution.S, r.solution.V
+    np.testing.assert_allclose(S[muscles, 0], S[muscles, -1], atol=1e-8)  # free, but equal at both ends
+    others = [j for j in range(S.shape[0]) if j not in muscles]
+    assert np.abs(S[others][:, [0, -1]]).max() < 1e-9 and np.abs(V[:, [0, -1]]).max() < 1e-9  # at rest, as before
+    assert r.objective <= base.objective * (1 + 1e-6)  # zero pretension is one of its points
+    checks = verify(p, r.solution)
+    assert checks["constraints"]["boundary"] < 1e-6 and "boundary" not in checks["failed_checks"]

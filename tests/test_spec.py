@@ -28,6 +28,16 @@ def test_the_summed_path_cost_round_trips_and_the_integral_keeps_the_old_keys():
     assert back == summed and back.method.path_cost == "sum" and back.key() != spec.key()
 
 
+def test_periodic_pretension_round_trips_and_zero_keeps_the_old_keys():
+    spec = RunSpec(2, "short")
+    assert "pretension" not in spec.to_dict()["method"]
+    periodic = spec.override(["method.pretension=periodic"])
+    back = RunSpec.from_dict(periodic.to_dict())
+    assert back == periodic and back.method.pretension == "periodic" and back.key() != spec.key()
+    with pytest.raises(ParameterError, match="Method.pretension = 'free': choose one of zero, periodic"):
+        spec.override(["method.pretension=free"])
+
+
 @pytest.mark.parametrize(("override", "words"), [
     ("method.path_cost=mean", ["Method.path_cost", "integral, sum"]),
     ("leg.m4=-1", ["LegParams.m4", "positive"]),

@@ -1,0 +1,121 @@
+"""Starting with pretension (Section V-C): a question the paper left open, computed.
+
+The paper starts every motion with slack muscles, so no energy is stored at the start, and its
+Fig. 7 shows the muscle-like actuators peaking in power there while they build tension from zero.
+Its attempt to start with pretension "produced no valid results". Here the muscles' motor positions
+are free at both ends of the motion but equal (``Method.pretension = "periodic"``); the leg is
+upright and at rest at both ends, as before. Every configuration with muscles is solved this way on
+its own mesh, starting from its result without pretension. That result is a feasible point of the
+periodic problem, so the answer can only be lower, and the difference is what pretension is worth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .results import ResultsFolder, result_attrs, spec_of, summary_entry
+from .spec import RunSpec
+
+__all__ = ["OVERRIDE", "periodic_spec", "jobs", "solve", "study", "startup", "rows", "muscle_power"]
+
+#: the one change against the reproduction's specification
+OVERRIDE = ("method.pretension=periodic",)
+
+
+def periodic_spec(spec: RunSpec) -> RunSpec:
+    return spec.override(list(OVERRIDE))
+
+
+def _muscles(ds: xr.Dataset) -> list[str]:
+    return [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+
+
+def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[dict]:
+    """One job per configuration with muscles whose periodic result is not in ``out`` yet."""
+    todo = []
+    for c in configs:
+        if not base.exists(c):
+            continue
+        ds = base.read(c)
+        if not _muscles(ds):
+            continue
+        spec = periodic_spec(spec_of(ds))
+        if out.exists(c) and result_attrs(out.file(c)).get("cache_key") == spec.key():
+            continue
+        todo.append({"spec": spec, "source": ds, "objective_from": summary_entry(ds)["objective"],
+                     "from": f"{spec.config.label} without pretension", "starts": [], "log_dir": str(out.logs),
+                     "verbose": False})
+    return todo
+
+
+def solve(job: dict) -> xr.Dataset | None:
+    """The periodic problem solved from the result without pretension (``search.repair_job``: the
+    switched-off muscles held first, then released)."""
+    from .search import repair_job
+
+    return repair_job(job)
+
+
+def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object | None = None,
+          progress: Callable[[str], None] | None = print) -> ResultsFolder:
+    """Every configuration with muscles solved with periodic pretension into ``out`` (cached by
+    specification); a solve that fails is written too, marked as not converged."""
+    from .search import run_map
+
+    folder = ResultsFolder(out)
+    todo = jobs(base, folder, configs)
+    say = progress or (lambda _: None)
+    for job, ds in zip(todo, run_map(solve, todo, pool), strict=True):
+        if ds is None:
+            say(f"pretension: config {job['spec'].config.label}: the solve failed; no result")
+            continue
+        folder.write(ds)
+        e = summary_entry(ds)
+        say(f"pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
+            f"{job['objective_from']:.6g}), {ds.attrs['status']}")
+    return folder
+
+
+def startup(ds: xr.Dataset) -> dict[str, float]:
+    """The muscles at the start: their spring force at t = 0 [N] (k times eq. (5)'s stretch), the
+    energy their springs store then [J], and
+    the peak of their summed electrical power in the first task and in the rest of the motion [W]."""
+    muscles = _muscles(ds)
+    start = ds.isel(time=0)
+    delta0 = start.p.sel(actuator=muscles).values + ds.r.sel(actuator=muscles).values @ start.q.values  # eq. (5)
+    force = ds.k.sel(actuator=muscles).values * delta0
+    power = ds.power.sel(actuator=muscles).sum("actuator").values
+    first = ds.time.values <= float(ds.T_task.values[0]) + 1e-12
+    out = {f"F0_{m}_N": float(f) for m, f in zip(muscles, force, strict=True)}
+    out["E0_J"] = float(0.5 * np.sum(ds.k.sel(actuator=muscles).values * delta0**2))  # stored in the springs
+    out.update(P_peak_first_task_W=float(power[first].max()), P_peak_rest_W=float(power[~first].max()))
+    return out
+
+
+def rows(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> list[dict]:
+    """Per configuration with muscles: Table IV's energies, the objective and the start, without and
+    with pretension (``None`` where a result is missing)."""
+    out = []
+    for c in configs:
+        if not zero.exists(c) or not _muscles(zero.read(c)):
+            continue
+        row = {"config": c}
+        for name, folder in (("zero", zero), ("periodic", periodic)):
+            if not folder.exists(c):
+                row[name] = None
+                continue
+            ds = folder.read(c)
+            e = summary_entry(ds)
+            row[name] = {**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
+                         "passed": bool(e["verification"].get("passed")), **startup(ds)}
+        out.append(row)
+    return out
+
+
+def muscle_power(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Time [s] and the muscles' summed electrical power [W] (Fig. 7's MA panel, summed)."""
+    return ds.time.values, ds.power.sel(actuator=_muscles(ds)).sum("actuator").values

@@ -1,0 +1,38 @@
+"""Starting with pretension: periodic results from the zero-pretension ones, never worse, cached."""
+
+import numpy as np
+import pytest
+
+from legmodel import pretension
+from legmodel.params import ProblemSettings
+from legmodel.reproduce import reproduce
+from legmodel.results import ResultsFolder
+from legmodel.spec import RunSpec, Strategy
+from legmodel.tasks import short_tasks
+
+
+@pytest.fixture(scope="module")
+def zero(tmp_path_factory):
+    out = tmp_path_factory.mktemp("zero")
+    spec = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=6, T_max=9.0),
+                   strategy=Strategy(mesh=(6,), starts=1))
+    reproduce([spec, spec.replace(config=RunSpec(0, "short").config)], out=out, progress=None, jobs=1)
+    return ResultsFolder(out)
+
+
+@pytest.mark.slow
+def test_pretension_is_solved_from_the_zero_result_and_never_worse(zero, tmp_path):
+    lines = []
+    folder = pretension.study(zero, tmp_path / "periodic", ["0", "2"], progress=lines.append)
+    assert not folder.exists(0)  # no muscles, nothing to pretension
+    ds = folder.read(2)
+    assert ds.attrs["converged"] and "periodic" in str(ds.attrs["spec"])
+    muscles = ["VAS", "GAS"]
+    p = ds.p.sel(actuator=muscles).values
+    np.testing.assert_allclose(p[0], p[-1], atol=1e-6)  # equal at both ends
+    [row] = pretension.rows(zero, folder, ["0", "2"])
+    assert row["periodic"]["objective"] <= row["zero"]["objective"] * (1 + 1e-6)
+    assert all(abs(row["zero"][f"F0_{m}_N"]) < 1e-6 for m in muscles)  # slack at the start without pretension
+    assert all(row["periodic"][f"F0_{m}_N"] >= -1e-6 for m in muscles)  # a cable only pulls (eq. 44)
+    assert row["periodic"]["P_peak_first_task_W"] > -np.inf and len(lines) == 1
+    assert pretension.jobs(zero, folder, ["2"]) == []  # cached by specification
