@@ -173,7 +173,7 @@ def main() -> int:
                     "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
                 }
             nan = {"total_s": float("nan"), "at_budget": False}
-            ratio = med.get("textbook", nan)["total_s"] / med["chosen"]["total_s"]
+            ratio = med.get("textbook", nan)["total_s"] / med["chosen"]["total_s"]  # nan: not run (None in the file)
             bound = med.get("textbook", nan)["at_budget"] and not med["chosen"]["at_budget"]
             vm_ratio = med.get("uncompiled", nan)["total_s"] / med["chosen"]["total_s"]
             rows.append({"tasks": tasks, "segments": n, "config": c, **{f"{v}_{k}": x for v in med for k, x in
@@ -192,6 +192,7 @@ def main() -> int:
               f"(build {per['build_s']:.1f} s, solve {per['solve_s']:.1f} s)", flush=True)
     out = Path(args.out)
     tmp = out.with_suffix(".tmp")
+    rows = [{k: None if isinstance(v, float) and v != v else v for k, v in r.items()} for r in rows]  # JSON has no NaN
     tmp.write_text(json.dumps({"rows": rows, "runs": raw, "sweep": sweep}, indent=2))
     tmp.replace(out)  # atomic: an interrupted bench leaves the previous results
     print(f"medians of {args.repeat} runs; raw runs in {args.out}")

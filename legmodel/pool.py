@@ -5,6 +5,10 @@ objects there. A worker forked from that process while another thread held one o
 waited for it forever (measured: a quick book hung with one worker idle from its start, blocked
 in ``casadi::Sparsity::cachingmap_mtx``). ``forkserver`` workers are forked from a server process
 that runs no other thread.
+
+The server starts with the first pool and keeps that moment's environment and imports: a change to
+``os.environ`` made later in the parent (``LEGMODEL_COMPILED``, a test's monkeypatch) does not reach
+the workers, and nothing in ``PRELOAD`` may start threads.
 """
 
 from __future__ import annotations

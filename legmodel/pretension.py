@@ -6,7 +6,10 @@ Its attempt to start with pretension "produced no valid results". Here the muscl
 are free at both ends of the motion but equal (``Method.pretension = "periodic"``); the leg is
 upright and at rest at both ends, as before. Every configuration with muscles is solved this way on
 its own mesh, starting from its result without pretension. That result is a feasible point of the
-periodic problem, so the answer can only be lower, and the difference is what pretension is worth.
+periodic problem, so the periodic problem's optimum is at most as high; IPOPT, a local method, is
+expected (not guaranteed) to end there or lower, and the book flags it when it does not. The
+difference is what pretension is worth per cycle of a repeated motion: building the pretension
+once, before the first cycle, is not counted.
 """
 
 from __future__ import annotations
@@ -44,9 +47,12 @@ def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[di
         if not _muscles(ds):
             continue
         spec = periodic_spec(spec_of(ds))
-        if out.exists(c) and result_attrs(out.file(c)).get("cache_key") == spec.key():
-            continue
+        if out.exists(c):
+            kept = result_attrs(out.file(c))  # a failed solve is kept too, not tried again on every build
+            if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == ds.attrs["cache_key"]:
+                continue
         todo.append({"spec": spec, "source": ds, "objective_from": summary_entry(ds)["objective"],
+                     "key_from": ds.attrs["cache_key"],
                      "from": f"{spec.config.label} without pretension", "starts": [], "log_dir": str(out.logs),
                      "verbose": False})
     return todo
@@ -62,20 +68,24 @@ def solve(job: dict) -> xr.Dataset | None:
 
 def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object | None = None,
           progress: Callable[[str], None] | None = print) -> ResultsFolder:
-    """Every configuration with muscles solved with periodic pretension into ``out`` (cached by
-    specification); a solve that fails is written too, marked as not converged."""
+    """Every configuration with muscles solved with periodic pretension into ``out`` (cached by its
+    specification and the result it started from); a solve that fails is written too, marked as not
+    converged, and not tried again until one of them changes."""
+    from .progress import ticker
     from .search import run_map
 
     folder = ResultsFolder(out)
     todo = jobs(base, folder, configs)
     say = progress or (lambda _: None)
+    tick = ticker(len(todo))
     for job, ds in zip(todo, run_map(solve, todo, pool), strict=True):
         if ds is None:
-            say(f"pretension: config {job['spec'].config.label}: the solve failed; no result")
+            say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
             continue
+        ds.attrs["pretension_from"] = job["key_from"]
         folder.write(ds)
         e = summary_entry(ds)
-        say(f"pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
+        say(f"  {tick()}pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
             f"{job['objective_from']:.6g}), {ds.attrs['status']}")
     return folder
 
@@ -92,7 +102,8 @@ def startup(ds: xr.Dataset) -> dict[str, float]:
     first = ds.time.values <= float(ds.T_task.values[0]) + 1e-12
     out = {f"F0_{m}_N": float(f) for m, f in zip(muscles, force, strict=True)}
     out["E0_J"] = float(0.5 * np.sum(ds.k.sel(actuator=muscles).values * delta0**2))  # stored in the springs
-    out.update(P_peak_first_task_W=float(power[first].max()), P_peak_rest_W=float(power[~first].max()))
+    out.update(P_peak_first_task_W=float(power[first].max()),
+               P_peak_rest_W=float(power[~first].max()) if (~first).any() else float("nan"))  # nan: one task
     return out
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from legmodel import compiled
-from legmodel.params import ProblemSettings
+from legmodel.params import Method, ProblemSettings
 from legmodel.problem import StageProblem
 from legmodel.tasks import short_tasks
 
@@ -20,8 +20,9 @@ def _function(name: str = "f") -> ca.Function:
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("LEGMODEL_COMPILED", str(tmp_path))
-    monkeypatch.setattr(compiled, "_failed", [])
-    return tmp_path
+    compiled.reset()
+    yield tmp_path
+    compiled.reset()
 
 
 def test_compiled_equals_the_virtual_machine_bit_for_bit(cache):
@@ -42,7 +43,7 @@ def test_a_library_is_compiled_once(cache, monkeypatch):
     def no_compiler(*args, **kwargs):
         raise AssertionError("compiled again")
 
-    monkeypatch.setattr(compiled.subprocess, "Popen", no_compiler)
+    monkeypatch.setattr(compiled, "_start", no_compiler)
     (g,) = compiled.compile_all([_function()])
     assert g.class_name() == "External" and sorted(cache.glob("*.so")) == libs
 
@@ -60,13 +61,27 @@ def test_a_failing_or_missing_compiler_warns_once_and_evaluates_as_before(cache,
     f = _function()
     with pytest.warns(RuntimeWarning, match="virtual machine"):
         assert compiled.compile_all([f])[0] is f
-    assert not compiled.enabled() and not list(cache.glob("*.so*"))
+    assert not compiled.enabled() and not list(cache.glob("*.so*")) and not list(cache.glob("*.c"))
     assert compiled.compile_all([f])[0] is f  # not tried again
 
 
-def test_the_nlp_compiled_or_not_gives_the_same_derivatives(cache, monkeypatch):
+def test_a_library_that_does_not_load_is_built_again(cache):
+    compiled.compile_all([_function()])
+    [lib] = cache.glob("*.so")
+    lib.write_bytes(b"not a library")  # truncated, or built on another machine
+    (g,) = compiled.compile_all([_function()])
+    assert g.class_name() == "External" and lib.stat().st_size > 100 and compiled.enabled()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("stage", "formulation"), [("codesign", "separated"), ("fixed", "compressed"),
+                                                   ("rigid", "separated")])
+def test_the_nlp_compiled_or_not_gives_the_same_derivatives(cache, monkeypatch, stage, formulation):
+    gamma = np.array([5670.0, 21570.0, 3.15e5, 8940.0]) if stage == "fixed" else None
+
     def build():
-        return StageProblem("codesign", 2, short_tasks(), settings=ProblemSettings(segments=2, T_max=9.0)).nlp
+        return StageProblem(stage, 2, short_tasks(), settings=ProblemSettings(segments=2, T_max=9.0),
+                            gamma_fixed=gamma, method=Method(formulation=formulation)).nlp
 
     fast = build()
     monkeypatch.setenv("LEGMODEL_COMPILED", "off")

@@ -34,5 +34,5 @@ def test_pretension_is_solved_from_the_zero_result_and_never_worse(zero, tmp_pat
     assert row["periodic"]["objective"] <= row["zero"]["objective"] * (1 + 1e-6)
     assert all(abs(row["zero"][f"F0_{m}_N"]) < 1e-6 for m in muscles)  # slack at the start without pretension
     assert all(row["periodic"][f"F0_{m}_N"] >= -1e-6 for m in muscles)  # a cable only pulls (eq. 44)
-    assert row["periodic"]["P_peak_first_task_W"] > -np.inf and len(lines) == 1
+    assert row["periodic"]["P_peak_first_task_W"] > -np.inf and len(lines) == 1 and "pretension: config 2" in lines[0]
     assert pretension.jobs(zero, folder, ["2"]) == []  # cached by specification

@@ -231,6 +231,7 @@ def test_a_summed_path_cost_counts_every_point_once_whatever_the_durations():
     assert path["sum"][0] == pytest.approx(50 / st.segments * (2 * K + 1) * path["integral"][0] / T, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_periodic_pretension_frees_the_muscles_ends_but_keeps_them_equal():
     from legmodel import ipopt
     from legmodel.search import run_pipeline
