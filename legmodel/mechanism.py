@@ -13,6 +13,7 @@ import numpy as np
 
 from .actuators import MUSCLES
 from .params import ActuatorParams, LegParams
+from .results import elongation
 from .tasks import TaskSequence, holding_hip_angle
 
 __all__ = ["stretch", "stretch_rows", "joint_powers", "transfer"]
@@ -43,7 +44,7 @@ def joint_powers(ds, muscle: str) -> tuple[np.ndarray, np.ndarray]:
     -r_i k Delta (eq. 12) times the joint rate, rows ankle, knee, hip. Where two rows have opposite
     signs the spring moves energy from one joint to the other (a biarticular transfer)."""
     r = ds.r.sel(actuator=muscle).values
-    delta = ds.p.sel(actuator=muscle).values + ds.q.values @ r  # eq. (5)
+    delta = elongation(ds, [muscle])[:, 0]  # eq. (5)
     tau = -np.outer(r, ds.k.sel(actuator=muscle).values * delta)
     return ds.time.values, tau * ds.qd.values.T
 

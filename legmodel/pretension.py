@@ -14,16 +14,17 @@ once, before the first cycle, is not counted.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from .results import ResultsFolder, result_attrs, spec_of, summary_entry
+from .results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
 from .spec import RunSpec
 
-__all__ = ["OVERRIDE", "periodic_spec", "jobs", "solve", "study", "startup", "rows", "muscle_power"]
+__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power"]
 
 #: the one change against the reproduction's specification
 OVERRIDE = ("method.pretension=periodic",)
@@ -33,52 +34,42 @@ def periodic_spec(spec: RunSpec) -> RunSpec:
     return spec.override(list(OVERRIDE))
 
 
-def _muscles(ds: xr.Dataset) -> list[str]:
-    return [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
-
-
 def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[dict]:
-    """One job per configuration with muscles whose periodic result is not in ``out`` yet."""
+    """One job per configuration with muscles whose periodic result is not in ``out`` yet (decided
+    from the files' attributes; a result is loaded only for a job)."""
     todo = []
     for c in configs:
         if not base.exists(c):
             continue
-        ds = base.read(c)
-        if not _muscles(ds):
+        attrs = result_attrs(base.file(c))
+        spec = periodic_spec(RunSpec.from_dict(json.loads(attrs["spec"])))
+        if not spec.config.codesigned:
             continue
-        spec = periodic_spec(spec_of(ds))
         if out.exists(c):
             kept = result_attrs(out.file(c))  # a failed solve is kept too, not tried again on every build
-            if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == ds.attrs["cache_key"]:
+            if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == attrs["cache_key"]:
                 continue
+        ds = base.read(c)
         todo.append({"spec": spec, "source": ds, "objective_from": summary_entry(ds)["objective"],
-                     "key_from": ds.attrs["cache_key"],
-                     "from": f"{spec.config.label} without pretension", "starts": [], "log_dir": str(out.logs),
-                     "verbose": False})
+                     "key_from": attrs["cache_key"], "from": f"{spec.config.label} without pretension", "starts": [],
+                     "log_dir": str(out.logs), "verbose": False})
     return todo
-
-
-def solve(job: dict) -> xr.Dataset | None:
-    """The periodic problem solved from the result without pretension (``search.repair_job``: the
-    switched-off muscles held first, then released)."""
-    from .search import repair_job
-
-    return repair_job(job)
 
 
 def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object | None = None,
           progress: Callable[[str], None] | None = print) -> ResultsFolder:
     """Every configuration with muscles solved with periodic pretension into ``out`` (cached by its
     specification and the result it started from); a solve that fails is written too, marked as not
-    converged, and not tried again until one of them changes."""
+    converged, and not tried again until one of them changes. Each solve is ``search.repair_job``:
+    the result without pretension as the start, its switched-off muscles held first, then released."""
     from .progress import ticker
-    from .search import run_map
+    from .search import repair_job, run_map
 
     folder = ResultsFolder(out)
     todo = jobs(base, folder, configs)
     say = progress or (lambda _: None)
     tick = ticker(len(todo))
-    for job, ds in zip(todo, run_map(solve, todo, pool), strict=True):
+    for job, ds in zip(todo, run_map(repair_job, todo, pool), strict=True):
         if ds is None:
             say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
             continue
@@ -92,41 +83,43 @@ def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object
 
 def startup(ds: xr.Dataset) -> dict[str, float]:
     """The muscles at the start: their spring force at t = 0 [N] (k times eq. (5)'s stretch), the
-    energy their springs store then [J], and
-    the peak of their summed electrical power in the first task and in the rest of the motion [W]."""
-    muscles = _muscles(ds)
-    start = ds.isel(time=0)
-    delta0 = start.p.sel(actuator=muscles).values + ds.r.sel(actuator=muscles).values @ start.q.values  # eq. (5)
-    force = ds.k.sel(actuator=muscles).values * delta0
-    power = ds.power.sel(actuator=muscles).sum("actuator").values
+    energy their springs store then [J], and the peak of their summed electrical power (eq. 32) in
+    the first task and in the rest of the motion [W]."""
+    names = muscles(ds)
+    k = ds.k.sel(actuator=names).values
+    delta0 = elongation(ds, names)[0]
+    _, power = muscle_power(ds)
     first = ds.time.values <= float(ds.T_task.values[0]) + 1e-12
-    out = {f"F0_{m}_N": float(f) for m, f in zip(muscles, force, strict=True)}
-    out["E0_J"] = float(0.5 * np.sum(ds.k.sel(actuator=muscles).values * delta0**2))  # stored in the springs
+    out = {f"F0_{m}_N": float(f) for m, f in zip(names, k * delta0, strict=True)}
+    out["E0_J"] = float(0.5 * np.sum(k * delta0**2))  # stored in the springs
     out.update(P_peak_first_task_W=float(power[first].max()),
                P_peak_rest_W=float(power[~first].max()) if (~first).any() else float("nan"))  # nan: one task
     return out
 
 
-def rows(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> list[dict]:
-    """Per configuration with muscles: Table IV's energies, the objective and the start, without and
-    with pretension (``None`` where a result is missing)."""
-    out = []
+def pairs(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> dict[str, tuple]:
+    """Per configuration with muscles: its result without pretension and with it (None: missing),
+    each loaded once."""
+    out = {}
     for c in configs:
-        if not zero.exists(c) or not _muscles(zero.read(c)):
-            continue
-        row = {"config": c}
-        for name, folder in (("zero", zero), ("periodic", periodic)):
-            if not folder.exists(c):
-                row[name] = None
-                continue
-            ds = folder.read(c)
-            e = summary_entry(ds)
-            row[name] = {**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
-                         "passed": bool(e["verification"].get("passed")), **startup(ds)}
-        out.append(row)
+        if zero.exists(c) and muscles(ds := zero.read(c)):
+            out[c] = (ds, periodic.read(c) if periodic.exists(c) else None)
     return out
 
 
+def _record(ds: xr.Dataset) -> dict:
+    e = summary_entry(ds)
+    return {**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
+            "passed": bool(e["verification"].get("passed")), **startup(ds)}
+
+
+def rows(results: dict[str, tuple]) -> list[dict]:
+    """Per configuration of ``pairs``: Table IV's energies, the objective and the start, without
+    and with pretension (``None`` where a result is missing)."""
+    return [{"config": c, "zero": _record(z), "periodic": None if p is None else _record(p)}
+            for c, (z, p) in results.items()]
+
+
 def muscle_power(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
-    """Time [s] and the muscles' summed electrical power [W] (Fig. 7's MA panel, summed)."""
-    return ds.time.values, ds.power.sel(actuator=_muscles(ds)).sum("actuator").values
+    """Time [s] and the muscles' summed electrical power [W] (eq. 32; Fig. 7's MA panel, summed)."""
+    return ds.time.values, ds.power.sel(actuator=muscles(ds)).sum("actuator").values

@@ -35,7 +35,7 @@ from .system import ActuatedSystem, RigidSystem, get_system
 from .tasks import TaskSequence
 from .transcription import linear_rows, transcription
 
-__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient"]
+__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
 
 Stage = Literal["rigid", "fixed", "codesign"]
 
@@ -106,6 +106,7 @@ class StageProblem:
                 f"{st.T_task_min:g} s each (T_max >= {tasks.n_tasks * st.T_task_min:g} s needed)")
         self.system: RigidSystem | ActuatedSystem = get_system(None if stage == "rigid" else self.config,
                                                                self.leg_params, self.model)
+        self.periodic_rows = periodic_rows(self.system, self.method_options)
         m2 = self.system.n_gamma
         if stage == "codesign" and m2 == 0:
             raise SolveError(f"configuration {self.config.label} has nothing to co-design")
@@ -150,13 +151,6 @@ class StageProblem:
         if choice == "mean":
             return []
         return [i for i, a in enumerate(self.system.actuators) if a.kind == "SEA"]
-
-    @property
-    def periodic_rows(self) -> list[int]:
-        """Rows of S free at both ends but equal (``Method.pretension = "periodic"``): the muscles' motor positions."""
-        if self.method_options.pretension != "periodic" or self.stage == "rigid":
-            return []
-        return [3 + i for i, a in enumerate(self.system.actuators) if a.kind == "MA"]
 
     def _declare(self) -> None:
         sys_, st, sc, K, N = self.system, self.settings, self.path.scales, self.K, self.N
@@ -323,6 +317,14 @@ class StageProblem:
         """Knot times [s] for task durations T."""
         h = np.repeat(np.asarray(T, float) / self.N, self.N)
         return np.concatenate([[0.0], np.cumsum(h)])
+
+
+def periodic_rows(system: RigidSystem | ActuatedSystem, method: Method) -> list[int]:
+    """Rows of S where eqs. (26) and (30) become x(0) = x(T_total), free (``Method.pretension = "periodic"``):
+    the muscles' motor positions [m]. None in the rigid stage, which has no muscles."""
+    if method.pretension != "periodic" or not isinstance(system, ActuatedSystem):
+        return []
+    return [3 + i for i, a in enumerate(system.actuators) if a.kind == "MA"]
 
 
 def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:

@@ -28,7 +28,7 @@ from .spec import digest
 from .system import ActuatedSystem
 
 __all__ = ["to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry", "write_json", "git_commit",
-           "guess_from_dataset", "ResultsFolder", "spec_of"]
+           "guess_from_dataset", "ResultsFolder", "spec_of", "muscles", "elongation"]
 
 
 def git_commit() -> str:
@@ -193,13 +193,23 @@ def write_json(obj: object, path: str | Path) -> None:
     _atomic(path, lambda tmp: Path(tmp).write_text(text))
 
 
+def muscles(ds: xr.Dataset) -> list[str]:
+    """The muscle-like actuators of a result (every actuator that is not an SEA)."""
+    return [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+
+
+def elongation(ds: xr.Dataset, names: list[str]) -> np.ndarray:
+    """Each named muscle's spring stretch Delta = p + r . q [m] over a result (eq. 5), shape (time, muscle)."""
+    return ds.p.sel(actuator=names).values + ds.q.values @ ds.r.sel(actuator=names).values.T
+
+
 def summary_entry(ds: xr.Dataset) -> dict:
     """The per-configuration record of summary.json."""
     ver = ds.attrs["verification"]
     ver = ver if isinstance(ver, dict) else json.loads(ver)
     stages = ds.attrs["stages"] if isinstance(ds.attrs["stages"], list) else json.loads(ds.attrs["stages"])
     e = ver.get("energies", {})
-    ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
+    ma = muscles(ds)
     spec = ds.attrs.get("spec", {})
     spec = spec if isinstance(spec, dict) else json.loads(spec)
     return {
@@ -247,7 +257,7 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
         ds = ds.isel(time=idx)
     if "qdd" not in ds:
         raise ValueError("this result file has no accelerations (written before legmodel 0.2.0): rerun reproduce")
-    ma = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+    ma = muscles(ds)
     gamma = None
     if ma:
         gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values])

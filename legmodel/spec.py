@@ -146,13 +146,17 @@ class RunSpec:
         return spec
 
 
+#: fields of ``Method`` added after result files existed: stored only away from their defaults
+LATER_METHOD_FIELDS = ("path_cost", "pretension")
+
+
 def _method_dict(method: Method) -> dict:
     """The method's fields; ``path_cost`` (new in 0.7.1) and ``pretension`` (after 0.8.0) only away from
     their defaults, so that the files and cache keys written before them stand."""
     out = dataclasses.asdict(method)
-    for name, default in (("path_cost", "integral"), ("pretension", "zero")):
-        if out[name] == default:
-            del out[name]
+    for field in dataclasses.fields(method):
+        if field.name in LATER_METHOD_FIELDS and out[field.name] == field.default:
+            del out[field.name]
     return out
 
 

@@ -268,7 +268,7 @@ def transcription(name: str) -> type[_Transcription]:
 def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float,
                 periodic: list[int] | tuple[int, ...] = ()) -> tuple[ca.DM, np.ndarray, np.ndarray]:
     """Equal steps within a task, eq. (42) on T_total, the design chain of eq. (25), and the rows
-    ``periodic`` of S equal at both ends."""
+    ``periodic`` of S equal at both ends (eqs. 26 and 30 with x_init = x_final free)."""
     K = lay["h"].shape[1]
     h = lay["h"]
     rows, cols, vals, lo, hi = [], [], [], [], []

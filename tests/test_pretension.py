@@ -30,7 +30,7 @@ def test_pretension_is_solved_from_the_zero_result_and_never_worse(zero, tmp_pat
     muscles = ["VAS", "GAS"]
     p = ds.p.sel(actuator=muscles).values
     np.testing.assert_allclose(p[0], p[-1], atol=1e-6)  # equal at both ends
-    [row] = pretension.rows(zero, folder, ["0", "2"])
+    [row] = pretension.rows(pretension.pairs(zero, folder, ["0", "2"]))
     assert row["periodic"]["objective"] <= row["zero"]["objective"] * (1 + 1e-6)
     assert all(abs(row["zero"][f"F0_{m}_N"]) < 1e-6 for m in muscles)  # slack at the start without pretension
     assert all(row["periodic"][f"F0_{m}_N"] >= -1e-6 for m in muscles)  # a cable only pulls (eq. 44)
