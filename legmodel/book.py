@@ -10,6 +10,7 @@ import json
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -18,7 +19,7 @@ from .progress import account, clock, phase, phase_over, ticker
 
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
-           "prediction", "designed", "pretension", "pretension_dir",
+           "prediction", "designed", "pretension", "pretension_dir", "robustness", "robustness_path",
            "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -130,9 +131,9 @@ def variants(params: dict, out: Path) -> dict[str, dict]:
 
 def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
             with_variants: bool = False) -> Path:
-    """Solve what is not cached for a parameter set: the reproduction, the slider sweep, the
-    landscapes and, with ``with_variants``, the reproduction-notes variants; and the fidelity
-    chapter's sensitivity map, fits and prediction.
+    """Solve what is not cached for a parameter set: the reproduction, the start with pretension, the
+    slider sweep, the landscapes and, with ``with_variants``, the reproduction-notes variants; the
+    fidelity chapter's sensitivity map, fits and prediction; and the robustness of config 2's design.
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
     depend on nothing of each other, so they run side by side, each in its own thread feeding the
@@ -146,27 +147,32 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     from .reproduce import default_jobs
 
     jobs = jobs or default_jobs()
+    searched = threading.Event()  # the robustness study starts from the search's results
     with process_pool(jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
-        runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants),
-                chains.submit(_fidelity_steps, params, pool, progress)]
+        runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants, searched),
+                chains.submit(_fidelity_steps, params, pool, progress, searched)]
         for run in runs:
             run.result()
     return results_dir(params)
 
 
 def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callable[[str], None] | None,
-                        with_variants: bool) -> None:
-    """The search (with the variants), then the start with pretension, the slider sweep and the design landscapes."""
+                        with_variants: bool, searched: threading.Event) -> None:
+    """The search (with the variants), then the start with pretension, the slider sweep and the design landscapes;
+    ``searched`` is set when the search is over (or has failed)."""
     from .reproduce import reproduce_groups
     from .sweep import run_sweep
 
-    groups = _groups(params, with_variants)
-    main = groups[0].specs
     say = progress or (lambda _: None)
-    say(f"book: solves, reproduction 1/4: the search ({len(main)} configurations"
-        + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
-    phase("search")
-    reproduce_groups(groups, pool, progress)
+    try:
+        groups = _groups(params, with_variants)
+        main = groups[0].specs
+        say(f"book: solves, reproduction 1/4: the search ({len(main)} configurations"
+            + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
+        phase("search")
+        reproduce_groups(groups, pool, progress)
+    finally:  # the other chain waits for it, also when the search failed
+        searched.set()
     say("book: solves, reproduction 2/4: the start with pretension")
     phase("pretension")
     pretension(params, pool, progress)
@@ -180,8 +186,12 @@ def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callabl
     phase_over()
 
 
-def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None) -> None:
-    """The sensitivity of the baseline, its fits to the paper's, and the prediction from them."""
+def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None,
+                    searched: threading.Event) -> None:
+    """The sensitivity of the baseline, its fits to the paper's, and the prediction from them; then,
+    once the search is over, the robustness of config 2's design. This chain ends minutes before the
+    other, whose last solves leave a core idle (measured: the start with pretension's longest solve
+    ran alone for 20 s, the landscapes' for 40 s): the robustness study's solves fill it."""
     say = progress or (lambda _: None)
     say("book: solves, fidelity 1/4: the sensitivity of the baseline to the paper's unknowns")
     phase("sensitivity")
@@ -195,6 +205,10 @@ def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] 
     say("book: solves, fidelity 4/4: the configurations on tasks designed to stretch GAS")
     phase("mechanism")
     designed(params, pool, progress)
+    searched.wait()
+    say("book: solves, beyond the paper: a design held for other loads and waypoints")
+    phase("robustness")
+    robustness(params, pool, progress)
     phase_over()
 
 
@@ -212,6 +226,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     shown = int(LANDSCAPES[0]) in params["configs"]
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
             "pretension": sum(1 for s in main if s.config.codesigned),
+            "robustness": len(robustness_conditions(params, with_variants)),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
             "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
             "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
@@ -268,6 +283,33 @@ def pretension(params: dict, pool: object | None = None, progress: Callable[[str
 
     return study(ResultsFolder(results_dir(params)), pretension_dir(params), [str(c) for c in params["configs"]],
                  pool, progress)
+
+
+def robustness_path(params: dict) -> Path:
+    """Where the robustness study is kept: beside the reproduction's results."""
+    return results_dir(params) / "robustness.json"
+
+
+def robustness_conditions(params: dict, with_variants: bool = True) -> list[dict]:
+    """The robustness study's conditions in this book (none without its configuration; the
+    alternative waypoints only with the reproduction-notes variants, whose result there it starts from)."""
+    from .robustness import CONFIG, conditions
+
+    return conditions(alternative=with_variants) if int(CONFIG) in params["configs"] else []
+
+
+def robustness(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict | None:
+    """Config 2's design held for other loads and on the alternative waypoints, against one
+    co-designed for each (``robustness.study``), on the sweep's mesh; None without config 2."""
+    from .results import ResultsFolder
+    from .robustness import CONFIG, study
+
+    if not robustness_conditions(params):
+        return None
+    out = results_dir(params)
+    alt = ResultsFolder(variants(params, out)["alternative waypoints"]["out"])
+    return study(ResultsFolder(out).read(CONFIG), alt.read(CONFIG) if alt.exists(CONFIG) else None,
+                 robustness_path(params), sweep_mesh(params), pool=pool, progress=progress)
 
 
 def map_size(params: dict) -> int:
@@ -512,8 +554,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")
-    if status == 0 and any(steps[s]["jobs"] for s in ("search", "sweep", "landscapes", "sensitivity", "calibration",
-                                                                "prediction", "mechanism")):
+    if status == 0 and any(steps[s]["jobs"] for s in steps if s not in ("notebooks", "html")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -10,7 +10,7 @@ import xarray as xr
 
 from .pretension import muscle_power
 
-__all__ = ["plot_startup"]
+__all__ = ["plot_startup", "plot_robustness"]
 
 #: how many of the first tasks the start-up figure shows
 STARTUP_TASKS = 2
@@ -33,4 +33,32 @@ def plot_startup(zero: Mapping[str, xr.Dataset], periodic: Mapping[str, xr.Datas
         ax.set_ylabel(f"config {c}\nMA power [W]", fontsize=9)
     axes[0, 0].legend(loc="upper right", fontsize=9, frameon=False)
     axes[-1, 0].set_xlabel("time [s] (dotted: the end of the first task)")
+    return fig
+
+
+def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, float]],
+                    base_load_kg: float) -> plt.Figure:
+    """Left: E_total over the load with the design held and co-designed for each load (the price of
+    holding it is the gap). Right: the co-designed springs' stiffness over the load, the held one
+    dashed: what an iterative design would follow. Conditions without a load are left out."""
+    rows = sorted((r for r in table if r["load_kg"] is not None), key=lambda r: r["load_kg"])
+    m = [r["load_kg"] for r in rows]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.3), layout="constrained")
+    ax.plot(m, [r["E_held"] for r in rows], "o-", color="C3", label="design held")
+    ax.plot(m, [r["E_codesigned"] for r in rows], "s--", color="0.35", label="co-designed for the load")
+    for r in rows:
+        if not r["passed"]:  # a solve that did not converge or failed a check: hollow
+            ax.plot(r["load_kg"], r["E_held"], "o", ms=11, mfc="none", mec="k")
+    ax.axvline(base_load_kg, color="0.6", lw=0.8, ls=":", zorder=0)
+    ax.set_xlabel(f"load m4 [kg] (dotted: the design's own, {base_load_kg:g} kg)")
+    ax.set_ylabel("E_total [J]")
+    ax.legend(fontsize=9, frameon=False)
+    for i, muscle in enumerate(design["k"]):
+        k = [r["k"][muscle] for r in rows]
+        bx.plot(m, k, "s-", color=f"C{i}", label=f"{muscle} co-designed")
+        bx.axhline(design["k"][muscle], color=f"C{i}", lw=0.9, ls="--", label=f"{muscle} held")
+    bx.set_yscale("log")
+    bx.set_xlabel("load m4 [kg]")
+    bx.set_ylabel("spring stiffness k [N/m]")
+    bx.legend(fontsize=8, frameon=False, ncol=2)
     return fig

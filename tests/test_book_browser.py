@@ -75,7 +75,7 @@ def test_no_page_shows_a_markdown_table_as_text():
     ("book/generated/results.html", 7),  # III, IV, change against config 0, findings, checks, diagnostics
     ("book/generated/search.html", 4),  # the optima per configuration, the certificate, the cost
     ("book/generated/fidelity.html", 6),  # the gap, the unknowns, the readings, the P_mean candidates and ratios
-    ("book/generated/beyond.html", 2),  # without and with pretension
+    ("book/generated/beyond.html", 3),  # without and with pretension, the held design
     ("book/generated/modelling.html", 2),  # the muscles
     ("book/generated/trajectory_optimisation.html", 2),  # the stages
     ("book/generated/reproduction_notes.html", 3),  # the choices, the sensitivity

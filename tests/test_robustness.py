@@ -1,0 +1,64 @@
+"""A design held for other loads: priced against one co-designed from there, never below it, cached."""
+
+import pytest
+
+from legmodel import robustness
+from legmodel.params import ProblemSettings
+from legmodel.reproduce import reproduce
+from legmodel.results import ResultsFolder
+from legmodel.spec import RunSpec, Strategy
+from legmodel.tasks import short_tasks
+
+
+def test_conditions_are_loads_and_the_alternative_waypoints():
+    conds = robustness.conditions((5.0, 12.5))
+    assert [c["name"] for c in conds] == ["5 kg", "12.5 kg", "alternative waypoints"]
+    assert conds[1]["override"] == ["leg.m4=12.5"] and conds[2]["override"] == []
+    assert [c["tasks"] for c in robustness.conditions((5.0,), alternative=False)] == ["own"]
+
+
+def _record(objective: float, energy: float, checks: tuple = (), converged: bool = True) -> dict:
+    return {"status": "Solve_Succeeded" if converged else "Maximum_Iterations_Exceeded", "converged": converged,
+            "passed": converged and not checks, "failed_checks": list(checks),
+            "violations": {c: 0.02 for c in checks}, "objective": objective, "E_total": energy, "T_total": 5.0,
+            "wall_s": 2.0, "build_s": 0.5, "k": {"VAS": 5000.0}, "n": {"VAS": 2.0}}
+
+
+def test_penalties_price_the_held_design_and_name_what_failed():
+    data = {"rows": [{"name": "15 kg", "load_kg": 15.0, "tasks": "own",
+                      "fixed": _record(30.0, 20.0, ("joint_limits_rad",)), "codesign": _record(20.0, 10.0)},
+                     {"name": "5 kg", "load_kg": 5.0, "tasks": "own", "fixed": _record(10.0, 8.0),
+                      "codesign": _record(11.0, 9.0, converged=False)}]}
+    heavy, light = robustness.penalties(data)
+    assert heavy["penalty_E_pct"] == pytest.approx(100.0) and heavy["penalty_objective_pct"] == pytest.approx(50.0)
+    assert not heavy["passed"] and heavy["failed"] == ["held joint_limits_rad 0.02"] and not heavy["codesign_higher"]
+    assert light["codesign_higher"] and light["failed"] == ["co-designed not converged (Maximum_Iterations_Exceeded)"]
+    assert robustness.cost_s(data) == pytest.approx(10.0)
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    out = tmp_path_factory.mktemp("base")
+    spec = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=6, T_max=9.0),
+                   strategy=Strategy(mesh=(6,), starts=1))
+    reproduce([spec], out=out, progress=None, jobs=1)
+    return ResultsFolder(out).read(2)
+
+
+@pytest.mark.slow
+def test_the_held_design_costs_nothing_at_its_own_load_and_co_design_never_ends_above_it(base, tmp_path, monkeypatch):
+    lines = []
+    data = robustness.study(base, None, tmp_path / "robustness.json", 6, loads=(10.0, 13.0), progress=lines.append)
+    own, heavy = robustness.penalties(data)
+    assert own["passed"] and abs(own["penalty_objective_pct"]) < 1e-3  # its own load, its own mesh: the same optimum
+    for row in data["rows"]:  # the design really held in the first solve
+        assert row["fixed"]["k"] == pytest.approx(data["design"]["k"]) and row["fixed"]["converged"]
+    assert heavy["objective_codesigned"] <= heavy["objective_held"] * (1 + 1e-6)
+    assert heavy["E_held"] > own["E_held"]  # a heavier load, the same springs: more work for the motors
+    assert len(lines) == 3 and "13 kg" in lines[-1]
+
+    def no_solves(*args, **kwargs):
+        raise AssertionError("a cached study solved again")
+
+    monkeypatch.setattr("legmodel.search.run_map", no_solves)
+    assert robustness.study(base, None, tmp_path / "robustness.json", 6, loads=(10.0, 13.0), progress=None) == data
