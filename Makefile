@@ -21,7 +21,10 @@ $(STAMP): environment.txt
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r environment.txt
+	$(PY) -m pip install --quiet --no-compile -r environment.txt
+	@# pip byte-compiles one file at a time (30 of its 58 s here); compileall uses every core. A file that
+	@# does not compile (a package's test data) only goes without its cache, as it would under pip.
+	-$(PY) -m compileall -q -j 0 $(VENV)/lib >/dev/null
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

@@ -20,7 +20,7 @@ from .progress import account, clock, phase, phase_over, ticker
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
            "prediction", "designed", "pretension", "pretension_dir", "robustness", "robustness_path",
-           "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
+           "robustness_conditions", "map_size", "inputs_key", "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "beyond", "explore",
@@ -136,8 +136,8 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     fidelity chapter's sensitivity map, fits and prediction; and the robustness of config 2's design.
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
-    depend on nothing of each other, so they run side by side, each in its own thread feeding the
-    pool: a core that one chain's stragglers leave idle takes the other's next job (measured: 93 %
+    run side by side, each in its own thread feeding the pool (only the second's last step waits
+    for the first's search): a core that one chain's stragglers leave idle takes the other's next job (measured: 93 %
     of both cores busy over a whole paper-size build; giving the fidelity chain's jobs priority
     finished it early and left the reproduction's stragglers alone, 1-2 min later in all).
     """
@@ -147,7 +147,7 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     from .reproduce import default_jobs
 
     jobs = jobs or default_jobs()
-    searched = threading.Event()  # the robustness study starts from the search's results
+    searched = _Searched()  # the robustness study starts from the search's results
     with process_pool(jobs) as pool, ThreadPoolExecutor(max_workers=2) as chains:
         runs = [chains.submit(_reproduction_steps, params, pool, jobs, progress, with_variants, searched),
                 chains.submit(_fidelity_steps, params, pool, progress, searched)]
@@ -156,10 +156,19 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     return results_dir(params)
 
 
+class _Searched(threading.Event):
+    """Set when the reproduction's search is over; ``ok`` when it also succeeded."""
+
+    ok = False
+
+
 def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callable[[str], None] | None,
-                        with_variants: bool, searched: threading.Event) -> None:
-    """The search (with the variants), then the start with pretension, the slider sweep and the design landscapes;
-    ``searched`` is set when the search is over (or has failed)."""
+                        with_variants: bool, searched: _Searched) -> None:
+    """The search (with the variants); then, side by side, the start with pretension, the slider
+    sweep and the design landscapes, which need only the search's results. ``searched`` is set
+    when the search is over (or has failed)."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from .reproduce import reproduce_groups
     from .sweep import run_sweep
 
@@ -167,31 +176,39 @@ def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callabl
     try:
         groups = _groups(params, with_variants)
         main = groups[0].specs
-        say(f"book: solves, reproduction 1/4: the search ({len(main)} configurations"
+        say(f"book: solves, reproduction 1/2: the search ({len(main)} configurations"
             + (f", and {len(groups) - 1} variants of the reproduction notes)" if len(groups) > 1 else ")"))
         phase("search")
         reproduce_groups(groups, pool, progress)
+        searched.ok = True
     finally:  # the other chain waits for it, also when the search failed
         searched.set()
-    say("book: solves, reproduction 2/4: the start with pretension")
-    phase("pretension")
-    pretension(params, pool, progress)
-    say("book: solves, reproduction 3/4: the slider sweep")
-    phase("sweep")
-    run_sweep(results_dir(params), [s.config.label for s in main], progress=progress, segments=sweep_mesh(params),
-              pool=pool, workers=jobs)
-    say("book: solves, reproduction 4/4: the design landscapes")
-    phase("landscapes")
-    landscapes(params, pool, progress)
     phase_over()
+    say("book: solves, reproduction 2/2: the start with pretension, the slider sweep and the design landscapes, "
+        "side by side")
+    steps = {"pretension": lambda: pretension(params, pool, progress),  # first: its longest solve takes minutes
+             "sweep": lambda: run_sweep(results_dir(params), [s.config.label for s in main], progress=progress,
+                                        segments=sweep_mesh(params), pool=pool, workers=jobs),
+             "landscapes": lambda: landscapes(params, pool, progress)}
+    with ThreadPoolExecutor(len(steps)) as side:  # one pool queue: a core one step leaves idle takes another's job
+        for run in [side.submit(_step, name, fn) for name, fn in steps.items()]:
+            run.result()
+
+
+def _step(name: str, fn: Callable[[], object]) -> object:
+    """One step in its own thread, counted in the build's account under ``name``."""
+    phase(name)
+    try:
+        return fn()
+    finally:
+        phase_over()
 
 
 def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] | None,
-                    searched: threading.Event) -> None:
+                    searched: _Searched) -> None:
     """The sensitivity of the baseline, its fits to the paper's, and the prediction from them; then,
     once the search is over, the robustness of config 2's design. This chain ends minutes before the
-    other, whose last solves leave a core idle (measured: the start with pretension's longest solve
-    ran alone for 20 s, the landscapes' for 40 s): the robustness study's solves fill it."""
+    other (measured: 17 of 28 min), so its last study shares the pool with the other's last steps."""
     say = progress or (lambda _: None)
     say("book: solves, fidelity 1/4: the sensitivity of the baseline to the paper's unknowns")
     phase("sensitivity")
@@ -205,7 +222,10 @@ def _fidelity_steps(params: dict, pool: object, progress: Callable[[str], None] 
     say("book: solves, fidelity 4/4: the configurations on tasks designed to stretch GAS")
     phase("mechanism")
     designed(params, pool, progress)
+    phase_over()
     searched.wait()
+    if not searched.ok:  # the other chain raises; nothing to start from
+        return
     say("book: solves, beyond the paper: a design held for other loads and waypoints")
     phase("robustness")
     robustness(params, pool, progress)
@@ -301,14 +321,16 @@ def robustness_conditions(params: dict, with_variants: bool = True) -> list[dict
 def robustness(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict | None:
     """Config 2's design held for other loads and on the alternative waypoints, against one
     co-designed for each (``robustness.study``), on the sweep's mesh; None without config 2."""
+    from .reproduce import cached
     from .results import ResultsFolder
     from .robustness import CONFIG, study
 
     if not robustness_conditions(params):
         return None
     out = results_dir(params)
-    alt = ResultsFolder(variants(params, out)["alternative waypoints"]["out"])
-    return study(ResultsFolder(out).read(CONFIG), alt.read(CONFIG) if alt.exists(CONFIG) else None,
+    case = variants(params, out)["alternative waypoints"]
+    alt, spec = ResultsFolder(case["out"]), next(s for s in case["specs"] if s.config.label == CONFIG)
+    return study(ResultsFolder(out).read(CONFIG), alt.read(CONFIG) if cached(alt, spec) else None,
                  robustness_path(params), sweep_mesh(params), pool=pool, progress=progress)
 
 

@@ -46,9 +46,11 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.3), layout="constrained")
     ax.plot(m, [r["E_held"] for r in rows], "o-", color="C3", label="design held")
     ax.plot(m, [r["E_codesigned"] for r in rows], "s--", color="0.35", label="co-designed for the load")
-    for r in rows:
-        if not r["passed"]:  # a solve that did not converge or failed a check: hollow
-            ax.plot(r["load_kg"], r["E_held"], "o", ms=11, mfc="none", mec="k")
+    for r in rows:  # ringed: a solve that did not converge or failed a check, or a co-design above the held one
+        bad = (("E_held", not r["held_passed"]), ("E_codesigned", not r["codesigned_passed"] or r["codesign_higher"]))
+        for key, ringed in bad:
+            if ringed:
+                ax.plot(r["load_kg"], r[key], "o", ms=11, mfc="none", mec="k")
     ax.axvline(base_load_kg, color="0.6", lw=0.8, ls=":", zorder=0)
     ax.set_xlabel(f"load m4 [kg] (dotted: the design's own, {base_load_kg:g} kg)")
     ax.set_ylabel("E_total [J]")

@@ -67,17 +67,23 @@ def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object
 
     folder = ResultsFolder(out)
     todo = jobs(base, folder, configs)
+    by_label = {job["spec"].config.label: job for job in todo}
     say = progress or (lambda _: None)
     tick = ticker(len(todo))
-    for job, ds in zip(todo, run_map(repair_job, todo, pool), strict=True):
+
+    def done(ds) -> None:  # each result written and reported as it arrives
         if ds is None:
-            say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
-            continue
+            return
+        e = summary_entry(ds)
+        job = by_label[str(e["configuration"])]
         ds.attrs["pretension_from"] = job["key_from"]
         folder.write(ds)
-        e = summary_entry(ds)
         say(f"  {tick()}pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
             f"{job['objective_from']:.6g}), {ds.attrs['status']}")
+
+    for job, ds in zip(todo, run_map(repair_job, todo, pool, done), strict=True):
+        if ds is None:
+            say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
     return folder
 
 

@@ -26,8 +26,8 @@ from .results import ResultsFolder, result_attrs, write_json
 from .spec import RunSpec, Strategy, digest
 from .tasks import TaskSequence
 
-__all__ = ["reproduce", "reproduce_groups", "Group", "specs_for", "default_jobs", "planned_jobs", "INFEASIBLE",
-           "REPAIR_ROUNDS", "search_once"]
+__all__ = ["reproduce", "reproduce_groups", "Group", "cached", "specs_for", "default_jobs", "planned_jobs",
+           "INFEASIBLE", "REPAIR_ROUNDS", "search_once"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 #: Rounds of the certificate's repair (a repaired configuration may in turn seed another).
@@ -62,7 +62,8 @@ def specs_for(configs: Sequence[int | str | Configuration | dict], tasks: str | 
     return specs
 
 
-def _cached(folder: ResultsFolder, spec: RunSpec) -> bool:
+def cached(folder: ResultsFolder, spec: RunSpec) -> bool:
+    """Whether ``folder`` holds a converged result of ``spec`` (decided from its attributes)."""
     path = folder.file(spec.config)
     if not path.exists():
         return False
@@ -100,7 +101,7 @@ def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
 
 def _todo(group: Group, use_cache: bool) -> list[RunSpec]:
     """The group's specifications without a cached, converged result."""
-    return [s for s in group.specs if not (use_cache and _cached(group.folder, s))]
+    return [s for s in group.specs if not (use_cache and cached(group.folder, s))]
 
 
 def _rigid_key(spec: RunSpec) -> str:

@@ -4,10 +4,12 @@ A design is co-designed for one load on one task sequence. Held fixed, how much 
 the load or the tasks change? For each condition (another load ``m4``, or the alternative
 waypoints) two solves on one mesh: the trajectory re-optimised with the reproduction's design held
 (stage ``fixed``), then the design freed and co-designed from that optimum (stage ``codesign``).
-The fixed-design optimum is a feasible point of the co-design problem, so co-design can only end
-lower (IPOPT is local: the book flags a condition where it does not); the gap between the two is
-the price of using the design away from what it was made for. A lower bound of that price: a
-global search at each condition could only find a lower co-design optimum.
+The held optimum is a feasible point of the co-design problem, so IPOPT, started there, normally
+ends at most as high (the book flags a condition where it does not); the gap between the two is
+the price of using the design away from what it was made for. Both are local optima: a search at
+each condition could find a better held trajectory or a better co-design, so the price is that of
+these two solves, not a bound. The solves run on a coarser mesh than the design's own; at the
+design's own load the price is then the mesh's offset, which the book shows beside the others.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from .results import guess_from_dataset, spec_of, write_json
 from .spec import digest
 from .verify import verify
 
-__all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "solve", "study", "penalties", "cost_s"]
+__all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "solve", "study", "penalties", "answer", "stiffness_line",
+           "cost_s"]
 
 #: The configuration whose design is tested (the paper's best) and the loads [kg] of ``leg.m4``.
 CONFIG = "2"
@@ -66,18 +69,23 @@ def _record(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
             "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True))}
 
 
+def _options(spec) -> dict:
+    return ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # the sweep's warm starts
+
+
 def solve(job: dict) -> dict:
-    """One condition: the design held (trajectory re-optimised), then co-designed from there."""
+    """One condition: the design held (trajectory re-optimised), then co-designed from there.
+    Unlike the sweep's points, eq. (44) holds between the collocation points too (``slack_between``),
+    as on the final mesh, so that the verification on its finer grid is a fair test."""
     from .sweep import cached_problem
 
     spec, seg, names = job["spec"], job["segments"], job["names"]
-    opts = ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # as the sweep's warm starts
     out = {key: job[key] for key in ("name", "load_kg", "tasks")}
     held = cached_problem(spec, "fixed", seg, True, job["guess"].gamma)
-    r_held = held.solve(job["guess"], options=opts)
+    r_held = held.solve(job["guess"], options=_options(spec))
     out["fixed"] = _record(held, r_held, names)
     free = cached_problem(spec, "codesign", seg, True)
-    out["codesign"] = _record(free, free.solve(r_held.solution, options=opts), names)
+    out["codesign"] = _record(free, free.solve(r_held.solution, options=_options(spec)), names)
     return out
 
 
@@ -92,10 +100,13 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
     from .progress import ticker
     from .search import run_map
 
+    if not loads:
+        raise ValueError("robustness.study: no loads given; give at least the design's own")
     out = Path(out)
     key = digest({"base": base.attrs.get("cache_key"), "alternative": None if alternative is None
                   else alternative.attrs.get("cache_key"), "loads": list(loads), "segments": segments,
-                  "version": __version__, "method": "held, then co-designed from there; both verified"})
+                  "version": __version__, "ipopt": _options(spec_of(base)), "slack_between": True,
+                  "method": "held, then co-designed from there; both verified"})
     if out.exists():
         cached = json.loads(out.read_text())
         if cached.get("key") == key:
@@ -137,6 +148,68 @@ def penalties(data: dict) -> list[dict]:
                       "codesign_higher": c["objective"] > f["objective"] * (1 + 1e-6),
                       "k": c["k"], "n": c["n"]})
     return table
+
+
+def _pct(v: float) -> str:
+    return f"{0 if abs(v) < 0.5 else v:+.0f} %"
+
+
+def _trend(table: list[dict]) -> str:
+    """Each muscle's co-designed stiffness from the lightest to the heaviest load whose co-design passed."""
+    designed = sorted((r for r in table if r["codesigned_passed"] and r["load_kg"] is not None),
+                      key=lambda r: r["load_kg"])
+    if len(designed) < 2:
+        return ""
+    parts = []
+    for m in designed[0]["k"]:
+        k = [r["k"][m] for r in designed]
+        rising = all(b > a for a, b in zip(k, k[1:], strict=False))
+        parts.append(f"{m}'s from {k[0]:.3g} to {k[-1]:.3g} N/m" + (" (rising with the load)" if rising else ""))
+    return (f" From {designed[0]['load_kg']:g} to {designed[-1]['load_kg']:g} kg the co-designed stiffness goes "
+            + "; ".join(parts) + ".")
+
+
+def answer(table: list[dict], base_load_kg: float) -> str:
+    """The section's answer in one paragraph, from ``penalties``: the price of holding the design
+    at each good load and on the alternative waypoints, the others named as indicative, and how
+    the co-designed stiffness moves with the load (from every co-design that passed)."""
+    good = [r for r in table if r["passed"] and not r["codesign_higher"]]
+    loads = sorted((r for r in good if r["load_kg"] is not None), key=lambda r: r["load_kg"])
+    alt = [r for r in good if r["load_kg"] is None]
+    shaky = [r for r in table if r not in good]
+    text = ""
+    if loads:
+        worst = max(loads, key=lambda r: r["penalty_objective_pct"])
+        text += (f"Holding config {CONFIG}'s design costs, in E_total against a design co-designed for the load, "
+                 + ", ".join(f"{r['load_kg']:g} kg {_pct(r['penalty_E_pct'])}" for r in loads)
+                 + f"; the largest price in the objective is {_pct(worst['penalty_objective_pct'])} at "
+                 f"{worst['load_kg']:g} kg.")
+        own = [r for r in loads if abs(r["load_kg"] - base_load_kg) < 1e-9]
+        if own:
+            text += (f" At the design's own {base_load_kg:g} kg the objective's price is "
+                     f"{own[0]['penalty_objective_pct']:.2g} %: the offset of the coarser mesh.")
+    if alt:
+        text += (f" On the alternative waypoints the price is {alt[0]['penalty_E_pct']:+.1f} % in energy "
+                 f"({alt[0]['penalty_objective_pct']:+.1f} % in the objective).")
+    if any(r["penalty_E_pct"] < 0 for r in good):
+        text += (" A negative price in energy is energy the co-design gives up for time or the objective's other "
+                 "terms.")
+    if shaky:
+        text += (" Indicative only, as the box says: " + ", ".join(
+            f"{r['condition']} {_pct(r['penalty_E_pct'])}" for r in shaky) + ".")
+    text += _trend(table)
+    return "**Answer.** " + (text.strip() or "No condition of this study has a good pair of solves in this build.")
+
+
+def stiffness_line(table: list[dict], muscle: str) -> tuple[float, float] | None:
+    """A line k = slope (m4 + m_rest) through ``muscle``'s co-designed stiffness over the load
+    (every co-design that passed): (slope [N/m per kg], m_rest [kg]), or None with fewer than
+    three such loads or a slope that does not rise."""
+    rows = [r for r in table if r["codesigned_passed"] and r["load_kg"] is not None and muscle in r["k"]]
+    if len(rows) < 3:
+        return None
+    slope, intercept = np.polyfit([r["load_kg"] for r in rows], [r["k"][muscle] for r in rows], 1)
+    return (float(slope), float(intercept / slope)) if slope > 0 else None
 
 
 def _failures(rec: dict, which: str) -> list[str]:

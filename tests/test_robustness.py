@@ -24,6 +24,28 @@ def _record(objective: float, energy: float, checks: tuple = (), converged: bool
             "wall_s": 2.0, "build_s": 0.5, "k": {"VAS": 5000.0}, "n": {"VAS": 2.0}}
 
 
+def _row(load, held, free, passed=True, k=5000.0):
+    return {"condition": f"{load:g} kg" if load else "alternative waypoints", "load_kg": load, "passed": passed,
+            "held_passed": passed, "codesigned_passed": True, "codesign_higher": free[0] > held[0],
+            "penalty_E_pct": 100 * (held[1] / free[1] - 1), "penalty_objective_pct": 100 * (held[0] / free[0] - 1),
+            "k": {"VAS": k}}
+
+
+def test_the_answer_names_good_prices_the_indicative_ones_and_the_trend():
+    table = [_row(5.0, (30, 25), (20, 15), k=3000.0), _row(10.0, (20, 15), (20, 15), k=5000.0),
+             _row(15.0, (50, 45), (30, 25), passed=False, k=7000.0), _row(None, (22, 16), (20, 16.5))]
+    text = robustness.answer(table, 10.0)
+    assert text.startswith("**Answer.** Holding config 2's design costs") and "5 kg +67 %, 10 kg +0 %" in text
+    assert "Indicative only, as the box says: 15 kg +80 %" in text  # failed: named, not priced
+    assert "alternative waypoints the price is -3.0 % in energy" in text and "A negative price" in text
+    assert "VAS's from 3e+03 to 7e+03 N/m (rising with the load)" in text  # the failed held solve's co-design counts
+    assert robustness.stiffness_line(table, "VAS") == pytest.approx((400.0, 2.5))  # k = 400 (m4 + 2.5)
+    one = robustness.answer([_row(10.0, (20, 15), (20, 15))], 10.0)
+    assert "rising" not in one and "From" not in one  # one load: no trend
+    assert robustness.stiffness_line(table[:2], "VAS") is None  # two loads: no line
+    assert robustness.answer([], 10.0).endswith("has a good pair of solves in this build.")
+
+
 def test_penalties_price_the_held_design_and_name_what_failed():
     data = {"rows": [{"name": "15 kg", "load_kg": 15.0, "tasks": "own",
                       "fixed": _record(30.0, 20.0, ("joint_limits_rad",)), "codesign": _record(20.0, 10.0)},
@@ -51,9 +73,8 @@ def test_the_held_design_costs_nothing_at_its_own_load_and_co_design_never_ends_
     data = robustness.study(base, None, tmp_path / "robustness.json", 6, loads=(10.0, 13.0), progress=lines.append)
     own, heavy = robustness.penalties(data)
     assert own["passed"] and abs(own["penalty_objective_pct"]) < 1e-3  # its own load, its own mesh: the same optimum
-    for row in data["rows"]:  # the design really held in the first solve
-        assert row["fixed"]["k"] == pytest.approx(data["design"]["k"]) and row["fixed"]["converged"]
-    assert heavy["objective_codesigned"] <= heavy["objective_held"] * (1 + 1e-6)
+    assert heavy["passed"] and heavy["objective_codesigned"] < heavy["objective_held"]  # co-design improves on it
+    assert heavy["k"] != pytest.approx(data["design"]["k"], rel=1e-3)  # by moving the design
     assert heavy["E_held"] > own["E_held"]  # a heavier load, the same springs: more work for the motors
     assert len(lines) == 3 and "13 kg" in lines[-1]
 
