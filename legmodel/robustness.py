@@ -191,7 +191,7 @@ def answer(table: list[dict], base_load_kg: float) -> str:
     if alt:
         text += (f" On the alternative waypoints the price is {alt[0]['penalty_E_pct']:+.1f} % in energy "
                  f"({alt[0]['penalty_objective_pct']:+.1f} % in the objective).")
-    if any(r["penalty_E_pct"] < 0 for r in good):
+    if any(r["penalty_E_pct"] <= -0.5 for r in good):  # as printed: below -0.5 % shows as negative
         text += (" A negative price in energy is energy the co-design gives up for time or the objective's other "
                  "terms.")
     if shaky:
