@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import write_json
+from .results import cached_json, write_json
 from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, grid_values, run_points
 from .spec import RunSpec, digest
 from .tasks import TaskError
@@ -129,10 +129,8 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     key = digest([base.key(), sens["key"], list(target), TARGET_WITHIN, TRUST.tolist(), PROGRESS, max_evals, reading,
                   "broyden on (depth, ln w_time), two per round"])
     out = Path(out)
-    if use_cache and out.exists():
-        cached = json.loads(out.read_text())
-        if cached.get("key") == key:
-            return cached
+    if use_cache and (cached := cached_json(out, key)) is not None:
+        return cached
     t0 = time.perf_counter()
     upper = depth_bound(base)
     probes, last = [], None

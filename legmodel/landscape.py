@@ -12,7 +12,6 @@ answers whether another basin of the design exists (the paper's stiff GAS) and w
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -23,7 +22,7 @@ import xarray as xr
 
 from . import ipopt
 from .progress import ticker
-from .results import guess_from_dataset, spec_of, write_json
+from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .search import run_map
 from .spec import digest
 from .sweep import cached_problem
@@ -100,10 +99,8 @@ def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, se
     segments = min(segments, stored) if stored % min(segments, stored) == 0 else stored
     out = Path(out)
     key = digest([ds.attrs.get("cache_key"), muscle, size, segments, "grid and the result's design, outwards"])
-    if use_cache and out.exists():
-        cached = json.loads(out.read_text())
-        if cached.get("key") == key:
-            return cached
+    if use_cache and (cached := cached_json(out, key)) is not None:
+        return cached
     own = (float(ds.k.sel(actuator=muscle)), float(ds.n.sel(actuator=muscle)))
     k_values, n_values = (_with(v, x) for v, x in zip(grid(cfg.params, size), own, strict=True))
     start = guess_from_dataset(ds, segments)

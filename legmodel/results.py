@@ -27,8 +27,8 @@ from .pipeline import PipelineResult
 from .spec import digest
 from .system import ActuatedSystem
 
-__all__ = ["to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry", "write_json", "git_commit",
-           "guess_from_dataset", "ResultsFolder", "spec_of", "muscles", "elongation"]
+__all__ = ["to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry", "write_json", "cached_json",
+           "git_commit", "guess_from_dataset", "ResultsFolder", "spec_of", "muscles", "elongation"]
 
 
 def git_commit() -> str:
@@ -178,6 +178,16 @@ def spec_of(ds: xr.Dataset):
     if "spec" not in ds.attrs:
         raise ValueError("this result file has no run specification (written before legmodel 0.5.0): rerun reproduce")
     return RunSpec.from_dict(ds.attrs["spec"])
+
+
+def cached_json(path: str | Path, key: str) -> dict | None:
+    """A study's JSON file if it was computed for ``key``; None if it is missing, unreadable or
+    for other inputs (the study then runs again and overwrites it, atomically)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("key") == key else None
 
 
 def write_json(obj: object, path: str | Path) -> None:

@@ -23,7 +23,7 @@ import xarray as xr
 
 from . import ipopt
 from .problem import StageProblem, StageResult
-from .results import guess_from_dataset, spec_of, write_json
+from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import digest
 from .verify import verify
 
@@ -94,7 +94,6 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
           progress: Callable[[str], None] | None = print) -> dict:
     """Every condition solved (``solve``) into ``out`` (JSON), cached by the results it starts
     from, the loads and the mesh."""
-    import json
 
     from . import __version__
     from .progress import ticker
@@ -107,12 +106,10 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
                   else alternative.attrs.get("cache_key"), "loads": list(loads), "segments": segments,
                   "version": __version__, "ipopt": _options(spec_of(base)), "slack_between": True,
                   "method": "held, then co-designed from there; both verified"})
-    if out.exists():
-        cached = json.loads(out.read_text())
-        if cached.get("key") == key:
-            if progress:
-                progress(f"robustness: cached {out}")
-            return cached
+    if (cached := cached_json(out, key)) is not None:
+        if progress:
+            progress(f"robustness: cached {out}")
+        return cached
     todo = jobs(base, alternative, segments, loads)
     say, tick, t0 = progress or (lambda _: None), ticker(len(todo)), time.perf_counter()
     say(f"robustness of config {CONFIG}'s design: {len(todo)} conditions x 2 solves on {segments} segments per task")

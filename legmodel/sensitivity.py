@@ -27,7 +27,7 @@ from .configurations import configuration
 from .paper import TABLE_IV
 from .params import LegParams
 from .progress import ticker
-from .results import write_json
+from .results import cached_json, write_json
 from .search import run_map, run_pipeline
 from .spec import RunSpec, digest
 from .tasks import TaskSequence, load_tasks
@@ -385,10 +385,8 @@ def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: in
         d["values"] = [v for _, v in d["values"]]
     key = digest([base.key(), solved, size, "tornado, then the strongest two on a grid"])
     out = Path(out)
-    if use_cache and out.exists():
-        cached = json.loads(out.read_text())
-        if cached.get("key") == key:
-            return {**cached, "unknowns": definition}  # today's words for the same solves
+    if use_cache and (cached := cached_json(out, key)) is not None:
+        return {**cached, "unknowns": definition}  # today's words for the same solves
     t0 = time.perf_counter()
     jobs = [{"spec": base, "changes": {}}] + [{"spec": base, "changes": {u.name: v}} for u in UNKNOWNS
                                               for _, v in u.values]

@@ -8,7 +8,6 @@ given its scheduler address (for sweeps larger than one machine).
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
@@ -22,7 +21,7 @@ from .pipeline import stage_problem
 from .pool import process_pool
 from .problem import StageProblem
 from .progress import ticker
-from .results import ResultsFolder, guess_from_dataset, spec_of, write_json
+from .results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .spec import RunSpec, digest
 from .verify import energies
 
@@ -152,12 +151,10 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     base_n = int(next(iter(bases.values())).attrs["settings"]["segments"])
     segments = None if segments in (None, base_n) else segments
     key = digest([[ds.attrs.get("cache_key") for ds in bases.values()], list(swept), list(factors), segments])
-    if use_cache and out.exists():
-        cached = json.loads(out.read_text())
-        if cached.get("key") == key:
-            if progress:
-                progress(f"sweep: cached {out} (key {key})")
-            return cached
+    if use_cache and (cached := cached_json(out, key)) is not None:
+        if progress:
+            progress(f"sweep: cached {out} (key {key})")
+        return cached
     jobs = sweep_jobs(bases, swept, factors, segments)
     if progress:
         where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"

@@ -105,3 +105,15 @@ def test_a_json_file_with_the_same_text_is_not_rewritten(tmp_path):
     assert path.stat().st_ino == inode
     write_json({"a": 2}, path)
     assert '"a": 2' in path.read_text()
+
+
+def test_a_cached_study_stands_only_for_its_own_key(tmp_path):
+    from legmodel.results import cached_json, write_json
+
+    path = tmp_path / "study.json"
+    assert cached_json(path, "k1") is None  # missing
+    write_json({"key": "k1", "x": 1}, path)
+    assert cached_json(path, "k1") == {"key": "k1", "x": 1}
+    assert cached_json(path, "k2") is None  # other inputs
+    path.write_text('{"key": "k1", ')  # cut short: computed again, not a JSON error
+    assert cached_json(path, "k1") is None
