@@ -137,9 +137,10 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
     run side by side, each in its own thread feeding the pool (only the second's last step waits
-    for the first's search): a core that one chain's stragglers leave idle takes the other's next job (measured: 93 %
-    of both cores busy over a whole paper-size build; giving the fidelity chain's jobs priority
-    finished it early and left the reproduction's stragglers alone, 1-2 min later in all).
+    for the first's search): a core that one chain's stragglers leave idle takes the other's next
+    job. Measured before the reproduction's last three steps ran side by side: 93 % of both cores
+    busy over a paper-size build; giving the fidelity chain's jobs priority then finished it early and
+    left the reproduction's stragglers alone, 1-2 min later in all.
     """
     from concurrent.futures import ThreadPoolExecutor
 

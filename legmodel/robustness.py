@@ -48,14 +48,16 @@ def jobs(base: xr.Dataset, alternative: xr.Dataset | None, segments: int,
     """One job per condition: its specification and a start on ``segments`` per task (the base's
     motion, or for the alternative waypoints that configuration's own result there), with the
     base's design. Jobs carry data, not paths."""
-    design = guess_from_dataset(base, segments).gamma
+    starts = {"own": base, "alternative": alternative}
+    guesses = {t: guess_from_dataset(ds, segments) for t, ds in starts.items() if ds is not None}  # each read once
+    specs = {t: spec_of(ds) for t, ds in starts.items() if ds is not None}
+    names = [str(a) for a in base.actuator.values if not str(a).startswith("SEA")]
     out = []
     for cond in conditions(loads, alternative is not None):
-        ds = alternative if cond["tasks"] == "alternative" else base
-        guess = guess_from_dataset(ds, segments)
-        guess.gamma = design.copy()
-        out.append({**cond, "spec": spec_of(ds).override(cond["override"]), "guess": guess, "segments": segments,
-                    "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]})
+        guess = guesses[cond["tasks"]].copy()
+        guess.gamma = guesses["own"].gamma.copy()  # the base's design, held
+        out.append({**cond, "spec": specs[cond["tasks"]].override(cond["override"]), "guess": guess,
+                    "segments": segments, "names": names})
     return out
 
 
@@ -94,7 +96,6 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
           progress: Callable[[str], None] | None = print) -> dict:
     """Every condition solved (``solve``) into ``out`` (JSON), cached by the results it starts
     from, the loads and the mesh."""
-
     from . import __version__
     from .progress import ticker
     from .search import run_map
@@ -129,9 +130,10 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
 
 
 def penalties(data: dict) -> list[dict]:
-    """Per condition: the energy and objective of the held design against the co-designed one, the
-    penalty [%] of holding it, whether each solve passed (converged, every check), and the
-    co-designed design."""
+    """Per condition: E_total [J] (Table IV's measure, eq. (32)'s positive power integrated) and the
+    objective (eqs. 23-24) of the held design against the co-designed one, the penalty [%] of
+    holding it, whether each solve passed (converged, every check), and the co-designed k [N/m]
+    and n [rad/m]."""
     table = []
     for row in data["rows"]:
         f, c = row["fixed"], row["codesign"]
