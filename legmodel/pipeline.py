@@ -64,12 +64,15 @@ def _smoothstep(sigma: np.ndarray) -> np.ndarray:
 def rigid_guess(problem: StageProblem, duration: float | None = None) -> Guess:
     """Rest-to-rest moves between held waypoints, with gravity-compensating joint torques."""
     tasks, N, lp = problem.tasks, problem.N, problem.leg_params
-    nt = tasks.n_tasks
-    T_each = duration / nt if duration else min(1.5, 0.5 * problem.settings.T_max / nt)
-    T = np.full(nt, max(T_each, problem.settings.T_task_min))
+    nt, nm = tasks.n_tasks, len(tasks.moves)
+    T_each = duration / nm if duration else min(1.5, 0.5 * problem.settings.T_max / nm)
+    T = np.array([tasks.hold(i) or max(T_each, problem.settings.T_task_min) for i in range(nt)])
     way = tasks.as_array()
     poses = np.array([[w[0], w[1], holding_hip_angle(w[0], w[1], lp)[0] if i not in (0, nt) else 0.0]
                       for i, w in enumerate(way)])
+    for i in range(1, nt + 1):
+        if tasks.hold(i - 1):
+            poses[i] = poses[i - 1]  # a hold stays where its move arrived
     sigma = np.linspace(0, 1, N + 1)[:-1]
     S = np.zeros((3, problem.K + 1))
     V = np.zeros_like(S)

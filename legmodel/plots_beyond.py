@@ -10,7 +10,7 @@ import xarray as xr
 
 from .pretension import muscle_power
 
-__all__ = ["plot_startup", "plot_robustness"]
+__all__ = ["plot_startup", "plot_robustness", "plot_holds"]
 
 #: how many of the first tasks the start-up figure shows
 STARTUP_TASKS = 2
@@ -63,4 +63,37 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     bx.set_xlabel("load m4 [kg]")
     bx.set_ylabel("spring stiffness k [N/m]")
     bx.legend(fontsize=8, frameon=False, ncol=2)
+    return fig
+
+
+def plot_holds(table: Sequence[dict], n_max: float) -> plt.Figure:
+    """Left: each configuration's E_total without and with the holds, the latter split into the
+    moves and the holds themselves (log scale: the baseline's holds cost ten times the others').
+    Right: every muscle's transmission n with and without the holds against its bound n_max: a muscle
+    at the bound holds its tension as a passive spring (``holds.table``)."""
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.3))
+    x = np.arange(len(table))
+    ax.bar(x - 0.2, [r["E_without"] for r in table], 0.4, color="0.7", label="without holds")
+    moves = [r["E_with"] - r["E_holds"] for r in table]
+    ax.bar(x + 0.2, moves, 0.4, color="C3", alpha=0.55, label="with: the moves")
+    ax.bar(x + 0.2, [r["E_holds"] for r in table], 0.4, bottom=moves, color="C3", label="with: the holds")
+    for i, r in enumerate(table):
+        if not r["passed"]:  # a solve that did not converge or failed a check
+            ax.text(i, r["E_with"] * 1.15, "not good", ha="center", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
+    ax.set_ylabel("E_total [J]")
+    ax.legend(fontsize=8, frameon=False)
+    labels, i = [], 0
+    for r in table:
+        for m in r["n"]:
+            bx.plot(i, r["n_without"][m], "s", color="0.55", mfc="none", label="without holds" if not i else None)
+            bx.plot(i, r["n"][m], "o", color="C3", label="with holds" if not i else None)
+            labels.append(f"{r['config']}: {m}")
+            i += 1
+    bx.axhline(n_max, color="k", lw=0.8, ls="--", label="n_max (passive)")
+    bx.set_yscale("log")
+    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
+    bx.set_ylabel("transmission n [rad/m]")
+    bx.legend(fontsize=8, frameon=False, loc="lower left")
     return fig

@@ -100,10 +100,14 @@ class StageProblem:
         self.model = self.method_options.model
         self.slack_between = slack_between and stage != "rigid"
         st = self.settings
-        if st.T_max < tasks.n_tasks * st.T_task_min:
+        n_moves = len(tasks.moves)
+        if st.T_max < n_moves * st.T_task_min:
             raise SolveError(
-                f"infeasible request: T_max = {st.T_max:g} s is too small for {tasks.n_tasks} tasks of at least "
-                f"{st.T_task_min:g} s each (T_max >= {tasks.n_tasks * st.T_task_min:g} s needed)")
+                f"infeasible request: T_max = {st.T_max:g} s is too small for {n_moves} tasks of at least "
+                f"{st.T_task_min:g} s each (T_max >= {n_moves * st.T_task_min:g} s needed)")
+        if tasks.holds and self.method_options.formulation != "separated":
+            raise SolveError("a task sequence with holds needs formulation 'separated': the hold's rest "
+                             "(qdd = 0) bounds the acceleration variables, which 'compressed' does not have")
         self.system: RigidSystem | ActuatedSystem = get_system(None if stage == "rigid" else self.config,
                                                                self.leg_params, self.model)
         self.periodic_rows = periodic_rows(self.system, self.method_options)
@@ -162,12 +166,21 @@ class StageProblem:
         v_lb, v_ub = np.full((n_s, K + 1), -np.inf), np.full((n_s, K + 1), np.inf)
         for i, (th1, th2) in enumerate(self.tasks.as_array()):  # eqs. (26)-(30) and the waypoints
             s_lb[:2, i * N] = s_ub[:2, i * N] = (th1, th2)
+        for i in range(self.tasks.n_tasks):  # a hold: the whole pose at rest, eq. (20) with qd = 0
+            if self.tasks.hold(i):
+                v_lb[:3, i * N:(i + 1) * N + 1] = v_ub[:3, i * N:(i + 1) * N + 1] = 0.0
         for k in (0, K):  # x(0) = x(T_total) = 0: upright, at rest, no stored energy
             s_lb[:, k] = s_ub[:, k] = v_lb[:, k] = v_ub[:, k] = 0.0
             s_lb[self.periodic_rows, k], s_ub[self.periodic_rows, k] = -np.inf, np.inf  # equal ends: linear_rows
         # one step length per segment, equal within a task (a dense T column would couple the
         # whole task in the KKT matrix; the chain h_k = h_k+1 keeps it banded)
-        lay.add("h", (1, K), 0.05, st.T_task_min / N, st.T_max / N)  # eq. (41)
+        h_lb, h_ub = np.full(K, st.T_task_min / N), np.full(K, st.T_max / N)  # eq. (41)
+        rest = np.zeros((n_s, K + 1), bool)  # where a hold pins qd and qdd to zero
+        for i in range(self.tasks.n_tasks):
+            if self.tasks.hold(i):
+                h_lb[i * N:(i + 1) * N] = h_ub[i * N:(i + 1) * N] = self.tasks.hold(i) / N
+                rest[:3, i * N:(i + 1) * N + 1] = True
+        lay.add("h", (1, K), 0.05, h_lb, h_ub)
         lay.add("S", (n_s, K + 1), sc.s, s_lb, s_ub)
         lay.add("V", (n_s, K + 1), sc.v, v_lb, v_ub)
         lay.add("W", (n_u, K + 1), sc.u)
@@ -175,11 +188,14 @@ class StageProblem:
         if free:
             lay.add("WC", (len(free), K), sc.u[free])
         if self.method_options.formulation == "separated":
-            lay.add("A", (n_s, K + 1), sc.a)
+            free_a = np.where(rest, 0.0, np.inf)
+            lay.add("A", (n_s, K + 1), sc.a, -free_a, free_a)
             if self.method.has_midpoint:
                 sc_lb, sc_ub = np.full((n_s, K), -np.inf), np.full((n_s, K), np.inf)
                 sc_lb[:3], sc_ub[:3] = q_lo[:, None], q_hi[:, None]  # eq. (43) at the midpoints
                 lay.add("SC", (n_s, K), sc.s, sc_lb, sc_ub)
+                # a hold's midpoints are left free: with its knots at rest, eq. (20)'s defects put them at
+                # rest (bounding them too would leave rows with no free variable, a rank-deficient Jacobian)
                 lay.add("VC", (n_s, K), sc.v)
                 lay.add("AC", (n_s, K), sc.a)
         if self.stage == "codesign":
@@ -193,7 +209,7 @@ class StageProblem:
 
     def _assemble(self) -> SeparableNLP:
         method = transcription(self.method_options.formulation)(self)
-        A, lo, hi = linear_rows(self.layout, self.N, self.tasks.n_tasks, self.settings.T_max, self.periodic_rows)
+        A, lo, hi = linear_rows(self.layout, self.N, self.tasks.moves, self.settings.T_max, self.periodic_rows)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:

@@ -22,10 +22,9 @@ import numpy as np
 import xarray as xr
 
 from . import ipopt
-from .problem import StageProblem, StageResult
 from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import digest
-from .verify import verify
+from .verify import failures, summary
 
 __all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "solve", "study", "penalties", "answer", "stiffness_line",
            "cost_s"]
@@ -61,16 +60,6 @@ def jobs(base: xr.Dataset, alternative: xr.Dataset | None, segments: int,
     return out
 
 
-def _record(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
-    ver = verify(problem, r.solution)
-    e, m, g, failed = ver["energies"], len(names), r.solution.gamma, ver["failed_checks"]
-    return {"status": r.status, "converged": r.success, "passed": r.success and not failed, "failed_checks": failed,
-            "violations": {c: ver["constraints"].get(c) for c in failed}, "objective": r.objective,
-            "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
-            "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
-            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True))}
-
-
 def _options(spec) -> dict:
     return ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # the sweep's warm starts
 
@@ -85,9 +74,9 @@ def solve(job: dict) -> dict:
     out = {key: job[key] for key in ("name", "load_kg", "tasks")}
     held = cached_problem(spec, "fixed", seg, True, job["guess"].gamma)
     r_held = held.solve(job["guess"], options=_options(spec))
-    out["fixed"] = _record(held, r_held, names)
+    out["fixed"] = summary(held, r_held, names)
     free = cached_problem(spec, "codesign", seg, True)
-    out["codesign"] = _record(free, free.solve(r_held.solution, options=_options(spec)), names)
+    out["codesign"] = summary(free, free.solve(r_held.solution, options=_options(spec)), names)
     return out
 
 
@@ -143,7 +132,7 @@ def penalties(data: dict) -> list[dict]:
                       "penalty_objective_pct": 100 * (f["objective"] / c["objective"] - 1),
                       "T_held": f["T_total"], "T_codesigned": c["T_total"], "passed": f["passed"] and c["passed"],
                       "held_passed": f["passed"], "codesigned_passed": c["passed"],
-                      "failed": _failures(f, "held") + _failures(c, "co-designed"),
+                      "failed": failures(f, "held") + failures(c, "co-designed"),
                       "codesign_higher": c["objective"] > f["objective"] * (1 + 1e-6),
                       "k": c["k"], "n": c["n"]})
     return table
@@ -209,15 +198,6 @@ def stiffness_line(table: list[dict], muscle: str) -> tuple[float, float] | None
         return None
     slope, intercept = np.polyfit([r["load_kg"] for r in rows], [r["k"][muscle] for r in rows], 1)
     return (float(slope), float(intercept / slope)) if slope > 0 else None
-
-
-def _failures(rec: dict, which: str) -> list[str]:
-    """What is wrong with one solve, in words: not converged, and each failed check with its size."""
-    out = [] if rec["converged"] else [f"{which} not converged ({rec['status']})"]
-    for check in rec["failed_checks"]:
-        size = rec["violations"].get(check)
-        out.append(f"{which} {check}" + ("" if size is None else f" {size:.2g}"))
-    return out
 
 
 def cost_s(data: dict) -> float:

@@ -87,9 +87,13 @@ class RunSpec:
         object.__setattr__(self, "config", configuration(self.config))
         object.__setattr__(self, "tasks", load_tasks(self.tasks, self.leg, self.settings.theta2_min))
         st = self.settings
-        if st.T_max < self.tasks.n_tasks * st.T_task_min:
-            raise ParameterError(f"infeasible request: T_max = {st.T_max:g} s is too small for {self.tasks.n_tasks} "
+        n_moves = len(self.tasks.moves)  # a hold's duration is fixed, outside eq. (42)
+        if st.T_max < n_moves * st.T_task_min:
+            raise ParameterError(f"infeasible request: T_max = {st.T_max:g} s is too small for {n_moves} "
                                  f"tasks of at least {st.T_task_min:g} s each")
+        if self.tasks.holds and self.method.formulation != "separated":
+            raise ParameterError("a task sequence with holds needs method.formulation = 'separated' (the hold's "
+                                 "rest bounds the acceleration variables); choose separated or drop the holds")
         self.strategy.mesh_for(st.segments)
 
     @property

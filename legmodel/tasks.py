@@ -5,6 +5,11 @@ reconstructed sequence (``data/tasks-paper.json``, design.md section 6). A seque
 ends upright at rest; every task ends at a waypoint (theta1, theta2); theta3 is free. Each
 waypoint is checked against the joint limits and for a statically holdable pose: some theta3
 within its limits puts the whole-body CoM over the base of support.
+
+A waypoint may be held (the task file's ``"hold"``, seconds; the question of Section V-C): the
+hold is a task of its own, to the same waypoint, whose duration is fixed and in which the whole
+pose stays at rest (q constant, qd = qdd = 0). So every count of tasks, durations and segments
+below includes the holds.
 """
 
 from __future__ import annotations
@@ -37,17 +42,68 @@ class TaskSequence:
     #: the problem's reading a fitted sequence belongs to, as ``--set`` assignments (SECTION.FIELD,
     #: value), applied by ``reproduce.specs_for`` before the caller's own overrides
     reading: tuple[tuple[str, object], ...] = ()
+    #: per task: 0 for a move, else the fixed duration [s] of a hold of the previous task's waypoint
+    #: (empty: no holds); ``with_holds`` builds it from holds per waypoint
+    holds: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "holds", tuple(float(h) for h in self.holds) if any(self.holds) else ())
 
     @property
     def n_tasks(self) -> int:
         return len(self.waypoints)
+
+    def hold(self, i: int) -> float:
+        """The fixed duration [s] of task i if it is a hold, else 0."""
+        return self.holds[i] if self.holds else 0.0
+
+    @property
+    def moves(self) -> list[int]:
+        """The tasks whose duration is free (eqs. 40-42): every one but the holds."""
+        return [i for i in range(self.n_tasks) if not self.hold(i)]
+
+    @property
+    def hold_time(self) -> float:
+        """All holds together [s]."""
+        return float(sum(self.holds))
+
+    @classmethod
+    def with_holds(cls, waypoints, holds, name: str = "custom", description: str = "",
+                   reading: tuple = ()) -> TaskSequence:
+        """A sequence whose waypoint i is held ``holds[i]`` seconds after it is reached (0: not held)."""
+        if len(holds) != len(waypoints):
+            raise TaskError(f"{name}: 'hold' has {len(holds)} values for {len(waypoints)} waypoints")
+        tasks, times = [], []
+        for i, (w, h) in enumerate(zip(waypoints, holds, strict=True), start=1):
+            if not np.isfinite(h) or h < 0:
+                raise TaskError(f"{name}: hold {h!r} s at waypoint {i}: a hold is a finite duration >= 0 s")
+            tasks.append(tuple(w))
+            times.append(0.0)
+            if h > 0:
+                tasks.append(tuple(w))
+                times.append(float(h))
+        return cls(tuple(tasks), name, description, tuple(reading), tuple(times))
+
+    def per_waypoint(self) -> tuple[tuple[tuple[float, float], ...], tuple[float, ...]]:
+        """The waypoints as a task file lists them, and each one's hold [s] (``with_holds`` inverted)."""
+        way, holds = [], []
+        for i, w in enumerate(self.waypoints):
+            if self.hold(i):
+                holds[-1] = self.hold(i)
+            else:
+                way.append(w)
+                holds.append(0.0)
+        return tuple(way), tuple(holds)
 
     def as_array(self) -> np.ndarray:
         """(n_tasks + 1, 2): the upright start, then every waypoint."""
         return np.vstack([[0.0, 0.0], np.asarray(self.waypoints, float)])
 
     def to_dict(self) -> dict:
-        out = {"name": self.name, "description": self.description, "waypoints": [list(w) for w in self.waypoints]}
+        way, holds = self.per_waypoint()
+        out = {"name": self.name, "description": self.description, "waypoints": [list(w) for w in way]}
+        if self.holds:  # only then: the keys of sequences without holds stand
+            out["hold"] = list(holds)
         if self.reading:  # only then: the keys of sequences without one stand
             out["reading"] = dict(self.reading)
         return out
@@ -84,9 +140,13 @@ def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: f
     last = tasks.waypoints[-1]
     if any(abs(v) > 1e-12 for v in last):
         raise TaskError(f"the last waypoint must be upright (0, 0), got {tuple(last)}")
+    for i in range(tasks.n_tasks):
+        if tasks.hold(i) and (i == 0 or tasks.hold(i - 1) or tasks.waypoints[i] != tasks.waypoints[i - 1]):
+            raise TaskError(f"task {i + 1} is a hold but does not follow a move to its waypoint")
     lower = (params.q_min[0], min(params.q_min[1], theta2_min))
     names = ("theta1", "theta2")
-    for i, w in enumerate(tasks.waypoints, start=1):
+    way = tasks.per_waypoint()[0]  # as the task file numbers them
+    for i, w in enumerate(way, start=1):
         if len(w) != 2 or not all(np.isfinite(w)):
             raise TaskError(f"waypoint {i} = {w!r}: needs two finite angles (theta1, theta2)")
         for j in range(2):
@@ -95,7 +155,7 @@ def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: f
                     f"waypoint {i}: {names[j]} = {w[j]:.4g} rad is outside the joint limits "
                     f"[{lower[j]:.4g}, {params.q_max[j]:.4g}]"
                 )
-        if i < tasks.n_tasks:
+        if i < len(way):
             _, x = holding_hip_angle(w[0], w[1], params)
             if not params.x_heel <= x <= params.x_toe:
                 raise TaskError(
@@ -114,8 +174,17 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
     if not isinstance(reading, dict) or not all(isinstance(k, str) and "." in k for k in reading):
         raise TaskError(f"{default_name}: 'reading' must map SECTION.FIELD names to values, e.g. "
                         '{"weights.w_time": 2.0}')
-    return TaskSequence(waypoints, data.get("name", default_name), data.get("description", ""),
-                        tuple(sorted(reading.items())))
+    name, description = data.get("name", default_name), data.get("description", "")
+    if "hold" not in data:
+        return TaskSequence(waypoints, name, description, tuple(sorted(reading.items())))
+    hold = data["hold"]
+    if isinstance(hold, int | float) and not isinstance(hold, bool):
+        hold = [float(hold)] * (len(waypoints) - 1) + [0.0]  # every waypoint but the final rest
+    if not isinstance(hold, list) or not all(isinstance(h, int | float) and not isinstance(h, bool) for h in hold):
+        raise TaskError(f"{default_name}: 'hold' must be seconds, one number for every waypoint but the last "
+                        f"or a list with one per waypoint, got {hold!r}")
+    return TaskSequence.with_holds(waypoints, [float(h) for h in hold], name, description,
+                                   tuple(sorted(reading.items())))
 
 
 def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,

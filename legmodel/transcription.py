@@ -265,10 +265,11 @@ def transcription(name: str) -> type[_Transcription]:
         raise ValueError(f"unknown formulation {name!r}; choose {' or '.join(TRANSCRIPTIONS)}") from None
 
 
-def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float,
+def linear_rows(lay: Layout, N: int, moves: list[int], T_max: float,
                 periodic: list[int] | tuple[int, ...] = ()) -> tuple[ca.DM, np.ndarray, np.ndarray]:
-    """Equal steps within a task, eq. (42) on T_total, the design chain of eq. (25), and the rows
-    ``periodic`` of S equal at both ends (eqs. 26 and 30 with x_init = x_final free)."""
+    """Equal steps within a task, eq. (42) on the total of the tasks ``moves`` (every one but the
+    holds, whose durations are fixed), the design chain of eq. (25), and the rows ``periodic`` of S
+    equal at both ends (eqs. 26 and 30 with x_init = x_final free)."""
     K = lay["h"].shape[1]
     h = lay["h"]
     rows, cols, vals, lo, hi = [], [], [], [], []
@@ -285,7 +286,7 @@ def linear_rows(lay: Layout, N: int, n_tasks: int, T_max: float,
     hc = h.columns()[0]
     for k in (k for k in range(K - 1) if (k + 1) % N):
         row([(hc[k], h.scale[0, k]), (hc[k + 1], -h.scale[0, k + 1])], 0.0, 0.0)
-    row([(hc[i * N], N * h.scale[0, i * N]) for i in range(n_tasks)], 0.0, T_max)
+    row([(hc[i * N], N * h.scale[0, i * N]) for i in moves], 0.0, T_max)
     if "log_gamma" in lay:
         g = lay["log_gamma"].columns()
         for k in range(K):

@@ -12,10 +12,10 @@ import casadi as ca
 import numpy as np
 
 from .collocation import quadratic_inputs
-from .problem import Guess, StageProblem
+from .problem import Guess, StageProblem, StageResult
 from .system import ActuatedSystem, get_system
 
-__all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson"]
+__all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson", "summary", "failures"]
 
 SUB = 8  # fine-grid intervals per segment
 
@@ -24,6 +24,9 @@ SUB = 8  # fine-grid intervals per segment
 #: on refined meshes), so these are looser than IPOPT's tolerance at the points.
 TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
               "waypoints_rad": 1e-6, "boundary": 1e-6}
+#: A hold's rest (q constant, qd = 0, its duration) holds at every collocation point by bounds, and
+#: so between them: the interpolant of a segment at rest is at rest. Checked only where there are holds.
+HOLD_TOLERANCE = 1e-6
 
 
 def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np.ndarray]:
@@ -96,8 +99,11 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
         delta = np.array(sys_.elongation.map(n)(s))
         ma = [i for i, a in enumerate(sys_.actuators) if a.kind == "MA"]
         viol["delta_ma_m"] = float(np.max(np.maximum(-delta[ma], 0), initial=0.0))
-    viol["T_total_s"] = float(max(np.sum(sol.T) - st.T_max, 0.0))
-    viol["T_task_s"] = float(max(np.max(st.T_task_min - sol.T), 0.0))
+    moves = problem.tasks.moves  # eqs. (41)-(42) bound the moves; a hold's duration is fixed
+    viol["T_total_s"] = float(max(np.sum(sol.T[moves]) - st.T_max, 0.0))
+    viol["T_task_s"] = float(max(np.max(st.T_task_min - sol.T[moves]), 0.0))
+    if problem.tasks.holds:
+        viol["hold"] = _hold_violation(problem, sol, grid)
     way = problem.tasks.as_array()
     at = sol.S[:2, ::problem.N]
     viol["waypoints_rad"] = float(np.max(np.abs(at - way.T)))
@@ -108,6 +114,20 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     scale = problem.path.scales.a[:, None]
     viol["dynamics_fine_grid_scaled"] = float(np.max(np.abs(grid["a"] - grid["a_dynamics"]) / scale))
     return viol
+
+
+def _hold_violation(problem: StageProblem, sol: Guess, grid: dict) -> float:
+    """How far the holds are from rest on the fine grid: the largest joint motion from the hold's
+    start [rad], its rate [rad/s] times 1 s, and the hold's duration's error [s]."""
+    N, worst = problem.N, 0.0
+    for i in range(problem.tasks.n_tasks):
+        if not problem.tasks.hold(i):
+            continue
+        span = slice(i * N * SUB, (i + 1) * N * SUB + 1)
+        q, qd = grid["s"][:3, span], grid["v"][:3, span]
+        worst = max(worst, float(np.abs(q - q[:, :1]).max()), float(np.abs(qd).max()),
+                    abs(float(sol.T[i]) - problem.tasks.hold(i)))
+    return worst
 
 
 def segment_flow(sys_: ActuatedSystem, sub: int = SUB, rtol: float = 1e-9, atol: float = 1e-10) -> ca.Function:
@@ -219,8 +239,9 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     """All checks of a solution, as plain numbers for the result file."""
     grid = fine_grid(problem, sol)
     viol = _constraint_violations(problem, sol, grid)
-    out: dict[str, object] = {"constraints": viol, "tolerances": TOLERANCES}
-    failed = [k for k, tol in TOLERANCES.items() if viol.get(k, 0.0) > tol]
+    tolerances = {**TOLERANCES, "hold": HOLD_TOLERANCE} if "hold" in viol else TOLERANCES
+    out: dict[str, object] = {"constraints": viol, "tolerances": tolerances}
+    failed = [k for k, tol in tolerances.items() if viol.get(k, 0.0) > tol]
     out["resimulation"] = resimulate(problem, sol, grid=grid)
     if isinstance(problem.system, ActuatedSystem):
         out["energy_balance"] = eb = energy_balance(problem, sol, grid)
@@ -229,4 +250,29 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
             failed.append("energy_balance")
     out["failed_checks"] = failed
     out["passed"] = not failed
+    return out
+
+
+def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
+    """One solve, verified, as a row of a study: its status, the checks it failed and by how much,
+    its energies (Table IV) [J], T_total [s], its cost [s] and the design of the muscles ``names``
+    (k [N/m], n [rad/m])."""
+    ver = verify(problem, r.solution)
+    e, m, failed = ver["energies"], len(names), ver["failed_checks"]
+    g = np.zeros(0) if r.solution.gamma is None else r.solution.gamma
+    return {"status": r.status, "converged": r.success, "passed": r.success and not failed, "failed_checks": failed,
+            "violations": {c: ver["energy_balance"]["relative_residual"] if c == "energy_balance"
+                           else ver["constraints"].get(c) for c in failed}, "objective": r.objective,
+            "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
+            "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
+            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True))}
+
+
+def failures(rec: dict, which: str) -> list[str]:
+    """What is wrong with one solve of ``summary``, in words: not converged, and each failed check
+    with its size (``which`` names the solve)."""
+    out = [] if rec["converged"] else [f"{which} not converged ({rec['status']})"]
+    for check in rec["failed_checks"]:
+        size = rec.get("violations", {}).get(check)
+        out.append(f"{which} {check}" + ("" if size is None else f" {size:.2g}"))
     return out

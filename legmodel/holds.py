@@ -1,0 +1,225 @@
+"""Hold tasks (Section V-C: "tasking the model to stay fixed in an orientation for some seconds
+should force these MAs to adjust their tensions").
+
+The paper's sequence with the bottom of each squat held ``HOLD_S`` seconds (a squat with a pause): a
+hold is a task of its own whose duration is fixed and in which the whole pose stays at rest
+(``tasks.py``). Holding every waypoint instead (nine holds) cost 545 core-s at 10 segments per task
+against about 150 for the three bottoms, more than the book's budget has.
+Each configuration is solved twice on one mesh, both starting from its reproduction result: on
+the sequence as it is (the design held first, then co-designed from there, as the robustness study
+does) and with the holds (co-designed from the reproduction's motion with the holds put in at rest).
+The difference in E_total is what the holds cost; the energy spent during the holds alone is
+integrated on the fine grid. A muscle whose n stays at its bound (eq. 46) holds its tension as a
+passive spring with a locked motor; one whose n leaves it adjusts its tension with its motor.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import ipopt
+from .layout import Guess
+from .problem import StageProblem
+from .results import cached_json, guess_from_dataset, spec_of, write_json
+from .spec import digest
+from .tasks import TaskSequence
+from .verify import SUB, failures, fine_grid, simpson, summary
+
+__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
+           "hold_energy"]
+
+#: Seconds each waypoint but the last is held (the paper names no duration: "some seconds").
+HOLD_S = 2.0
+#: A muscle counts as passive when its n is within this factor of n_max (eq. 46).
+AT_BOUND = 1.01
+
+
+def squat_bottoms(tasks: TaskSequence) -> list[int]:
+    """The waypoints (0-based, as the task file lists them) where the knee is bent further than at
+    the waypoints either side (the upright start and end included): the bottom of each squat."""
+    knee = [0.0] + [w[1] for w in tasks.per_waypoint()[0]]
+    return [i - 1 for i in range(1, len(knee) - 1) if knee[i] > max(knee[i - 1], knee[i + 1])]
+
+
+def held_tasks(tasks: TaskSequence, hold_s: float = HOLD_S) -> TaskSequence:
+    """``tasks`` with the bottom of each squat (``squat_bottoms``) held ``hold_s`` seconds."""
+    way, bottoms = tasks.per_waypoint()[0], squat_bottoms(tasks)
+    return TaskSequence.with_holds(way, [hold_s if i in bottoms else 0.0 for i in range(len(way))],
+                                   f"{tasks.name}, held {hold_s:g} s", tasks.description, tasks.reading)
+
+
+def with_holds(guess: Guess, tasks: TaskSequence, segments: int) -> Guess:
+    """A start for ``tasks`` (with holds) from a solution of its moves alone (``segments`` per task):
+    each hold put in at rest at the state and inputs of the knot where its move arrives."""
+    N, (sc, vc, ac) = segments, guess.mid
+    if len(tasks.moves) != guess.T.size:
+        raise ValueError(f"with_holds: the start has {guess.T.size} moves, the held sequence {len(tasks.moves)}")
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("S", "V", "A", "U", "SC", "VC", "AC", "UC")}
+    T, j = [], 0
+    for i in range(tasks.n_tasks):
+        if tasks.hold(i):
+            s, u = guess.S[:, j * N:j * N + 1], guess.U[:, j * N:j * N + 1]
+            z = np.zeros_like(s)
+            for key, x in (("S", s), ("V", z), ("A", z), ("U", u), ("SC", s), ("VC", z), ("AC", z), ("UC", u)):
+                parts[key].append(np.repeat(x, N, axis=1))
+            T.append(tasks.hold(i))
+            continue
+        span = slice(j * N, (j + 1) * N)
+        for key, x in (("S", guess.S), ("V", guess.V), ("A", guess.A), ("U", guess.U), ("SC", sc), ("VC", vc),
+                       ("AC", ac), ("UC", guess.UC)):
+            parts[key].append(x[:, span])
+        T.append(guess.T[j])
+        j += 1
+    knot = {key: np.hstack(parts[key] + [getattr(guess, key)[:, -1:]]) for key in ("S", "V", "A", "U")}
+    mid = tuple(np.hstack(parts[key]) for key in ("SC", "VC", "AC"))
+    return Guess(np.array(T), knot["S"], knot["V"], knot["U"], np.hstack(parts["UC"]),
+                 None if guess.gamma is None else guess.gamma.copy(), knot["A"], mid)
+
+
+def jobs(results: list[xr.Dataset], segments: int, hold_s: float = HOLD_S) -> list[dict]:
+    """One job per configuration: its specification with and without the holds, and the starts
+    (its reproduction result on ``segments`` per task, and that with the holds put in). Data, not paths."""
+    out = []
+    for ds in results:
+        spec, start = spec_of(ds), guess_from_dataset(ds, segments)
+        held = held_tasks(spec.tasks, hold_s)
+        out.append({"config": str(ds.attrs["configuration"]), "spec": spec, "held_spec": spec.replace(tasks=held),
+                    "start": start, "held_start": with_holds(start, held, segments), "segments": segments,
+                    "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]})
+    return out
+
+
+def hold_energy(problem: StageProblem, sol: Guess) -> float:
+    """E_total [J] spent during the holds alone: eq. (32)'s positive power on the fine grid."""
+    grid, N = fine_grid(problem, sol), problem.N
+    n = grid["t"].size
+    P = np.maximum(np.array(problem.system.power.map(n)(grid["s"], grid["v"], grid["u"], grid["gamma"])), 0.0)
+    total = P.sum(axis=0)
+    spans = [slice(i * N * SUB, (i + 1) * N * SUB + 1) for i in range(problem.tasks.n_tasks) if problem.tasks.hold(i)]
+    return float(sum(simpson(grid["t"][s], total[s]) for s in spans))
+
+
+def _options(spec) -> dict:
+    return ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # the sweep's warm starts
+
+
+def solve(job: dict) -> dict:
+    """One configuration without and with the holds, each verified (eq. (44) between the points too)."""
+    from .sweep import cached_problem
+
+    spec, held, seg, names = job["spec"], job["held_spec"], job["segments"], job["names"]
+    stage = "codesign" if spec.config.codesigned else "fixed"
+    out = {"config": job["config"]}
+    start, start_s = job["start"], 0.0
+    if stage == "codesign":  # as the robustness study: the design held first, a feasible start for the co-design
+        fixed = cached_problem(spec, "fixed", seg, True, start.gamma)
+        r = fixed.solve(start, options=_options(spec))
+        start, start_s = r.solution, r.wall_s + r.build_s
+    free = cached_problem(spec, stage, seg, True, start.gamma)
+    out["without"] = {**summary(free, free.solve(start, options=_options(spec)), names), "start_s": start_s}
+    problem = cached_problem(held, stage, seg, True, job["held_start"].gamma)
+    # cold: the start is far from the optimum (every arrival must now come to rest); warm's small
+    # barrier took config 1 1439 iterations at 10 segments per task, cold 451 (to a lower objective)
+    r = problem.solve(job["held_start"], options=ipopt.cold(held.settings))
+    out["with"] = {**summary(problem, r, names), "E_holds": hold_energy(problem, r.solution)}
+    return out
+
+
+def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: float = HOLD_S,
+          pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict:
+    """Every configuration of ``results`` solved without and with the holds (``solve``) into
+    ``out`` (JSON), cached by the results it starts from, the holds and the mesh."""
+    from . import __version__
+    from .progress import ticker
+    from .search import run_map
+
+    if not results:
+        raise ValueError("holds.study: no results given; give at least one configuration's")
+    out = Path(out)
+    first = spec_of(results[0])
+    key = digest({"results": [ds.attrs.get("cache_key") for ds in results], "hold_s": hold_s, "segments": segments,
+                  "version": __version__, "ipopt": [_options(first), ipopt.cold(first.settings)], "slack_between": True,
+                  "method": "without: held, then co-designed; with: co-designed from the moves with holds put in",
+                  "held": "the bottom of each squat"})
+    if (cached := cached_json(out, key)) is not None:
+        if progress:
+            progress(f"holds: cached {out}")
+        return cached
+    todo = jobs(results, segments, hold_s)
+    say, tick, t0 = progress or (lambda _: None), ticker(len(todo)), time.perf_counter()
+    say(f"holds of {hold_s:g} s: {len(todo)} configurations, without and with, on {segments} segments per task")
+
+    def done(row: dict) -> None:
+        a, b = row["without"], row["with"]
+        say(f"  {tick()}config {row['config']}: E_total {a['E_total']:.4g} J without, {b['E_total']:.4g} J with "
+            f"the holds ({a['status']}, {b['status']})")
+
+    rows = run_map(solve, todo, pool, done)
+    held = todo[0]["held_spec"].tasks
+    data = {"key": key, "hold_s": hold_s, "segments": segments, "holds": held.holds.count(hold_s),
+            "held_waypoints": [i + 1 for i in squat_bottoms(todo[0]["spec"].tasks)],
+            "n_max": {row["config"]: job["spec"].config.params.n_max for row, job in zip(rows, todo, strict=True)},
+            "rows": rows, "wall_s": time.perf_counter() - t0}
+    write_json(data, out)
+    return data
+
+
+def table(data: dict) -> list[dict]:
+    """Per configuration: E_total [J] (Table IV's measure) without and with the holds, what the
+    holds cost [J, %], the energy spent during them [J], T_total [s], whether both solves passed
+    (converged, every check), and per muscle k [N/m], n [rad/m] with the holds and whether n
+    stayed at its bound (passive)."""
+    out = []
+    for row in data["rows"]:
+        a, b, n_max = row["without"], row["with"], data["n_max"][row["config"]]
+        out.append({"config": row["config"], "E_without": a["E_total"], "E_with": b["E_total"],
+                    "cost_J": b["E_total"] - a["E_total"], "cost_pct": 100 * (b["E_total"] / a["E_total"] - 1),
+                    "E_holds": b["E_holds"], "T_without": a["T_total"], "T_with": b["T_total"],
+                    "passed": a["passed"] and b["passed"], "without_passed": a["passed"], "with_passed": b["passed"],
+                    "failed": failures(a, "without") + failures(b, "with"), "k": b["k"], "n": b["n"],
+                    "n_without": a["n"], "passive": {m: v * AT_BOUND >= n_max for m, v in b["n"].items()},
+                    "passive_without": {m: v * AT_BOUND >= n_max for m, v in a["n"].items()}})
+    return out
+
+
+def _mark(r: dict) -> str:
+    """' (indicative: ...)' for a row whose solves converged but failed a check."""
+    return "" if r["passed"] else f" (indicative: {', '.join(r['failed'])})"
+
+
+def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMAX")) -> str:
+    """The section's answer in one paragraph, from ``table``: what the holds cost each configuration
+    whose solves converged (marked indicative where one failed a verification check), which is
+    cheapest with them, and whether ``muscles`` stayed passive; unconverged rows are named."""
+    done = [r for r in rows if not any("not converged" in f for f in r["failed"])]
+    if not done:
+        return "**Answer.** No configuration of this study has a converged pair of solves in this build."
+    squats = "the squat" if data["holds"] == 1 else f"each of the {data['holds']} squats"
+    text = (f"Holding the bottom of {squats} {data['hold_s']:g} s costs "
+            + ", ".join(f"config {r['config']} {r['cost_J']:+.3g} J ({r['cost_pct']:+.0f} %){_mark(r)}" for r in done)
+            + ".")
+    best = min(done, key=lambda r: r["E_with"])
+    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J)."
+    for m in muscles:
+        have = [r for r in done if m in r["passive"]]
+        kept = [r["config"] for r in have if r["passive"][m]]
+        moved = [r["config"] for r in have if not r["passive"][m]]
+        if kept:
+            text += f" {m} stays passive (n at its bound) in config{'s' * (len(kept) > 1)} {', '.join(kept)}."
+        if moved:
+            text += f" {m} leaves its bound (an active tension) in config{'s' * (len(moved) > 1)} {', '.join(moved)}."
+    lost = [r for r in rows if r not in done]
+    if lost:
+        text += " Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + "."
+    return "**Answer.** " + text
+
+
+def cost_s(data: dict) -> float:
+    """The study's solver time [core-s]: IPOPT and the builds, summed over every solve."""
+    return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] + row[s].get("start_s", 0.0) for row in data["rows"]
+                         for s in ("without", "with")]))
