@@ -3,8 +3,9 @@ should force these MAs to adjust their tensions").
 
 The paper's sequence with the bottom of each squat held ``HOLD_S`` seconds (a squat with a pause): a
 hold is a task of its own whose duration is fixed and in which the whole pose stays at rest
-(``tasks.py``). Holding every waypoint instead (nine holds) cost 545 core-s at 10 segments per task
-against about 150 for the three bottoms, more than the book's budget has.
+(``tasks.py``). Holding every waypoint but the last instead (nine holds) cost 545 core-s at 10
+segments per task against 198 for the three bottoms (measured at the paper's size), more than the
+book's budget has.
 Each configuration is solved twice on one mesh, both starting from its reproduction result: on
 the sequence as it is (the design held first, then co-designed from there, as the robustness study
 does) and with the holds (co-designed from the reproduction's motion with the holds put in at rest).
@@ -33,7 +34,7 @@ from .verify import SUB, failures, fine_grid, simpson, summary
 __all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
            "hold_energy"]
 
-#: Seconds each waypoint but the last is held (the paper names no duration: "some seconds").
+#: Seconds the bottom of each squat is held (the paper names no duration: "some seconds").
 HOLD_S = 2.0
 #: A muscle counts as passive when its n is within this factor of n_max (eq. 46).
 AT_BOUND = 1.01
@@ -47,7 +48,8 @@ def squat_bottoms(tasks: TaskSequence) -> list[int]:
 
 
 def held_tasks(tasks: TaskSequence, hold_s: float = HOLD_S) -> TaskSequence:
-    """``tasks`` with the bottom of each squat (``squat_bottoms``) held ``hold_s`` seconds."""
+    """``tasks`` (its moves; any holds it has are replaced) with the bottom of each squat
+    (``squat_bottoms``) held ``hold_s`` seconds."""
     way, bottoms = tasks.per_waypoint()[0], squat_bottoms(tasks)
     return TaskSequence.with_holds(way, [hold_s if i in bottoms else 0.0 for i in range(len(way))],
                                    f"{tasks.name}, held {hold_s:g} s", tasks.description, tasks.reading)
@@ -76,6 +78,8 @@ def with_holds(guess: Guess, tasks: TaskSequence, segments: int) -> Guess:
         T.append(guess.T[j])
         j += 1
     knot = {key: np.hstack(parts[key] + [getattr(guess, key)[:, -1:]]) for key in ("S", "V", "A", "U")}
+    for i in (i for i in range(tasks.n_tasks) if tasks.hold(i)):  # the next move leaves from rest
+        knot["V"][:3, (i + 1) * N] = knot["A"][:3, (i + 1) * N] = 0.0
     mid = tuple(np.hstack(parts[key]) for key in ("SC", "VC", "AC"))
     return Guess(np.array(T), knot["S"], knot["V"], knot["U"], np.hstack(parts["UC"]),
                  None if guess.gamma is None else guess.gamma.copy(), knot["A"], mid)
@@ -119,7 +123,7 @@ def solve(job: dict) -> dict:
     if stage == "codesign":  # as the robustness study: the design held first, a feasible start for the co-design
         fixed = cached_problem(spec, "fixed", seg, True, start.gamma)
         r = fixed.solve(start, options=_options(spec))
-        start, start_s = r.solution, r.wall_s + r.build_s
+        start, start_s, out["start_status"] = r.solution, r.wall_s + r.build_s, r.status
     free = cached_problem(spec, stage, seg, True, start.gamma)
     out["without"] = {**summary(free, free.solve(start, options=_options(spec)), names), "start_s": start_s}
     problem = cached_problem(held, stage, seg, True, job["held_start"].gamma)
@@ -140,6 +144,9 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
 
     if not results:
         raise ValueError("holds.study: no results given; give at least one configuration's")
+    if not squat_bottoms(spec_of(results[0]).tasks):
+        raise ValueError(f"holds.study: the sequence {spec_of(results[0]).tasks.name!r} has no squat to hold "
+                         "(no waypoint where the knee bends further than at both neighbours)")
     out = Path(out)
     first = spec_of(results[0])
     key = digest({"results": [ds.attrs.get("cache_key") for ds in results], "hold_s": hold_s, "segments": segments,
@@ -183,7 +190,8 @@ def table(data: dict) -> list[dict]:
                     "passed": a["passed"] and b["passed"], "without_passed": a["passed"], "with_passed": b["passed"],
                     "failed": failures(a, "without") + failures(b, "with"), "k": b["k"], "n": b["n"],
                     "n_without": a["n"], "passive": {m: v * AT_BOUND >= n_max for m, v in b["n"].items()},
-                    "passive_without": {m: v * AT_BOUND >= n_max for m, v in a["n"].items()}})
+                    "passive_without": {m: v * AT_BOUND >= n_max for m, v in a["n"].items()},
+                    "start_status": row.get("start_status")})
     return out
 
 
@@ -192,10 +200,26 @@ def _mark(r: dict) -> str:
     return "" if r["passed"] else f" (indicative: {', '.join(r['failed'])})"
 
 
+def _passive(m: str, done: list[dict]) -> str:
+    """Whether muscle ``m`` stays at its bound, becomes passive or leaves it with the holds."""
+    have = [r for r in done if m in r["passive"]]
+    if not have:
+        return f" {m} is in none of these configurations."
+    groups = {"stays passive (n at its bound)": [], "becomes passive (n at its bound only with the holds)": [],
+              "leaves its bound (an active tension)": [], "stays off its bound": []}
+    for r in have:
+        now, before = r["passive"][m], r["passive_without"][m]
+        key = ("stays passive (n at its bound)" if now and before else
+               "becomes passive (n at its bound only with the holds)" if now else
+               "leaves its bound (an active tension)" if before else "stays off its bound")
+        groups[key].append(r["config"])
+    return "".join(f" {m} {key} in config{'s' * (len(cs) > 1)} {', '.join(cs)}." for key, cs in groups.items() if cs)
+
+
 def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMAX")) -> str:
     """The section's answer in one paragraph, from ``table``: what the holds cost each configuration
     whose solves converged (marked indicative where one failed a verification check), which is
-    cheapest with them, and whether ``muscles`` stayed passive; unconverged rows are named."""
+    cheapest with them, and whether ``muscles`` stay passive; unconverged rows are named."""
     done = [r for r in rows if not any("not converged" in f for f in r["failed"])]
     if not done:
         return "**Answer.** No configuration of this study has a converged pair of solves in this build."
@@ -203,16 +227,12 @@ def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMA
     text = (f"Holding the bottom of {squats} {data['hold_s']:g} s costs "
             + ", ".join(f"config {r['config']} {r['cost_J']:+.3g} J ({r['cost_pct']:+.0f} %){_mark(r)}" for r in done)
             + ".")
+    if any(r["cost_J"] < 0 for r in done):
+        text += (" A negative cost is two local optima apart: the solve with the holds found a better motion "
+                 "for the moves than the one without.")
     best = min(done, key=lambda r: r["E_with"])
-    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J)."
-    for m in muscles:
-        have = [r for r in done if m in r["passive"]]
-        kept = [r["config"] for r in have if r["passive"][m]]
-        moved = [r["config"] for r in have if not r["passive"][m]]
-        if kept:
-            text += f" {m} stays passive (n at its bound) in config{'s' * (len(kept) > 1)} {', '.join(kept)}."
-        if moved:
-            text += f" {m} leaves its bound (an active tension) in config{'s' * (len(moved) > 1)} {', '.join(moved)}."
+    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J){_mark(best)}."
+    text += "".join(_passive(m, done) for m in muscles)
     lost = [r for r in rows if r not in done]
     if lost:
         text += " Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + "."

@@ -66,32 +66,36 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     return fig
 
 
-def plot_holds(table: Sequence[dict], n_max: float) -> plt.Figure:
-    """Left: each configuration's E_total without and with the holds, the latter split into the
-    moves and the holds themselves (log scale: the baseline's holds cost ten times the others').
-    Right: every muscle's transmission n with and without the holds against its bound n_max: a muscle
-    at the bound holds its tension as a passive spring (``holds.table``)."""
+def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
+    """Left: each configuration's E_total without and with the holds, and the part of the latter
+    spent while holding, side by side on a log scale (the baseline's energies are an order of
+    magnitude above the others'). Right: every muscle's transmission n with and without the holds
+    against its configuration's bound n_max: a muscle at the bound holds its tension as a passive
+    spring (``holds.table``; ``n_max`` per configuration)."""
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.3))
     x = np.arange(len(table))
-    ax.bar(x - 0.2, [r["E_without"] for r in table], 0.4, color="0.7", label="without holds")
-    moves = [r["E_with"] - r["E_holds"] for r in table]
-    ax.bar(x + 0.2, moves, 0.4, color="C3", alpha=0.55, label="with: the moves")
-    ax.bar(x + 0.2, [r["E_holds"] for r in table], 0.4, bottom=moves, color="C3", label="with: the holds")
+    for dx, key, style in ((-0.27, "E_without", {"color": "0.7", "label": "without holds"}),
+                           (0.0, "E_with", {"color": "C3", "alpha": 0.55, "label": "with holds"}),
+                           (0.27, "E_holds", {"color": "C3", "label": "with: while holding"})):
+        ax.bar(x + dx, [r[key] for r in table], 0.27, **style)
     for i, r in enumerate(table):
         if not r["passed"]:  # a solve that did not converge or failed a check
-            ax.text(i, r["E_with"] * 1.15, "not good", ha="center", fontsize=8)
+            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
     ax.set_yscale("log")
     ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
     ax.set_ylabel("E_total [J]")
     ax.legend(fontsize=8, frameon=False)
     labels, i = [], 0
     for r in table:
+        first = i
         for m in r["n"]:
             bx.plot(i, r["n_without"][m], "s", color="0.55", mfc="none", label="without holds" if not i else None)
             bx.plot(i, r["n"][m], "o", color="C3", label="with holds" if not i else None)
             labels.append(f"{r['config']}: {m}")
             i += 1
-    bx.axhline(n_max, color="k", lw=0.8, ls="--", label="n_max (passive)")
+        if i > first:  # this configuration's bound over its muscles
+            bx.hlines(n_max[r["config"]], first - 0.4, i - 0.6, color="k", lw=0.8, ls="--",
+                      label="n_max (passive)" if not first else None)
     bx.set_yscale("log")
     bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
     bx.set_ylabel("transmission n [rad/m]")

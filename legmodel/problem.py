@@ -103,7 +103,7 @@ class StageProblem:
         n_moves = len(tasks.moves)
         if st.T_max < n_moves * st.T_task_min:
             raise SolveError(
-                f"infeasible request: T_max = {st.T_max:g} s is too small for {n_moves} tasks of at least "
+                f"infeasible request: T_max = {st.T_max:g} s is too small for {n_moves} moves of at least "
                 f"{st.T_task_min:g} s each (T_max >= {n_moves * st.T_task_min:g} s needed)")
         if tasks.holds and self.method_options.formulation != "separated":
             raise SolveError("a task sequence with holds needs formulation 'separated': the hold's rest "
@@ -165,7 +165,7 @@ class StageProblem:
         s_lb[:3], s_ub[:3] = q_lo[:, None], q_hi[:, None]  # eq. (43) at the knots
         v_lb, v_ub = np.full((n_s, K + 1), -np.inf), np.full((n_s, K + 1), np.inf)
         for i, (th1, th2) in enumerate(self.tasks.as_array()):  # eqs. (26)-(30) and the waypoints
-            s_lb[:2, i * N] = s_ub[:2, i * N] = (th1, th2)
+            s_lb[:2, i * N] = s_ub[:2, i * N] = (th1, th2)  # a hold's end too: redundant, kept (``linear_rows``)
         for i in range(self.tasks.n_tasks):  # a hold: the whole pose at rest, eq. (20) with qd = 0
             if self.tasks.hold(i):
                 v_lb[:3, i * N:(i + 1) * N + 1] = v_ub[:3, i * N:(i + 1) * N + 1] = 0.0

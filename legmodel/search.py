@@ -121,13 +121,17 @@ def gamma_of(config: Configuration, design: dict) -> np.ndarray | None:
 
 
 def _fit_time(spec: RunSpec, T: np.ndarray, factors: Sequence[float]) -> np.ndarray:
-    """Time factors shrunk where needed so that the retimed durations respect eqs. (40)-(41)."""
+    """Time factors shrunk where needed so that the retimed durations respect eqs. (40)-(41); a
+    hold's duration is fixed, so its factor is 1."""
     f = np.asarray(factors, float)
-    st = spec.settings
-    total = float(T @ f)
+    st, moves = spec.settings, spec.tasks.moves
+    total = float(T[moves] @ f[moves])
     if total > 0.95 * st.T_max:
         f = f * 0.95 * st.T_max / total
-    return np.maximum(f, 1.05 * st.T_task_min / np.maximum(T, 1e-9))
+    f = np.maximum(f, 1.05 * st.T_task_min / np.maximum(T, 1e-9))
+    if spec.tasks.holds:
+        f[[i for i in range(f.size) if spec.tasks.hold(i)]] = 1.0
+    return f
 
 
 def run_map(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | object | None,

@@ -90,7 +90,7 @@ class RunSpec:
         n_moves = len(self.tasks.moves)  # a hold's duration is fixed, outside eq. (42)
         if st.T_max < n_moves * st.T_task_min:
             raise ParameterError(f"infeasible request: T_max = {st.T_max:g} s is too small for {n_moves} "
-                                 f"tasks of at least {st.T_task_min:g} s each")
+                                 f"moves of at least {st.T_task_min:g} s each")
         if self.tasks.holds and self.method.formulation != "separated":
             raise ParameterError("a task sequence with holds needs method.formulation = 'separated' (the hold's "
                                  "rest bounds the acceleration variables); choose separated or drop the holds")

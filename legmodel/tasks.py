@@ -69,14 +69,12 @@ class TaskSequence:
 
     @classmethod
     def with_holds(cls, waypoints, holds, name: str = "custom", description: str = "",
-                   reading: tuple = ()) -> TaskSequence:
-        """A sequence whose waypoint i is held ``holds[i]`` seconds after it is reached (0: not held)."""
-        if len(holds) != len(waypoints):
-            raise TaskError(f"{name}: 'hold' has {len(holds)} values for {len(waypoints)} waypoints")
+                   reading: tuple = (), source: str | None = None) -> TaskSequence:
+        """A sequence whose waypoint i is held ``holds[i]`` seconds after it is reached (0: not held);
+        ``source`` (the file) names it in errors, else ``name``."""
+        _check_holds(holds, len(waypoints), source or name)
         tasks, times = [], []
-        for i, (w, h) in enumerate(zip(waypoints, holds, strict=True), start=1):
-            if not np.isfinite(h) or h < 0:
-                raise TaskError(f"{name}: hold {h!r} s at waypoint {i}: a hold is a finite duration >= 0 s")
+        for w, h in zip(waypoints, holds, strict=True):
             tasks.append(tuple(w))
             times.append(0.0)
             if h > 0:
@@ -132,6 +130,14 @@ def holding_hip_angle(theta1: float, theta2: float, params: LegParams | None = N
     return float(theta3[best]), float(x[best])
 
 
+def _check_holds(holds, count: int, source: str, what: str = "waypoint") -> None:
+    if len(holds) != count:
+        raise TaskError(f"{source}: 'hold' has {len(holds)} value{'s' * (len(holds) != 1)} for {count} {what}s")
+    for i, h in enumerate(holds, start=1):
+        if not np.isfinite(h) or h < 0:
+            raise TaskError(f"{source}: hold {h!r} s at {what} {i}: a hold is a finite duration >= 0 s")
+
+
 def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: float = 0.0) -> None:
     """Refuse a sequence whose waypoints break a joint limit or cannot be held statically."""
     params = params or LegParams()
@@ -140,6 +146,8 @@ def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: f
     last = tasks.waypoints[-1]
     if any(abs(v) > 1e-12 for v in last):
         raise TaskError(f"the last waypoint must be upright (0, 0), got {tuple(last)}")
+    if tasks.holds:
+        _check_holds(tasks.holds, tasks.n_tasks, tasks.name, "task")
     for i in range(tasks.n_tasks):
         if tasks.hold(i) and (i == 0 or tasks.hold(i - 1) or tasks.waypoints[i] != tasks.waypoints[i - 1]):
             raise TaskError(f"task {i + 1} is a hold but does not follow a move to its waypoint")
@@ -184,7 +192,7 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
         raise TaskError(f"{default_name}: 'hold' must be seconds, one number for every waypoint but the last "
                         f"or a list with one per waypoint, got {hold!r}")
     return TaskSequence.with_holds(waypoints, [float(h) for h in hold], name, description,
-                                   tuple(sorted(reading.items())))
+                                   tuple(sorted(reading.items())), source=default_name)
 
 
 def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,

@@ -108,7 +108,9 @@ class _Transcription:
         pb, K, N = self.pb, self.pb.K, self.pb.N
         k = np.arange(K + 1)
         w = pb.method.knot_weight
-        time = np.where((k % N == 0) & (k < K), float(N), 0.0)  # T_i = N h at task i's first knot
+        # T_i = N h at task i's first knot; a hold's fixed time adds a constant (left in: taking it out
+        # moved IPOPT's path, as in ``linear_rows``)
+        time = np.where((k % N == 0) & (k < K), float(N), 0.0)
         if self.summed:
             return np.vstack([np.full(K + 1, self.point_weight), np.zeros(K + 1), time])
         return np.vstack([np.where(k > 0, w, 0.0), np.where(k < K, w, 0.0), time])
@@ -284,6 +286,8 @@ def linear_rows(lay: Layout, N: int, moves: list[int], T_max: float,
         hi.append(ub)
 
     hc = h.columns()[0]
+    # in a hold these rows join fixed steps (lb = ub), rows without a free variable; leaving them out
+    # moved IPOPT's path (config 3 with its squats held: 3000 iterations instead of 260), so they stay
     for k in (k for k in range(K - 1) if (k + 1) % N):
         row([(hc[k], h.scale[0, k]), (hc[k + 1], -h.scale[0, k + 1])], 0.0, 0.0)
     row([(hc[i * N], N * h.scale[0, i * N]) for i in moves], 0.0, T_max)

@@ -24,9 +24,11 @@ SUB = 8  # fine-grid intervals per segment
 #: on refined meshes), so these are looser than IPOPT's tolerance at the points.
 TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
               "waypoints_rad": 1e-6, "boundary": 1e-6}
-#: A hold's rest (q constant, qd = 0, its duration) holds at every collocation point by bounds, and
-#: so between them: the interpolant of a segment at rest is at rest. Checked only where there are holds.
-HOLD_TOLERANCE = 1e-6
+#: A hold [rad]: its interpolant is at rest by construction (bounds at the knots, the defects between),
+#: so what is checked is the model's: each of the hold's segments integrated from its knot under the
+#: optimal inputs (``resimulate``) must stay within this of the held pose, as the fine grid's joint
+#: limits must. Checked only where there are holds.
+HOLD_TOLERANCE = 1e-3
 
 
 def fine_grid(problem: StageProblem, sol: Guess, sub: int = SUB) -> dict[str, np.ndarray]:
@@ -117,8 +119,9 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
 
 
 def _hold_violation(problem: StageProblem, sol: Guess, grid: dict) -> float:
-    """How far the holds are from rest on the fine grid: the largest joint motion from the hold's
-    start [rad], its rate [rad/s] times 1 s, and the hold's duration's error [s]."""
+    """How far the holds' interpolant is from rest on the fine grid: the largest joint motion from
+    the hold's start [rad], its rate [rad/s] times 1 s, and the hold's duration's error [s]; the
+    model's own drift is added by ``verify`` from the re-simulation."""
     N, worst = problem.N, 0.0
     for i in range(problem.tasks.n_tasks):
         if not problem.tasks.hold(i):
@@ -168,7 +171,8 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
     ends = np.array(flow.map(K)(x0=x0, p=params)["xf"])[:, SUB - 1::SUB]  # each segment's end state
     ref = np.vstack([sol.S[:, 1:], sol.V[:, 1:]])
     scale = np.concatenate([problem.path.scales.s, problem.path.scales.v])[:, None]
-    q_err = float(np.max(np.abs(ends[:3] - ref[:3])))
+    q_seg = np.abs(ends[:3] - ref[:3]).max(axis=0)  # per segment [rad]
+    q_err = float(np.max(q_seg))
     s_err = float(np.max(np.abs(ends - ref) / scale))
     grid = grid or fine_grid(problem, sol)
     stay = []
@@ -184,8 +188,12 @@ def resimulate(problem: StageProblem, sol: Guess, model: str | None = None,
         q_ref = grid["s"][:3, i * N * SUB + 1:(i + 1) * N * SUB + 1]  # the fine grid at the same times
         bad = np.nonzero(np.abs(q_sim - q_ref).max(axis=0) > np.deg2rad(drift_deg))[0]
         stay.append(float((t_sim[bad[0]] if bad.size else t_knot[(i + 1) * N]) - t_knot[i * N]))
-    return {"segment_max_q_error_rad": q_err, "segment_max_state_error_scaled": s_err,
-            "open_loop_within_1deg_s": stay, "model": sys_.model}
+    out = {"segment_max_q_error_rad": q_err, "segment_max_state_error_scaled": s_err,
+           "open_loop_within_1deg_s": stay, "model": sys_.model}
+    if problem.tasks.holds:  # how far each hold's segments drift from rest under the model
+        held = [k for k in range(K) if problem.tasks.hold(k // N)]
+        out["hold_drift_rad"] = float(q_seg[held].max())
+    return out
 
 
 def _balance_terms(sys_: ActuatedSystem, s, v, u, g) -> tuple[np.ndarray, ...]:
@@ -241,8 +249,10 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     viol = _constraint_violations(problem, sol, grid)
     tolerances = {**TOLERANCES, "hold": HOLD_TOLERANCE} if "hold" in viol else TOLERANCES
     out: dict[str, object] = {"constraints": viol, "tolerances": tolerances}
+    out["resimulation"] = res = resimulate(problem, sol, grid=grid)
+    if "hold" in viol:
+        viol["hold"] = max(viol["hold"], res["hold_drift_rad"])
     failed = [k for k, tol in tolerances.items() if viol.get(k, 0.0) > tol]
-    out["resimulation"] = resimulate(problem, sol, grid=grid)
     if isinstance(problem.system, ActuatedSystem):
         out["energy_balance"] = eb = energy_balance(problem, sol, grid)
         out["energies"] = energies(problem, sol, grid)

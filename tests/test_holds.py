@@ -42,6 +42,20 @@ def test_a_hold_must_follow_a_move_to_its_waypoint():
         load_tasks(TaskSequence(((-0.4, 0.9), (-0.15, 0.35), (0.0, 0.0)), holds=(0.0, 1.0, 0.0)))
 
 
+def test_a_sequence_built_in_python_is_checked_too():
+    with pytest.raises(TaskError, match="mine: hold -1.0 s at task 2"):
+        load_tasks(TaskSequence(((-0.4, 0.9), (-0.4, 0.9), (0.0, 0.0)), "mine", holds=(0.0, -1.0, 0.0)))
+    with pytest.raises(TaskError, match="'hold' has 2 values for 3 tasks"):
+        load_tasks(TaskSequence(((-0.4, 0.9), (-0.4, 0.9), (0.0, 0.0)), holds=(0.0, 1.0)))
+    with pytest.raises(TaskError, match="at waypoint 2: a hold is a finite"):
+        load_tasks({"waypoints": WAY, "hold": [0.0, float("nan"), 0.0]})
+
+
+def test_a_hold_at_the_final_rest_is_allowed():
+    tasks = load_tasks({"waypoints": WAY, "hold": [0.0, 0.0, 1.0]})
+    assert tasks.holds[-1] == 1.0 and tasks.waypoints[-1] == (0.0, 0.0)
+
+
 def test_holds_need_the_separated_formulation_and_sit_outside_t_max():
     tasks = load_tasks({"waypoints": WAY, "hold": 5.0})
     with pytest.raises(ParameterError, match="needs method.formulation = 'separated'"):
@@ -52,6 +66,17 @@ def test_holds_need_the_separated_formulation_and_sit_outside_t_max():
     lo, hi = (problem.layout.unpack(b)["h"][0] for b in (problem.lbx, problem.ubx))
     assert np.allclose(lo[4:8], 5.0 / 4) and np.allclose(hi[4:8], 5.0 / 4)  # the hold's duration fixed
     assert rigid_guess(problem).T[1] == 5.0
+    r = problem.solve(rigid_guess(problem))  # feasible only if eq. (42) leaves the 10 s of holds out
+    assert r.success and r.solution.T[problem.tasks.moves].sum() <= 2.0 + 1e-6
+    assert r.solution.T[[1, 3]] == pytest.approx([5.0, 5.0])
+
+
+def test_the_search_does_not_retime_a_hold():
+    from legmodel.search import _fit_time
+
+    spec = RunSpec(0, load_tasks({"waypoints": WAY, "hold": 2.0}), settings=ProblemSettings(T_max=3.0))
+    f = _fit_time(spec, np.array([1.0, 2.0, 1.0, 2.0, 1.0]), [2.0, 3.0, 2.0, 0.5, 2.0])
+    assert f[[1, 3]].tolist() == [1.0, 1.0] and f[0] * 1.0 * 3 <= 0.95 * 3.0 + 1e-9  # the moves fit T_max alone
 
 
 def test_a_hold_is_held_at_rest_on_the_fine_grid():
@@ -66,6 +91,10 @@ def test_a_hold_is_held_at_rest_on_the_fine_grid():
     assert r.solution.T[1] == pytest.approx(1.0)
     ver = verify(problem, r.solution)
     assert ver["constraints"]["hold"] < 1e-6 and "hold" in ver["tolerances"]
+    pushed = r.solution.copy()
+    pushed.U[:, N + 2] += 5.0  # a torque the hold's statics do not balance: the model moves off the pose
+    bad = verify(problem, pushed)
+    assert "hold" in bad["failed_checks"] and bad["resimulation"]["hold_drift_rad"] > 1e-3
     plain = StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(segments=6))
     ver = verify(plain, plain.solve(rigid_guess(plain)).solution)
     assert "hold" not in ver["constraints"] and "hold" not in ver["tolerances"]  # no holds: the checks as before
@@ -123,6 +152,7 @@ def test_with_holds_puts_each_hold_in_at_rest(base):
     assert g.T.tolist() == pytest.approx([start.T[0], 1.0, start.T[1], start.T[2]])
     assert g.S.shape[1] == 4 * 6 + 1 and np.all(g.V[:, 6:12] == 0) and np.all(g.S[:, 6:13] == start.S[:, 6:7])
     assert np.array_equal(g.S[:, 12:], start.S[:, 6:])  # the moves after it as they were
+    assert np.all(g.V[:3, 12] == 0) and np.all(g.A[:3, 12] == 0)  # which leave from rest
     with pytest.raises(ValueError, match="the start has 3 moves"):
         holds.with_holds(start, holds.held_tasks(load_tasks("paper")), 6)
 
@@ -132,11 +162,15 @@ def test_the_study_holds_every_hold_and_is_cached(base, tmp_path, monkeypatch):
     data = holds.study([base], tmp_path / "holds.json", 6, hold_s=1.0, progress=None)
     (row,) = holds.table(data)
     assert row["passed"] and row["E_with"] > row["E_without"] and row["E_holds"] > 0
-    assert row["T_with"] == pytest.approx(row["T_without"] + 1.0, abs=3.0)
-    assert data["holds"] == 1 and data["held_waypoints"] == [1]
+    assert 0 < row["E_holds"] < row["E_with"] and data["holds"] == 1 and data["held_waypoints"] == [1]
+    assert holds.answer([row], data).startswith("**Answer.** Holding the bottom of the squat 1 s costs config 2 +")
+    assert holds.squat_bottoms(load_tasks({"waypoints": [[-0.2, 0.3], [-0.2, 0.3], [0.0, 0.0]]})) == []
 
     def no_solves(*args, **kwargs):
         raise AssertionError("a cached study solved again")
 
     monkeypatch.setattr("legmodel.search.run_map", no_solves)
     assert holds.study([base], tmp_path / "holds.json", 6, hold_s=1.0, progress=None) == data
+    monkeypatch.setattr(holds, "squat_bottoms", lambda tasks: [])
+    with pytest.raises(ValueError, match="has no squat to hold"):
+        holds.study([base], tmp_path / "other.json", 6, progress=None)
