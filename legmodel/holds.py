@@ -16,7 +16,6 @@ passive spring with a locked motor; one whose n leaves it adjusts its tension wi
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -139,8 +138,7 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
     """Every configuration of ``results`` solved without and with the holds (``solve``) into
     ``out`` (JSON), cached by the results it starts from, the holds and the mesh."""
     from . import __version__
-    from .progress import ticker
-    from .search import run_map
+    from .search import run_study
 
     if not results:
         raise ValueError("holds.study: no results given; give at least one configuration's")
@@ -158,20 +156,19 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
             progress(f"holds: cached {out}")
         return cached
     todo = jobs(results, segments, hold_s)
-    say, tick, t0 = progress or (lambda _: None), ticker(len(todo)), time.perf_counter()
-    say(f"holds of {hold_s:g} s: {len(todo)} configurations, without and with, on {segments} segments per task")
 
-    def done(row: dict) -> None:
+    def line(row: dict) -> str:
         a, b = row["without"], row["with"]
-        say(f"  {tick()}config {row['config']}: E_total {a['E_total']:.4g} J without, {b['E_total']:.4g} J with "
-            f"the holds ({a['status']}, {b['status']})")
+        return (f"config {row['config']}: E_total {a['E_total']:.4g} J without, {b['E_total']:.4g} J with the holds "
+                f"({a['status']}, {b['status']})")
 
-    rows = run_map(solve, todo, pool, done)
+    rows, wall = run_study(solve, todo, pool, progress, f"holds of {hold_s:g} s: {len(todo)} configurations, "
+                           f"without and with, on {segments} segments per task", line)
     held = todo[0]["held_spec"].tasks
     data = {"key": key, "hold_s": hold_s, "segments": segments, "holds": held.holds.count(hold_s),
             "held_waypoints": [i + 1 for i in squat_bottoms(todo[0]["spec"].tasks)],
             "n_max": {row["config"]: job["spec"].config.params.n_max for row, job in zip(rows, todo, strict=True)},
-            "rows": rows, "wall_s": time.perf_counter() - t0}
+            "rows": rows, "wall_s": wall}
     write_json(data, out)
     return data
 

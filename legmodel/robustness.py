@@ -14,7 +14,6 @@ design's own load the price is then the mesh's offset, which the book shows besi
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -86,8 +85,7 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
     """Every condition solved (``solve``) into ``out`` (JSON), cached by the results it starts
     from, the loads and the mesh."""
     from . import __version__
-    from .progress import ticker
-    from .search import run_map
+    from .search import run_study
 
     if not loads:
         raise ValueError("robustness.study: no loads given; give at least the design's own")
@@ -101,19 +99,18 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
             progress(f"robustness: cached {out}")
         return cached
     todo = jobs(base, alternative, segments, loads)
-    say, tick, t0 = progress or (lambda _: None), ticker(len(todo)), time.perf_counter()
-    say(f"robustness of config {CONFIG}'s design: {len(todo)} conditions x 2 solves on {segments} segments per task")
 
-    def done(row: dict) -> None:
+    def line(row: dict) -> str:
         f, c = row["fixed"], row["codesign"]
-        say(f"  {tick()}{row['name']}: E_total {f['E_total']:.4g} J held, {c['E_total']:.4g} J co-designed "
-            f"({f['status']}, {c['status']})")
+        return (f"{row['name']}: E_total {f['E_total']:.4g} J held, {c['E_total']:.4g} J co-designed "
+                f"({f['status']}, {c['status']})")
 
-    rows = run_map(solve, todo, pool, done)
+    rows, wall = run_study(solve, todo, pool, progress, f"robustness of config {CONFIG}'s design: {len(todo)} "
+                           f"conditions x 2 solves on {segments} segments per task", line)
     names = todo[0]["names"]
     data = {"key": key, "config": CONFIG, "segments": segments, "loads_kg": list(loads),
             "design": {q: {m: float(base[q].sel(actuator=m)) for m in names} for q in ("k", "n")},
-            "base_load_kg": float(spec_of(base).leg.m4), "rows": rows, "wall_s": time.perf_counter() - t0}
+            "base_load_kg": float(spec_of(base).leg.m4), "rows": rows, "wall_s": wall}
     write_json(data, out)
     return data
 

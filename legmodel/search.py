@@ -47,7 +47,7 @@ from .problem import Guess, StageProblem, StageResult
 from .spec import RunSpec
 
 __all__ = ["START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "REFINE_WITHIN", "MIDDLE_ITER", "starting_designs",
-           "start_plan",
+           "start_plan", "run_study",
            "gamma_of", "run_map", "rigid_job", "fixed_job", "start_job", "seed_job", "refine_job", "repair_job",
            "candidates", "best_candidate", "middle_job", "run_pipeline", "start_records", "transfer_solution",
            "transfer_dataset"]
@@ -160,6 +160,18 @@ def run_map(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | obj
         if done:
             done(f.result())
     return [f.result() for f in futures]
+
+
+def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | object | None,
+              progress: Callable[[str], None] | None, header: str, line: Callable[[object], str]) -> tuple[list, float]:
+    """``run_map`` for a study: ``header`` first, then ``line`` of each result as it arrives, with the
+    count and the time to go; returns the results and the wall time [s]."""
+    from .progress import ticker
+
+    say, tick, t0 = progress or (lambda _: None), ticker(len(jobs)), time.perf_counter()
+    say(header)
+    rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"))
+    return rows, time.perf_counter() - t0
 
 
 def _log(job: dict) -> Log:

@@ -7,9 +7,8 @@ from legmodel import holds
 from legmodel.params import Method, ProblemSettings
 from legmodel.pipeline import rigid_guess
 from legmodel.problem import SolveError, StageProblem
-from legmodel.reproduce import reproduce
-from legmodel.results import ResultsFolder, guess_from_dataset
-from legmodel.spec import ParameterError, RunSpec, Strategy
+from legmodel.results import guess_from_dataset
+from legmodel.spec import ParameterError, RunSpec
 from legmodel.tasks import TaskError, TaskSequence, load_tasks, short_tasks
 from legmodel.verify import fine_grid, verify
 
@@ -129,13 +128,9 @@ def test_the_table_prices_the_holds_and_the_answer_names_passive_muscles():
     assert holds.answer([], data).endswith("has a converged pair of solves in this build.")
 
 
-@pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    out = tmp_path_factory.mktemp("base")
-    spec = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=6, T_max=9.0),
-                   strategy=Strategy(mesh=(6,), starts=1))
-    reproduce([spec], out=out, progress=None, jobs=1)
-    return ResultsFolder(out).read(2)
+@pytest.fixture
+def base(config2_short):
+    return config2_short
 
 
 def test_the_bottom_of_each_squat_is_held():

@@ -3,11 +3,6 @@
 import pytest
 
 from legmodel import robustness
-from legmodel.params import ProblemSettings
-from legmodel.reproduce import reproduce
-from legmodel.results import ResultsFolder
-from legmodel.spec import RunSpec, Strategy
-from legmodel.tasks import short_tasks
 
 
 def test_conditions_are_loads_and_the_alternative_waypoints():
@@ -58,13 +53,9 @@ def test_penalties_price_the_held_design_and_name_what_failed():
     assert robustness.cost_s(data) == pytest.approx(10.0)
 
 
-@pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    out = tmp_path_factory.mktemp("base")
-    spec = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=6, T_max=9.0),
-                   strategy=Strategy(mesh=(6,), starts=1))
-    reproduce([spec], out=out, progress=None, jobs=1)
-    return ResultsFolder(out).read(2)
+@pytest.fixture
+def base(config2_short):
+    return config2_short
 
 
 @pytest.mark.slow
