@@ -167,7 +167,7 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
     held = todo[0]["held_spec"].tasks
     data = {"key": key, "hold_s": hold_s, "segments": segments, "holds": held.holds.count(hold_s),
             "held_waypoints": [i + 1 for i in squat_bottoms(todo[0]["spec"].tasks)],
-            "n_max": {row["config"]: job["spec"].config.params.n_max for row, job in zip(rows, todo, strict=True)},
+            "n_max": {job["config"]: job["spec"].config.params.n_max for job in todo},
             "rows": rows, "wall_s": wall}
     write_json(data, out)
     return data
@@ -209,7 +209,7 @@ def _passive(m: str, done: list[dict]) -> str:
         key = ("stays passive (n at its bound)" if now and before else
                "becomes passive (n at its bound only with the holds)" if now else
                "leaves its bound (an active tension)" if before else "stays off its bound")
-        groups[key].append(r["config"])
+        groups[key].append(r["config"] + ("" if r["passed"] else " (indicative)"))
     return "".join(f" {m} {key} in config{'s' * (len(cs) > 1)} {', '.join(cs)}." for key, cs in groups.items() if cs)
 
 

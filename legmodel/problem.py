@@ -33,6 +33,7 @@ from .params import LegParams, Method, ProblemSettings, Weights
 from .path import WEIGHTS, PathFunctions, weight_vector
 from .system import ActuatedSystem, RigidSystem, get_system
 from .tasks import TaskSequence
+from .tasks import validate as validate_tasks
 from .transcription import linear_rows, transcription
 
 __all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
@@ -100,6 +101,8 @@ class StageProblem:
         self.model = self.method_options.model
         self.slack_between = slack_between and stage != "rigid"
         st = self.settings
+        if tasks.holds:  # a sequence built in Python may not have been through load_tasks
+            validate_tasks(tasks, self.leg_params, st.theta2_min)
         n_moves = len(tasks.moves)
         if st.T_max < n_moves * st.T_task_min:
             raise SolveError(

@@ -25,7 +25,7 @@ from .jsonfile import read_json
 from .leg import get_leg
 from .params import LegParams
 
-__all__ = ["TaskSequence", "TaskError", "load_tasks", "short_tasks", "holding_hip_angle"]
+__all__ = ["TaskSequence", "TaskError", "load_tasks", "short_tasks", "holding_hip_angle", "validate"]
 
 
 class TaskError(ValueError):

@@ -250,8 +250,9 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     tolerances = {**TOLERANCES, "hold": HOLD_TOLERANCE} if "hold" in viol else TOLERANCES
     out: dict[str, object] = {"constraints": viol, "tolerances": tolerances}
     out["resimulation"] = res = resimulate(problem, sol, grid=grid)
-    if "hold" in viol:
-        viol["hold"] = max(viol["hold"], res["hold_drift_rad"])
+    if "hold" in viol:  # a drift that is not a number fails the check
+        drift = res["hold_drift_rad"]
+        viol["hold"] = float("inf") if np.isnan(drift) else max(viol["hold"], drift)
     failed = [k for k, tol in tolerances.items() if viol.get(k, 0.0) > tol]
     if isinstance(problem.system, ActuatedSystem):
         out["energy_balance"] = eb = energy_balance(problem, sol, grid)

@@ -46,6 +46,8 @@ def test_a_sequence_built_in_python_is_checked_too():
         load_tasks(TaskSequence(((-0.4, 0.9), (-0.4, 0.9), (0.0, 0.0)), "mine", holds=(0.0, -1.0, 0.0)))
     with pytest.raises(TaskError, match="'hold' has 2 values for 3 tasks"):
         load_tasks(TaskSequence(((-0.4, 0.9), (-0.4, 0.9), (0.0, 0.0)), holds=(0.0, 1.0)))
+    with pytest.raises(TaskError, match="'hold' has 2 values for 3 tasks"):  # straight into a problem too
+        StageProblem("rigid", 0, TaskSequence(((-0.4, 0.9), (-0.4, 0.9), (0.0, 0.0)), holds=(0.0, 1.0)))
     with pytest.raises(TaskError, match="at waypoint 2: a hold is a finite"):
         load_tasks({"waypoints": WAY, "hold": [0.0, float("nan"), 0.0]})
 
@@ -118,9 +120,11 @@ def test_the_table_prices_the_holds_and_the_answer_names_passive_muscles():
     assert "Holding the bottom of each of the 9 squats 2 s costs config 1 +120 J (+300 %), config 2 +115 J" in text
     assert "config 2 needs the least energy (150 J)" in text
     assert "VAS stays passive (n at its bound) in config 1." in text and "leaves its bound" in text
+    assert "(indicative)" not in text
     assert holds.cost_s(data) == pytest.approx(4 * 2.5 + 2 * 1.0)
     data["rows"][1]["with"] = {**_rec(150.0, passed=False), "E_holds": 90.0}
-    assert "config 2 +115 J (+329 %) (indicative: with zmp_m)." in holds.answer(holds.table(data), data)
+    text = holds.answer(holds.table(data), data)
+    assert "config 2 +115 J (+329 %) (indicative: with zmp_m)." in text and "configs 1, 2 (indicative)." in text
     data["rows"][1]["with"] = {**_rec(150.0), "converged": False, "status": "Maximum_Iterations_Exceeded",
                                "E_holds": 90.0}
     text = holds.answer(holds.table(data), data)
