@@ -24,14 +24,12 @@ import xarray as xr
 
 from . import ipopt
 from .layout import Guess
-from .problem import StageProblem
 from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import digest
 from .tasks import TaskSequence
-from .verify import SUB, failures, fine_grid, simpson, summary
+from .verify import failures, summary
 
-__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
-           "hold_energy"]
+__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s"]
 
 #: Seconds the bottom of each squat is held (the paper names no duration: "some seconds").
 HOLD_S = 2.0
@@ -97,39 +95,27 @@ def jobs(results: list[xr.Dataset], segments: int, hold_s: float = HOLD_S) -> li
     return out
 
 
-def hold_energy(problem: StageProblem, sol: Guess) -> float:
-    """E_total [J] spent during the holds alone: eq. (32)'s positive power on the fine grid."""
-    grid, N = fine_grid(problem, sol), problem.N
-    n = grid["t"].size
-    P = np.maximum(np.array(problem.system.power.map(n)(grid["s"], grid["v"], grid["u"], grid["gamma"])), 0.0)
-    total = P.sum(axis=0)
-    spans = [slice(i * N * SUB, (i + 1) * N * SUB + 1) for i in range(problem.tasks.n_tasks) if problem.tasks.hold(i)]
-    return float(sum(simpson(grid["t"][s], total[s]) for s in spans))
-
-
-def _options(spec) -> dict:
-    return ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # the sweep's warm starts
-
-
 def solve(job: dict) -> dict:
-    """One configuration without and with the holds, each verified (eq. (44) between the points too)."""
+    """One configuration without the holds (its design held, then co-designed from there, as the
+    robustness study's ``held_then_free``; the baseline has no design) and with them (co-designed
+    from the moves with the holds put in), each verified, eq. (44) between the points too."""
+    from .robustness import held_then_free
     from .sweep import cached_problem
 
     spec, held, seg, names = job["spec"], job["held_spec"], job["segments"], job["names"]
-    stage = "codesign" if spec.config.codesigned else "fixed"
     out = {"config": job["config"]}
-    start, start_s = job["start"], 0.0
-    if stage == "codesign":  # as the robustness study: the design held first, a feasible start for the co-design
-        fixed = cached_problem(spec, "fixed", seg, True, start.gamma)
-        r = fixed.solve(start, options=_options(spec))
-        start, start_s, out["start_status"] = r.solution, r.wall_s + r.build_s, r.status
-    free = cached_problem(spec, stage, seg, True, start.gamma)
-    out["without"] = {**summary(free, free.solve(start, options=_options(spec)), names), "start_s": start_s}
+    if spec.config.codesigned:
+        (_, start), without = held_then_free(spec, job["start"], seg)
+        out["start_status"], start_s = start.status, start.wall_s + start.build_s
+        stage = "codesign"
+    else:
+        problem, stage, start_s = cached_problem(spec, "fixed", seg, True), "fixed", 0.0
+        without = problem, problem.solve(job["start"], options=ipopt.nearby(spec.settings))
+    out["without"] = {**summary(*without, names), "start_s": start_s}
     problem = cached_problem(held, stage, seg, True, job["held_start"].gamma)
     # cold: the start is far from the optimum (every arrival must now come to rest); warm's small
     # barrier took config 1 1439 iterations at 10 segments per task, cold 451 (to a lower objective)
-    r = problem.solve(job["held_start"], options=ipopt.cold(held.settings))
-    out["with"] = {**summary(problem, r, names), "E_holds": hold_energy(problem, r.solution)}
+    out["with"] = summary(problem, problem.solve(job["held_start"], options=ipopt.cold(held.settings)), names)
     return out
 
 
@@ -142,13 +128,14 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
 
     if not results:
         raise ValueError("holds.study: no results given; give at least one configuration's")
-    if not squat_bottoms(spec_of(results[0]).tasks):
-        raise ValueError(f"holds.study: the sequence {spec_of(results[0]).tasks.name!r} has no squat to hold "
+    first = spec_of(results[0])
+    if not squat_bottoms(first.tasks):
+        raise ValueError(f"holds.study: the sequence {first.tasks.name!r} has no squat to hold "
                          "(no waypoint where the knee bends further than at both neighbours)")
     out = Path(out)
-    first = spec_of(results[0])
     key = digest({"results": [ds.attrs.get("cache_key") for ds in results], "hold_s": hold_s, "segments": segments,
-                  "version": __version__, "ipopt": [_options(first), ipopt.cold(first.settings)], "slack_between": True,
+                  "version": __version__, "ipopt": [ipopt.nearby(first.settings), ipopt.cold(first.settings)],
+                  "slack_between": True,
                   "method": "without: held, then co-designed; with: co-designed from the moves with holds put in",
                   "held": "the bottom of each squat"})
     if (cached := cached_json(out, key)) is not None:

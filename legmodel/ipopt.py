@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from .params import ProblemSettings
 
-__all__ = ["cold", "warm", "approach", "polish", "START_ITER", "APPROACH_ITER", "POLISH_ITER", "APPROACH_MU_MAX",
+__all__ = ["cold", "warm", "nearby", "approach", "polish",
+           "START_ITER", "APPROACH_ITER", "POLISH_ITER", "APPROACH_MU_MAX",
            "CONTINUE_MU", "NEG_CURV_TEST_TOL"]
 
 #: IPOPT's ``neg_curv_test_tol``: positive switches from the inertia check to the curvature test.
@@ -48,6 +49,12 @@ def cold(settings: ProblemSettings) -> dict:
 def warm(settings: ProblemSettings, **extra: object) -> dict:
     """From a nearby solution: a small barrier parameter, bounds barely pushed."""
     return {**cold(settings), "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6, **extra}
+
+
+def nearby(settings: ProblemSettings) -> dict:
+    """From a neighbouring solution on the coarse mesh (a sweep point, a landscape cell, a study's
+    condition): warm, with the barrier parameter kept small as in the approach."""
+    return warm(settings, mu_max=APPROACH_MU_MAX)
 
 
 def approach(settings: ProblemSettings, attempt: int, max_iter: int) -> dict:

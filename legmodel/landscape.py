@@ -75,7 +75,7 @@ def _chain(job: dict, n_values: list[float], i: int, m: int) -> list[dict]:
         guess.gamma = np.array(guess.gamma, float)
         guess.gamma[i], guess.gamma[m + i] = job["k"], n
         t0 = time.perf_counter()
-        r = problem.solve(guess, options=ipopt.warm(problem.settings, mu_max=ipopt.APPROACH_MU_MAX))
+        r = problem.solve(guess, options=ipopt.nearby(problem.settings))
         e = energies(problem, r.solution)
         g = r.solution.gamma
         out.append({"k": float(job["k"]), "n": float(n), "objective": r.objective, "converged": r.success,

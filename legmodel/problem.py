@@ -169,20 +169,17 @@ class StageProblem:
         v_lb, v_ub = np.full((n_s, K + 1), -np.inf), np.full((n_s, K + 1), np.inf)
         for i, (th1, th2) in enumerate(self.tasks.as_array()):  # eqs. (26)-(30) and the waypoints
             s_lb[:2, i * N] = s_ub[:2, i * N] = (th1, th2)  # a hold's end too: redundant, kept (``linear_rows``)
-        for i in range(self.tasks.n_tasks):  # a hold: the whole pose at rest, eq. (20) with qd = 0
-            if self.tasks.hold(i):
-                v_lb[:3, i * N:(i + 1) * N + 1] = v_ub[:3, i * N:(i + 1) * N + 1] = 0.0
         for k in (0, K):  # x(0) = x(T_total) = 0: upright, at rest, no stored energy
             s_lb[:, k] = s_ub[:, k] = v_lb[:, k] = v_ub[:, k] = 0.0
             s_lb[self.periodic_rows, k], s_ub[self.periodic_rows, k] = -np.inf, np.inf  # equal ends: linear_rows
         # one step length per segment, equal within a task (a dense T column would couple the
         # whole task in the KKT matrix; the chain h_k = h_k+1 keeps it banded)
         h_lb, h_ub = np.full(K, st.T_task_min / N), np.full(K, st.T_max / N)  # eq. (41)
-        rest = np.zeros((n_s, K + 1), bool)  # where a hold pins qd and qdd to zero
-        for i in range(self.tasks.n_tasks):
-            if self.tasks.hold(i):
-                h_lb[i * N:(i + 1) * N] = h_ub[i * N:(i + 1) * N] = self.tasks.hold(i) / N
-                rest[:3, i * N:(i + 1) * N + 1] = True
+        rest = np.zeros((n_s, K + 1), bool)  # a hold: its duration fixed, the pose at rest (qd = qdd = 0)
+        for i in (i for i in range(self.tasks.n_tasks) if self.tasks.hold(i)):
+            h_lb[i * N:(i + 1) * N] = h_ub[i * N:(i + 1) * N] = self.tasks.hold(i) / N
+            rest[:3, i * N:(i + 1) * N + 1] = True
+        v_lb[rest] = v_ub[rest] = 0.0
         lay.add("h", (1, K), 0.05, h_lb, h_ub)
         lay.add("S", (n_s, K + 1), sc.s, s_lb, s_ub)
         lay.add("V", (n_s, K + 1), sc.v, v_lb, v_ub)

@@ -21,11 +21,14 @@ import numpy as np
 import xarray as xr
 
 from . import ipopt
+from .layout import Guess
+from .problem import StageProblem, StageResult
 from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import digest
 from .verify import failures, summary
 
-__all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "solve", "study", "penalties", "answer", "stiffness_line",
+__all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "held_then_free", "solve",
+           "study", "penalties", "answer", "stiffness_line",
            "cost_s"]
 
 #: The configuration whose design is tested (the paper's best) and the loads [kg] of ``leg.m4``.
@@ -59,23 +62,25 @@ def jobs(base: xr.Dataset, alternative: xr.Dataset | None, segments: int,
     return out
 
 
-def _options(spec) -> dict:
-    return ipopt.warm(spec.settings, mu_max=ipopt.APPROACH_MU_MAX)  # the sweep's warm starts
+def held_then_free(spec, guess: Guess, segments: int) -> tuple[tuple[StageProblem, StageResult], ...]:
+    """The design of ``guess`` held while the trajectory is re-optimised (stage ``fixed``), then freed
+    and co-designed from that optimum (eq. 46 again a decision): both on ``segments`` per task, warm
+    (``ipopt.nearby``) and with eq. (44) between the points. Returns each solve with its problem."""
+    from .sweep import cached_problem
+
+    held = cached_problem(spec, "fixed", segments, True, guess.gamma)
+    r_held = held.solve(guess, options=ipopt.nearby(spec.settings))
+    free = cached_problem(spec, "codesign", segments, True)
+    return (held, r_held), (free, free.solve(r_held.solution, options=ipopt.nearby(spec.settings)))
 
 
 def solve(job: dict) -> dict:
-    """One condition: the design held (trajectory re-optimised), then co-designed from there.
-    Unlike the sweep's points, eq. (44) holds between the collocation points too (``slack_between``),
-    as on the final mesh, so that the verification on its finer grid is a fair test."""
-    from .sweep import cached_problem
-
-    spec, seg, names = job["spec"], job["segments"], job["names"]
+    """One condition: the design held (trajectory re-optimised), then co-designed from there
+    (``held_then_free``). Unlike the sweep's points, eq. (44) holds between the collocation points
+    too, as on the final mesh, so that the verification on its finer grid is a fair test."""
     out = {key: job[key] for key in ("name", "load_kg", "tasks")}
-    held = cached_problem(spec, "fixed", seg, True, job["guess"].gamma)
-    r_held = held.solve(job["guess"], options=_options(spec))
-    out["fixed"] = summary(held, r_held, names)
-    free = cached_problem(spec, "codesign", seg, True)
-    out["codesign"] = summary(free, free.solve(r_held.solution, options=_options(spec)), names)
+    held, free = held_then_free(job["spec"], job["guess"], job["segments"])
+    out["fixed"], out["codesign"] = summary(*held, job["names"]), summary(*free, job["names"])
     return out
 
 
@@ -92,7 +97,7 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
     out = Path(out)
     key = digest({"base": base.attrs.get("cache_key"), "alternative": None if alternative is None
                   else alternative.attrs.get("cache_key"), "loads": list(loads), "segments": segments,
-                  "version": __version__, "ipopt": _options(spec_of(base)), "slack_between": True,
+                  "version": __version__, "ipopt": ipopt.nearby(spec_of(base).settings), "slack_between": True,
                   "method": "held, then co-designed from there; both verified"})
     if (cached := cached_json(out, key)) is not None:
         if progress:

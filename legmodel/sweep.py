@@ -82,7 +82,7 @@ def solve_point(job: dict) -> dict:
     guess, stage = job["guess"], job["stage"]
     problem = cached_problem(spec, stage, segments, not coarser, None if stage == "codesign" else guess.gamma)
     # the refinement's ceiling on the barrier parameter: on config 3's points 1530 instead of ~2200 iterations
-    result = problem.solve(guess, options=ipopt.warm(problem.settings, mu_max=ipopt.APPROACH_MU_MAX))
+    result = problem.solve(guess, options=ipopt.nearby(problem.settings))
     sol = result.solution
     e = energies(problem, sol)
     knots = problem.time_grid(sol.T)

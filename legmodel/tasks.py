@@ -62,11 +62,6 @@ class TaskSequence:
         """The tasks whose duration is free (eqs. 40-42): every one but the holds."""
         return [i for i in range(self.n_tasks) if not self.hold(i)]
 
-    @property
-    def hold_time(self) -> float:
-        """All holds together [s]."""
-        return float(sum(self.holds))
-
     @classmethod
     def with_holds(cls, waypoints, holds, name: str = "custom", description: str = "",
                    reading: tuple = (), source: str | None = None) -> TaskSequence:

@@ -68,7 +68,8 @@ def simpson(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def energies(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dict[str, float]:
-    """E_SEA, E_MA, E_total [J] and the mean powers [W] of Table IV, exact positive part."""
+    """E_SEA, E_MA, E_total [J] and the mean powers [W] of Table IV, exact positive part (eqs. 31-32);
+    with holds also E_holds [J], the part of E_total spent while holding."""
     sys_ = problem.system
     if not isinstance(sys_, ActuatedSystem):
         raise ValueError("energies need an actuated stage")
@@ -84,6 +85,11 @@ def energies(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dic
     for key in ("SEA", "MA", "total"):
         out[f"P_mean_{key}"] = out[f"E_{key}"] / T_total
     out["E_per_actuator"] = {a.name: float(e) for a, e in zip(sys_.actuators, per, strict=True)}
+    if problem.tasks.holds:  # the part spent while holding
+        total, N = P_plus.sum(axis=0), problem.N
+        held = (i for i in range(problem.tasks.n_tasks) if problem.tasks.hold(i))
+        spans = [slice(i * N * SUB, (i + 1) * N * SUB + 1) for i in held]
+        out["E_holds"] = float(sum(simpson(grid["t"][sp], total[sp]) for sp in spans))
     return out
 
 
@@ -104,8 +110,6 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     moves = problem.tasks.moves  # eqs. (41)-(42) bound the moves; a hold's duration is fixed
     viol["T_total_s"] = float(max(np.sum(sol.T[moves]) - st.T_max, 0.0))
     viol["T_task_s"] = float(max(np.max(st.T_task_min - sol.T[moves]), 0.0))
-    if problem.tasks.holds:
-        viol["hold"] = _hold_violation(problem, sol, grid)
     way = problem.tasks.as_array()
     at = sol.S[:2, ::problem.N]
     viol["waypoints_rad"] = float(np.max(np.abs(at - way.T)))
@@ -118,11 +122,13 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     return viol
 
 
-def _hold_violation(problem: StageProblem, sol: Guess, grid: dict) -> float:
-    """How far the holds' interpolant is from rest on the fine grid: the largest joint motion from
-    the hold's start [rad], its rate [rad/s] times 1 s, and the hold's duration's error [s]; the
-    model's own drift is added by ``verify`` from the re-simulation."""
-    N, worst = problem.N, 0.0
+def _hold_violation(problem: StageProblem, sol: Guess, grid: dict, drift: float) -> float:
+    """How far the holds are from rest: on the fine grid, the largest joint motion from the hold's
+    start [rad], its rate [rad/s] times 1 s and the duration's error [s]; and the model's own
+    ``drift`` [rad] (``resimulate``). A drift that is not a number fails."""
+    if np.isnan(drift):
+        return float("inf")
+    N, worst = problem.N, drift
     for i in range(problem.tasks.n_tasks):
         if not problem.tasks.hold(i):
             continue
@@ -247,12 +253,12 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     """All checks of a solution, as plain numbers for the result file."""
     grid = fine_grid(problem, sol)
     viol = _constraint_violations(problem, sol, grid)
-    tolerances = {**TOLERANCES, "hold": HOLD_TOLERANCE} if "hold" in viol else TOLERANCES
-    out: dict[str, object] = {"constraints": viol, "tolerances": tolerances}
+    out: dict[str, object] = {"constraints": viol, "tolerances": TOLERANCES}
     out["resimulation"] = res = resimulate(problem, sol, grid=grid)
-    if "hold" in viol:  # a drift that is not a number fails the check
-        drift = res["hold_drift_rad"]
-        viol["hold"] = float("inf") if np.isnan(drift) else max(viol["hold"], drift)
+    if problem.tasks.holds:
+        viol["hold"] = _hold_violation(problem, sol, grid, res["hold_drift_rad"])
+        out["tolerances"] = {**TOLERANCES, "hold": HOLD_TOLERANCE}
+    tolerances = out["tolerances"]
     failed = [k for k, tol in tolerances.items() if viol.get(k, 0.0) > tol]
     if isinstance(problem.system, ActuatedSystem):
         out["energy_balance"] = eb = energy_balance(problem, sol, grid)
@@ -276,7 +282,8 @@ def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
                            else ver["constraints"].get(c) for c in failed}, "objective": r.objective,
             "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
             "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
-            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True))}
+            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True)),
+            **({"E_holds": e["E_holds"]} if "E_holds" in e else {})}
 
 
 def failures(rec: dict, which: str) -> list[str]:

@@ -18,7 +18,7 @@ WAY = [[-0.4, 0.9], [-0.15, 0.35], [0.0, 0.0]]
 def test_a_hold_is_a_task_of_its_own_and_the_file_round_trips():
     one = load_tasks({"waypoints": WAY, "hold": 1.5})  # a number: every waypoint but the final rest
     assert one.n_tasks == 5 and one.holds == (0.0, 1.5, 0.0, 1.5, 0.0)
-    assert one.waypoints[1] == one.waypoints[0] and one.moves == [0, 2, 4] and one.hold_time == 3.0
+    assert one.waypoints[1] == one.waypoints[0] and one.moves == [0, 2, 4] and sum(one.holds) == 3.0
     assert one.to_dict()["hold"] == [1.5, 1.5, 0.0] and load_tasks(one.to_dict()) == one
     listed = load_tasks({"waypoints": WAY, "hold": [0, 2.0, 0.5]})  # a list: one per waypoint, the last too
     assert listed.holds == (0.0, 0.0, 2.0, 0.0, 0.5)
@@ -141,7 +141,7 @@ def test_the_bottom_of_each_squat_is_held():
     assert holds.squat_bottoms(load_tasks("paper")) == [1, 4, 7]  # knee 1.3, 1.7 and 1.1 rad
     assert holds.squat_bottoms(short_tasks()) == [0]
     held = holds.held_tasks(load_tasks("paper"), 2.0)
-    assert held.n_tasks == 13 and held.hold_time == 6.0 and held.hold(2) == 2.0 and held.waypoints[2] == (-0.6, 1.3)
+    assert held.n_tasks == 13 and sum(held.holds) == 6.0 and held.hold(2) == 2.0 and held.waypoints[2] == (-0.6, 1.3)
 
 
 def test_with_holds_puts_each_hold_in_at_rest(base):
