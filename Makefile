@@ -8,6 +8,10 @@ PYTEST_ARGS ?=
 
 NODE_STAMP := node_modules/.installed
 
+# The venv, the JavaScript and Chromium do not depend on each other: made side by side (npm's 8-10 s
+# inside pip's 40). Every recipe still runs its own lines in order.
+MAKEFLAGS += --jobs=2
+
 # the NLP's derivatives compiled by gcc once, kept with the clone's other caches (legmodel/compiled.py)
 export LEGMODEL_COMPILED ?= $(CURDIR)/cache/compiled
 

@@ -6,12 +6,15 @@ hold is a task of its own whose duration is fixed and in which the whole pose st
 (``tasks.py``). Holding every waypoint but the last instead (nine holds) cost 545 core-s at 10
 segments per task against 198 for the three bottoms (measured at the paper's size), more than the
 book's budget has.
-Each configuration is solved twice on one mesh, both starting from its reproduction result: on
-the sequence as it is (the design held first, then co-designed from there, as the robustness study
-does) and with the holds (co-designed from the reproduction's motion with the holds put in at rest).
-The difference in E_total is what the holds cost; the energy spent during the holds alone is
-integrated on the fine grid. A muscle whose n stays at its bound (eq. 46) holds its tension as a
-passive spring with a locked motor; one whose n leaves it adjusts its tension with its motor.
+Each configuration is solved twice on one mesh: on the sequence as it is, from its reproduction
+result (the design held first, then co-designed from there, as the robustness study does), and
+with the holds, co-designed from that optimum with the holds put in at rest. Started from the
+optimum without them, the solve with the holds compares from one basin rather than from the
+reproduction's motion; measured at the paper's size, configs 1-4 took 70 core-s instead of 181
+(config 2: 218 iterations instead of 1022) and ended lower in configs 1, 3 and 4 (config 2 within
+0.02 %). The energy spent during the holds alone is integrated on the fine grid. A muscle whose n
+stays at its bound (eq. 46) holds its tension as a passive spring with a locked motor; one whose n
+leaves it adjusts its tension with its motor.
 """
 
 from __future__ import annotations
@@ -83,14 +86,14 @@ def with_holds(guess: Guess, tasks: TaskSequence, segments: int) -> Guess:
 
 
 def jobs(results: list[xr.Dataset], segments: int, hold_s: float = HOLD_S) -> list[dict]:
-    """One job per configuration: its specification with and without the holds, and the starts
-    (its reproduction result on ``segments`` per task, and that with the holds put in). Data, not paths."""
+    """One job per configuration: its specification with and without the holds, and the start (its
+    reproduction result on ``segments`` per task). Data, not paths."""
     out = []
     for ds in results:
-        spec, start = spec_of(ds), guess_from_dataset(ds, segments)
-        held = held_tasks(spec.tasks, hold_s)
-        out.append({"config": str(ds.attrs["configuration"]), "spec": spec, "held_spec": spec.replace(tasks=held),
-                    "start": start, "held_start": with_holds(start, held, segments), "segments": segments,
+        spec = spec_of(ds)
+        out.append({"config": str(ds.attrs["configuration"]), "spec": spec,
+                    "held_spec": spec.replace(tasks=held_tasks(spec.tasks, hold_s)),
+                    "start": guess_from_dataset(ds, segments), "segments": segments,
                     "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]})
     return out
 
@@ -98,7 +101,7 @@ def jobs(results: list[xr.Dataset], segments: int, hold_s: float = HOLD_S) -> li
 def solve(job: dict) -> dict:
     """One configuration without the holds (its design held, then co-designed from there, as the
     robustness study's ``held_then_free``; the baseline has no design) and with them (co-designed
-    from the moves with the holds put in), each verified, eq. (44) between the points too."""
+    from the optimum without, the holds put in), each verified, eq. (44) between the points too."""
     from .robustness import held_then_free
     from .sweep import cached_problem
 
@@ -112,10 +115,10 @@ def solve(job: dict) -> dict:
         problem, stage, start_s = cached_problem(spec, "fixed", seg, True), "fixed", 0.0
         without = problem, problem.solve(job["start"], options=ipopt.nearby(spec.settings))
     out["without"] = {**summary(*without, names), "start_s": start_s}
-    problem = cached_problem(held, stage, seg, True, job["held_start"].gamma)
-    # cold: the start is far from the optimum (every arrival must now come to rest); warm's small
-    # barrier took config 1 1439 iterations at 10 segments per task, cold 451 (to a lower objective)
-    out["with"] = summary(problem, problem.solve(job["held_start"], options=ipopt.cold(held.settings)), names)
+    start = with_holds(without[1].solution, held.tasks, seg)
+    problem = cached_problem(held, stage, seg, True, start.gamma)
+    # nearby: from the optimum without, config 1 took 165 iterations and ended at 40.4 J; cold, 304 and 43.7 J
+    out["with"] = summary(problem, problem.solve(start, options=ipopt.nearby(held.settings)), names)
     return out
 
 
@@ -134,9 +137,8 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
                          "(no waypoint where the knee bends further than at both neighbours)")
     out = Path(out)
     key = digest({"results": [ds.attrs.get("cache_key") for ds in results], "hold_s": hold_s, "segments": segments,
-                  "version": __version__, "ipopt": [ipopt.nearby(first.settings), ipopt.cold(first.settings)],
-                  "slack_between": True,
-                  "method": "without: held, then co-designed; with: co-designed from the moves with holds put in",
+                  "version": __version__, "ipopt": ipopt.nearby(first.settings), "slack_between": True,
+                  "method": "without: held, then co-designed; with: co-designed from the optimum without, holds put in",
                   "held": "the bottom of each squat"})
     if (cached := cached_json(out, key)) is not None:
         if progress:

@@ -13,13 +13,17 @@ from __future__ import annotations
 from .params import ProblemSettings
 
 __all__ = ["cold", "warm", "nearby", "approach", "polish",
-           "START_ITER", "APPROACH_ITER", "POLISH_ITER", "APPROACH_MU_MAX",
+           "START_ITER", "COLD_ITER", "APPROACH_ITER", "POLISH_ITER", "APPROACH_MU_MAX",
            "CONTINUE_MU", "NEG_CURV_TEST_TOL"]
 
 #: IPOPT's ``neg_curv_test_tol``: positive switches from the inertia check to the curvature test.
 NEG_CURV_TEST_TOL = 1e-8
 #: Iteration cap of each start of a multi-start (a start that needs more is discarded).
 START_ITER = 600
+#: Iterations of stage (c)'s cold solve before the refinement loop takes over from where it stopped.
+#: Measured: config 0 under eq. (34) read literally crept to the cap of 3000 (101 s), and the loop then
+#: converged it; handed over at 1000 it reached the same optimum (objective 1e-9 apart) in half the time.
+COLD_ITER = 1000
 #: Iterations of each attempt of a refinement: the inertia-checked approach, the polish.
 APPROACH_ITER, POLISH_ITER = 300, 100
 #: When an approach hands over to the polish: IPOPT's "acceptable" test, used here only as a
