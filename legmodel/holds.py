@@ -4,8 +4,8 @@ should force these MAs to adjust their tensions").
 The paper's sequence with the bottom of each squat held ``HOLD_S`` seconds (a squat with a pause): a
 hold is a task of its own whose duration is fixed and in which the whole pose stays at rest
 (``tasks.py``). Holding every waypoint but the last instead (nine holds) cost 545 core-s at 10
-segments per task against 198 for the three bottoms (measured at the paper's size), more than the
-book's budget has.
+segments per task against 198 for the three bottoms (measured at the paper's size, the solves with
+the holds then started from the reproduction's motion), more than the book's budget has.
 Each configuration is solved twice on one mesh: on the sequence as it is, from its reproduction
 result (the design held first, then co-designed from there, as the robustness study does), and
 with the holds, co-designed from that optimum with the holds put in at rest. Started from the
