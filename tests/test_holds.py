@@ -173,3 +173,26 @@ def test_the_study_holds_every_hold_and_is_cached(base, tmp_path, monkeypatch):
     monkeypatch.setattr(holds, "squat_bottoms", lambda tasks: [])
     with pytest.raises(ValueError, match="has no squat to hold"):
         holds.study([base], tmp_path / "other.json", 6, progress=None)
+
+
+@pytest.mark.slow
+def test_the_holds_start_from_the_optimum_without_them(base, monkeypatch):
+    """One basin: the solve with the holds starts from the solve without them, the holds put in."""
+    import legmodel.robustness as robustness
+
+    seen, pair, put_in = {}, robustness.held_then_free, holds.with_holds
+
+    def recording_pair(*args):
+        seen["without"] = out = pair(*args)
+        return out
+
+    def recording_put_in(guess, tasks, segments):
+        seen["start"] = guess
+        return put_in(guess, tasks, segments)
+
+    monkeypatch.setattr(robustness, "held_then_free", recording_pair)
+    monkeypatch.setattr(holds, "with_holds", recording_put_in)
+    (job,) = holds.jobs([base], 6, hold_s=1.0)
+    row = holds.solve(job)
+    assert seen["start"] is seen["without"][1][1].solution  # the co-designed optimum without the holds
+    assert row["with"]["status"] == "Solve_Succeeded" and row["with"]["E_total"] > row["without"]["E_total"]

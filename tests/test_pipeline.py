@@ -130,3 +130,21 @@ def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
     start.gamma[0] = 2 * gamma[0]
     elsewhere = q.solve(start, options=ipopt.warm(settings))
     assert elsewhere.success and elsewhere.held_gradient > 1e3 * at_optimum.held_gradient  # measured 1.0
+
+
+def test_stage_c_cold_solve_hands_over_to_the_refinement_loop(monkeypatch):
+    """Stage (c)'s cold solve stops at ``ipopt.COLD_ITER`` and the loop goes on from where it stopped."""
+    from legmodel.problem import StageProblem
+
+    calls, solve = [], StageProblem.solve
+
+    def recording(self, guess, log_file=None, options=None, **kw):
+        calls.append((self.stage, (options or ipopt.cold(self.settings))["max_iter"]))
+        return solve(self, guess, log_file, options, **kw)
+
+    monkeypatch.setattr(StageProblem, "solve", recording)
+    monkeypatch.setattr(ipopt, "COLD_ITER", 3)  # far too few to converge: the loop must take over
+    r = run_pipeline(spec(0, ProblemSettings(segments=6, T_max=9.0)), progress=None)
+    fixed = [cap for stage, cap in calls if stage == "fixed"]
+    assert fixed[0] == 3 and len(fixed) > 1  # the cold solve, then the loop's attempts
+    assert r.converged and r.stages[-1].iterations > 3  # the loop's iterations are counted with the cold one's
