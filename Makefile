@@ -8,16 +8,17 @@ PYTEST_ARGS ?=
 
 NODE_STAMP := node_modules/.installed
 
-# The venv, the JavaScript and Chromium do not depend on each other: made side by side (npm's 8-10 s
-# inside pip's 40). Every recipe still runs its own lines in order.
-MAKEFLAGS += --jobs=2
-
 # the NLP's derivatives compiled by gcc once, kept with the clone's other caches (legmodel/compiled.py)
 export LEGMODEL_COMPILED ?= $(CURDIR)/cache/compiled
 
-.PHONY: venv test test-fast chromium lint book bench reproduce clean
+.PHONY: venv setup test test-fast chromium lint book bench reproduce clean
 
 venv: $(STAMP)
+
+# The venv and the JavaScript do not depend on each other: made side by side (npm's 8-10 s inside
+# pip's 40) by a sub-make, so that goals given together (`make clean book`) still run one after another.
+setup:
+	@$(MAKE) --no-print-directory --jobs=2 $(STAMP) $(NODE_STAMP)
 
 # Rebuilt when missing or older than the requirements (or the package metadata).
 $(STAMP): environment.txt
@@ -33,7 +34,7 @@ $(STAMP): environment.txt
 	touch $(STAMP)
 
 # make test = lint + the quick book (its solves are cached) + every test, the browser test included.
-test: $(STAMP) $(NODE_STAMP) chromium
+test: setup chromium
 	$(PY) -m ruff check .
 	$(PY) -m legmodel book --quick
 	$(PY) -m pytest $(PYTEST_ARGS)
@@ -56,7 +57,7 @@ $(NODE_STAMP): package.json package-lock.json
 	npm ci --no-audit --no-fund --loglevel=error
 	touch $(NODE_STAMP)
 
-book: $(STAMP) $(NODE_STAMP)
+book: setup
 	$(PY) -m legmodel book $(if $(QUICK),--quick)
 
 reproduce: $(STAMP)

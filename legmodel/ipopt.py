@@ -39,11 +39,13 @@ CONTINUE_MU = 1e-9
 APPROACH_MU_MAX = 1e-4
 
 
-def cold(settings: ProblemSettings) -> dict:
+def cold(settings: ProblemSettings, max_iter: int | None = None) -> dict:
     """The base of every profile. The objective is scaled by the caller (``StageProblem.solve``),
     not by IPOPT's gradient scaling, which on warm starts shrank the objective by orders of
-    magnitude and let "acceptable" stops through."""
-    opts = {"tol": settings.tol, "max_iter": settings.max_iter, "print_level": 0, "sb": "yes",
+    magnitude and let "acceptable" stops through. ``max_iter``: a lower cap than the settings'
+    (stage (c) hands over to the refinement loop at ``COLD_ITER``)."""
+    cap = settings.max_iter if max_iter is None else min(max_iter, settings.max_iter)
+    opts = {"tol": settings.tol, "max_iter": cap, "print_level": 0, "sb": "yes",
             "nlp_scaling_method": "none", "mu_strategy": "adaptive", "acceptable_iter": 0}
     if settings.max_wall_s is not None:
         opts["max_wall_time"] = settings.max_wall_s

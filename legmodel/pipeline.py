@@ -252,9 +252,8 @@ def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: 
     p_fixed = stage_problem(spec, "fixed", n0, gamma_fixed=gamma0, slack_between=slack_between)
     motion = r_rigid.solution if start is None else start
     guess = actuator_guess(p_rigid, motion, p_fixed, gamma0 if gamma0 is not None else np.zeros(0))
-    cold = ipopt.cold(p_fixed.settings)
-    cold["max_iter"] = min(ipopt.COLD_ITER, cold["max_iter"])
-    r_fixed = p_fixed.solve(guess, log(f"fixed-{n0}"), options=cold, progress=progress)
+    r_fixed = p_fixed.solve(guess, log(f"fixed-{n0}"), options=ipopt.cold(p_fixed.settings, ipopt.COLD_ITER),
+                            progress=progress)
     if not r_fixed.success:  # the cold start crept: continue from where it stopped
         name = f"fixed-{n0}-again"
         r_fixed = refine(p_fixed, r_fixed.solution, scale_from(r_fixed), lambda tag: log(name + tag), progress,
