@@ -20,8 +20,8 @@ from .progress import account, clock, phase, phase_over, ticker
 __all__ = ["ROOT", "NOTEBOOKS", "defaults", "results_dir", "vendor", "execute", "build", "compute", "sweep_mesh",
            "variants", "VARIANT_CONFIGS", "specs", "check_parameters", "STANDALONE", "sensitivity", "calibration",
            "prediction", "designed", "pretension", "pretension_dir", "robustness", "robustness_path",
-           "robustness_conditions", "holds", "holds_path", "map_size", "inputs_key", "landscapes", "landscape_size",
-           "planned_jobs"]
+           "robustness_conditions", "holds", "holds_path", "radii", "radii_path", "map_size", "inputs_key",
+           "landscapes", "landscape_size", "planned_jobs"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ("pendulum", "modelling", "trajectory_optimisation", "results", "search", "fidelity", "beyond", "explore",
@@ -133,7 +133,8 @@ def variants(params: dict, out: Path) -> dict[str, dict]:
 def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
             with_variants: bool = False) -> Path:
     """Solve what is not cached for a parameter set: the reproduction, the start with pretension, the
-    slider sweep, the landscapes, the holds and, with ``with_variants``, the reproduction-notes variants; the
+    slider sweep, the landscapes, the holds, the free radii and, with ``with_variants``, the reproduction-notes
+    variants; the
     fidelity chapter's sensitivity map, fits and prediction; and the robustness of config 2's design.
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
@@ -167,8 +168,8 @@ class _Searched(threading.Event):
 def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callable[[str], None] | None,
                         with_variants: bool, searched: _Searched) -> None:
     """The search (with the variants); then, side by side, the start with pretension, the slider
-    sweep, the design landscapes and the holds, which need only the search's results. ``searched`` is set
-    when the search is over (or has failed)."""
+    sweep, the design landscapes, the holds and the free radii, which need only the search's results.
+    ``searched`` is set when the search is over (or has failed)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from .reproduce import reproduce_groups
@@ -186,13 +187,14 @@ def _reproduction_steps(params: dict, pool: object, jobs: int, progress: Callabl
     finally:  # the other chain waits for it, also when the search failed
         searched.set()
     phase_over()
-    say("book: solves, reproduction 2/2: the start with pretension, the slider sweep, the design landscapes and "
-        "the holds, side by side")
+    say("book: solves, reproduction 2/2: the start with pretension, the slider sweep, the design landscapes, "
+        "the holds and the free radii, side by side")
     steps = {"pretension": lambda: pretension(params, pool, progress),  # first: its longest solve takes minutes
              "sweep": lambda: run_sweep(results_dir(params), [s.config.label for s in main], progress=progress,
                                         segments=sweep_mesh(params), pool=pool, workers=jobs),
              "landscapes": lambda: landscapes(params, pool, progress),
-             "holds": lambda: holds(params, pool, progress)}
+             "holds": lambda: holds(params, pool, progress),
+             "radii": lambda: radii(params, pool, progress)}
     with ThreadPoolExecutor(len(steps)) as side:  # one pool queue: a core one step leaves idle takes another's job
         for run in [side.submit(_step, name, fn) for name, fn in steps.items()]:
             run.result()
@@ -250,6 +252,7 @@ def planned_jobs(params: dict, with_variants: bool = True) -> dict[str, int]:
     return {"search": search_jobs(groups), "sweep": len(main) * (len(SWEPT) * (len(FACTORS) - 1) + rebase),
             "pretension": sum(1 for s in main if s.config.codesigned),
             "robustness": len(robustness_conditions(params, with_variants)), "holds": len(main),
+            "radii": sum(1 for s in main if s.config.codesigned),
             "landscapes": len(LANDSCAPES[1]) * (landscape_size(params) + 1) * shown,
             "sensitivity": planned_points(map_size(params)), "calibration": calibration_jobs(params),
             "prediction": 0 if params.get("quick") else len(main) * (PREDICT_STARTS + 1),
@@ -351,6 +354,22 @@ def holds(params: dict, pool: object | None = None, progress: Callable[[str], No
     folder = ResultsFolder(results_dir(params))
     return study([folder.read(c) for c in params["configs"]], holds_path(params), sweep_mesh(params), pool=pool,
                  progress=progress)
+
+
+def radii_path(params: dict) -> Path:
+    """Where the study of co-designed pulley radii is kept: beside the reproduction's results."""
+    return results_dir(params) / "radii.json"
+
+
+def radii(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict | None:
+    """Every shown configuration with muscles with Table II's radii and with its radii co-designed
+    (``radii.study``), on the sweep's mesh; None when no shown configuration has muscles."""
+    from .radii import study
+    from .results import ResultsFolder
+
+    folder = ResultsFolder(results_dir(params))
+    shown = [folder.read(c) for c in params["configs"] if int(c) != 0]
+    return study(shown, radii_path(params), sweep_mesh(params), pool=pool, progress=progress) if shown else None
 
 
 def map_size(params: dict) -> int:

@@ -6,14 +6,18 @@ pulley radii. The paper's five are built in (numbers 0-4); another is defined in
 
     {"name": "sol-vas-gas", "muscles": {"SOL": [-0.075, 0, 0], "VAS": [0, 0.075, 0], "GAS": [-0.075, -0.035, 0]}}
 
-with radii [m] on (ankle, knee, hip), signs as in Table II. Optional fields: "title", and
-"actuators": any ``ActuatorParams`` field (for example {"n_max": 1e5, "sea_k": 800}).
+with radii [m] on (ankle, knee, hip), signs as in Table II. Optional fields: "title",
+"actuators": any ``ActuatorParams`` field (for example {"n_max": 1e5, "sea_k": 800}), and
+"free_radii": muscles whose pulley radii are co-designed beside k and n (beyond the paper), each
+radius's sign kept and its magnitude within ``radius_min``-``radius_max``, starting from the given one.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 from .actuators import Actuator, muscle, sea
 from .jsonfile import read_json
@@ -31,7 +35,8 @@ class Configuration:
     """Three SEAs plus the muscle-like actuators named in ``muscles`` (radii in ``params.radii``).
 
     number: the paper's configuration number (None for one of your own); label: the number, or
-    the name, as in file names and tables.
+    the name, as in file names and tables; free_radii: muscles whose nonzero pulley radii are
+    design variables (``radius_slots``), their radii in ``params.radii`` the start.
     """
 
     name: str
@@ -39,9 +44,11 @@ class Configuration:
     params: ActuatorParams = ActuatorParams()
     number: int | None = None
     title: str = ""
+    free_radii: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "muscles", tuple(self.muscles))
+        object.__setattr__(self, "free_radii", tuple(self.free_radii))
         if len(set(self.muscles)) != len(self.muscles):
             raise ConfigurationError(f"configuration {self.name!r} names a muscle twice: {', '.join(self.muscles)}")
         known = dict(self.params.radii)
@@ -49,6 +56,20 @@ class Configuration:
         if missing:
             raise ConfigurationError(f"configuration {self.name!r}: no pulley radii for {', '.join(missing)}; "
                                      f"known muscles are {', '.join(known)}")
+        self._check_free_radii()
+
+    def _check_free_radii(self) -> None:
+        ap = self.params
+        unknown = [m for m in self.free_radii if m not in self.muscles]
+        if unknown or len(set(self.free_radii)) != len(self.free_radii):
+            raise ConfigurationError(f"configuration {self.name!r}: free_radii {list(self.free_radii)} must name "
+                                     f"each of its muscles at most once; its muscles are {', '.join(self.muscles)}")
+        for m in self.free_radii:
+            outside = [r for r in ap.radius(m) if r and not ap.radius_min <= abs(r) <= ap.radius_max]
+            if outside:
+                raise ConfigurationError(
+                    f"configuration {self.name!r}: {m}'s radius {outside[0]:g} m is outside the co-design bounds "
+                    f"{ap.radius_min:g}-{ap.radius_max:g} m (actuators.radius_min, radius_max)")
 
     @property
     def label(self) -> str:
@@ -67,6 +88,24 @@ class Configuration:
     def codesigned(self) -> bool:
         return bool(self.muscles)
 
+    @property
+    def radius_slots(self) -> tuple[tuple[int, int], ...]:
+        """(actuator index, joint) of each co-designed pulley radius: the nonzero radii of
+        ``free_radii``, in the configuration's order of muscles and then joints."""
+        return tuple((3 + self.muscles.index(m), j) for m in self.muscles if m in self.free_radii
+                     for j, r in enumerate(self.params.radius(m)) if r)
+
+    def design_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the design vector gamma (eq. 46): k [N/m] and n [rad/m] of each muscle, then the
+        magnitude [m] of each co-designed radius (``radius_slots``)."""
+        ap, m, f = self.params, len(self.muscles), len(self.radius_slots)
+        return (np.array([ap.k_min] * m + [ap.n_min] * m + [ap.radius_min] * f, float),
+                np.array([ap.k_max] * m + [ap.n_max] * m + [ap.radius_max] * f, float))
+
+    def radius_start(self) -> list[float]:
+        """The magnitudes [m] of the co-designed radii as given (Table II's by default)."""
+        return [abs(self.params.radius(self.muscles[i - 3])[j]) for i, j in self.radius_slots]
+
     def to_dict(self) -> dict:
         """Everything that defines the configuration, as JSON-ready data (``configuration`` reads it back)."""
         defaults = ActuatorParams()
@@ -75,14 +114,18 @@ class Configuration:
         for key in ("sea_motor", "ma_motor"):
             if key in act:
                 act[key] = dataclasses.asdict(act[key])
-        return {"name": self.name, "number": self.number, "title": self.title,
-                "muscles": {m: list(self.params.radius(m)) for m in self.muscles}, "actuators": act}
+        out = {"name": self.name, "number": self.number, "title": self.title,
+               "muscles": {m: list(self.params.radius(m)) for m in self.muscles}, "actuators": act}
+        if self.free_radii:  # only when used, so that the keys written before it stand
+            out["free_radii"] = list(self.free_radii)
+        return out
 
     def __str__(self) -> str:
         lines = [f"Configuration {self.label} ({self.name}): {self.title}"]
         for a in self.actuators:
             radii = ", ".join(f"{v:+.3f}" for v in a.r)
             fixed = f"k = {a.k:g}, n = {a.n:g}" if not a.codesigned else "k, n co-designed"
+            fixed += ", r co-designed" if a.name in self.free_radii else ""
             lines.append(f"  {a.name:5s} {a.kind:3s} r = [{radii}]  {fixed:22s} {a.role}")
         return "\n".join(lines)
 
@@ -102,10 +145,12 @@ def _from_dict(data: dict, source: str) -> Configuration:
     if not isinstance(data, dict) or "name" not in data or not isinstance(data.get("muscles", {}), dict):
         raise ConfigurationError(f"{source}: a configuration needs a 'name' and a 'muscles' object "
                                  "{name: [r_ankle, r_knee, r_hip]}")
-    unknown = sorted(set(data) - {"name", "muscles", "title", "actuators", "number"})
+    unknown = sorted(set(data) - {"name", "muscles", "title", "actuators", "number", "free_radii"})
     if unknown:
         raise ConfigurationError(f"{source}: unknown field(s) {', '.join(unknown)}; "
-                                 "valid fields are name, muscles, title, actuators")
+                                 "valid fields are name, muscles, title, actuators, free_radii")
+    if not isinstance(data.get("free_radii", []), list | tuple):
+        raise ConfigurationError(f"{source}: 'free_radii' must be a list of muscle names")
     act = dict(data.get("actuators") or {})
     try:
         for key in ("sea_motor", "ma_motor"):
@@ -117,7 +162,7 @@ def _from_dict(data: dict, source: str) -> Configuration:
         radii.update({m: tuple(r) for m, r in data["muscles"].items()})
         params = ActuatorParams(**{**act, "radii": tuple(radii.items())})
         return Configuration(str(data["name"]), tuple(data["muscles"]), params, data.get("number"),
-                             data.get("title", "") or "")
+                             data.get("title", "") or "", tuple(data.get("free_radii", ())))
     except (ParameterError, TypeError, ValueError) as err:
         raise ConfigurationError(f"{source}: {err}") from None
 

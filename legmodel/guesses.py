@@ -44,8 +44,7 @@ def unpack(problem, x: np.ndarray) -> Guess:
     if "log_gamma" in lay:  # projected onto eq. (46): IPOPT relaxes bounds by ~1e-8
         b = lay["log_gamma"]
         gamma = np.clip(10 ** val["log_gamma"][:, 0], 10 ** b.lb[:, 0], 10 ** b.ub[:, 0])
-        ap, m = problem.config.params, problem.system.n_gamma // 2
-        gamma = np.clip(gamma, [ap.k_min] * m + [ap.n_min] * m, [ap.k_max] * m + [ap.n_max] * m)
+        gamma = np.clip(gamma, *problem.config.design_bounds())
     else:
         gamma = None if problem.gamma_fixed is None else problem.gamma_fixed.copy()
     n = motor_n(problem, gamma)[:, None]

@@ -106,7 +106,8 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
     joints: (q, qd, qdd), each (3, points); actuators: name -> (p, pd, pdd, tau_m) at the points;
     design: muscle -> (k, n). Shared actuators keep their values; a muscle ``target`` adds
     enters switched off, its pretension following the joints (eq. 5 with Delta = ``ENTRY_SLACK_M``)
-    and its motor torque from eq. (4).
+    and its motor torque from eq. (4). The shared muscles' radii are ``target``'s (its co-designed
+    radii start there).
     """
     q, qd, qdd = (np.asarray(x, float) for x in joints)
     T = np.asarray(T, float)
@@ -130,7 +131,7 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
             k, n = design.get(a.name, (ap.k_min, ap.n_min))
             k_out.append(k)
             n_out.append(n)
-    gamma = np.array(k_out + n_out, float) if target.codesigned else None
+    gamma = np.array(k_out + n_out + target.radius_start(), float) if target.codesigned else None
     s = np.vstack([q, *rows["p"]])
     v = np.vstack([qd, *rows["pd"]])
     acc = np.vstack([qdd, *rows["pdd"]])

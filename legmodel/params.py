@@ -184,7 +184,8 @@ class ActuatorParams:
     sea_n: SEA gearbox ratio [-]; sea_k: SEA torsional stiffness [N m / rad]; d_m: actuator
     viscous friction in eq. (4) [N m s / rad at the motor]; k_min, k_max: MA stiffness bounds
     [N / m]; n_min, n_max: MA transmission bounds [rad / m] (the paper writes m/rad); radii:
-    Table II pulley radii per muscle [m].
+    Table II pulley radii per muscle [m]; radius_min, radius_max: bounds of a co-designed pulley
+    radius's magnitude [m] (``Configuration.free_radii``, beyond the paper: Section VI).
     """
 
     sea_n: float = 25.0
@@ -197,12 +198,15 @@ class ActuatorParams:
     n_min: float = 1.0
     n_max: float = 6.3e5
     radii: Mapping[str, tuple[float, float, float]] | tuple = TABLE_II_RADII
+    radius_min: float = 0.02
+    radius_max: float = 0.12
 
     def __post_init__(self) -> None:
-        _positive(self, "sea_n", "sea_k", "k_min", "k_max", "n_min", "n_max")
+        _positive(self, "sea_n", "sea_k", "k_min", "k_max", "n_min", "n_max", "radius_min", "radius_max")
         _non_negative(self, "d_m")
         _ordered(self, "k_min", "k_max")
         _ordered(self, "n_min", "n_max")
+        _ordered(self, "radius_min", "radius_max")
         radii = []
         for name, r in dict(self.radii).items():
             r = tuple(float(v) for v in r)

@@ -158,10 +158,10 @@ class PathFunctions:
         x_zmp = self.zmp(s, v, acc, g)
         P = sys_.power(s, v, tau_m, g)  # eqs. (32)-(34)
         P_plus = 0.5 * P * (1 + ca.tanh(P / self.eps_power))  # smoothed positive part of eq. (31)
-        rate = sys_.elongation_rate(v)
+        rate = sys_.elongation_rate(v, g)
         w_delta = ca.vertcat(*[w_delta_sea if act.kind == "SEA" else w_delta_ma for act in sys_.actuators])
         L = w_power * ca.sum1(P_plus) + ca.dot(w_delta, rate**2) + w_zmp * self.zmp_cost(x_zmp)  # eq. (39)
-        delta = sys_.elongation(s)
+        delta = sys_.elongation(s, g)
         c = ca.vertcat(*(delta[i] / SLACK_SCALE_M for i in self.muscles), x_zmp)  # eq. (44) in cm, eq. (45)
         if a is None:
             return acc, L, c
@@ -173,7 +173,7 @@ class PathFunctions:
         return res / res_scale, L, c
 
     def slack_between(self, method) -> ca.Function | None:
-        """Eq. (44) between the points for one segment: (h [s], s0, v0, a0, s1, v1, a1, ac) -> the
+        """Eq. (44) between the points for one segment: (h [s], s0, v0, a0, s1, v1, a1, ac, gamma) -> the
         inner Bernstein coefficients of each muscle's elongation [cm], hull row by hull row; None
         when there are no muscles."""
         if not self.muscles:
@@ -181,7 +181,8 @@ class PathFunctions:
         sys_ = self.system
         h = ca.SX.sym("h")
         s0, v0, a0, s1, v1, a1, ac = (ca.SX.sym(nm, sys_.n_s) for nm in ("s0", "v0", "a0", "s1", "v1", "a1", "ac"))
-        samples = [sys_.elongation(method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0])[self.muscles]
+        g = ca.SX.sym("gamma", sys_.n_gamma)
+        samples = [sys_.elongation(method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0], g)[self.muscles]
                    for sigma in SLACK_SAMPLES]
-        return ca.Function("slack_between", [h, s0, v0, a0, s1, v1, a1, ac],
+        return ca.Function("slack_between", [h, s0, v0, a0, s1, v1, a1, ac, g],
                            [ca.vertcat(*slack_hull(samples)) / SLACK_SCALE_M])

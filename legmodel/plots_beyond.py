@@ -10,7 +10,7 @@ import xarray as xr
 
 from .pretension import muscle_power
 
-__all__ = ["plot_startup", "plot_robustness", "plot_holds"]
+__all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii"]
 
 #: how many of the first tasks the start-up figure shows
 STARTUP_TASKS = 2
@@ -100,4 +100,44 @@ def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
     bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
     bx.set_ylabel("transmission n [rad/m]")
     bx.legend(fontsize=8, frameon=False, loc="lower left")
+    return fig
+
+
+def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]]) -> plt.Figure:
+    """Left: each configuration's E_total with Table II's radii and with its radii co-designed, on a
+    log scale. Right: every co-designed radius's magnitude, Table II's against the one found, between
+    the bounds (``radii.table``; ``bounds`` per configuration)."""
+    from .leg import JOINTS
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.5))
+    x = np.arange(len(table))
+    for dx, key, style in ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
+                           (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})):
+        ax.bar(x + dx, [r[key] for r in table], 0.4, **style)
+    for i, r in enumerate(table):
+        if not r["passed"]:
+            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
+    ax.set_ylabel("E_total [J]")
+    ax.legend(fontsize=8, frameon=False)
+    labels, i = [], 0
+    for r in table:
+        first = i
+        for m, mu in r["muscles"].items():
+            for j, (a, b) in enumerate(zip(mu["r0"], mu["r"], strict=True)):
+                if not a:
+                    continue
+                bx.plot(i, 100 * abs(a), "s", color="0.55", mfc="none", label="Table II" if not i else None)
+                bx.plot(i, 100 * abs(b), "o", color="C3", label="co-designed" if not i else None)
+                labels.append(f"{r['config']}: {m} {JOINTS[j]}")
+                i += 1
+        if i > first:
+            bd = bounds[r["config"]]
+            bx.hlines([100 * bd["radius_min"], 100 * bd["radius_max"]], first - 0.4, i - 0.6, color="k", lw=0.8,
+                      ls="--", label="bounds" if not first else None)
+    bx.set_yscale("log")
+    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
+    bx.set_ylabel("pulley radius |r| [cm]")
+    bx.legend(fontsize=8, frameon=False, loc="center left", bbox_to_anchor=(1.0, 0.5))
     return fig

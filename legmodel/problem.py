@@ -199,12 +199,10 @@ class StageProblem:
                 lay.add("VC", (n_s, K), sc.v)
                 lay.add("AC", (n_s, K), sc.a)
         if self.stage == "codesign":
-            ap, m = self.config.params, sys_.n_gamma // 2
-            lo = np.log10([ap.k_min] * m + [ap.n_min] * m)
-            hi = np.log10([ap.k_max] * m + [ap.n_max] * m)
+            lo, hi = (np.log10(b) for b in self.config.design_bounds())
             # one copy of the design per knot, chained equal: a single shared column would make
             # the KKT matrix dense (as a shared T did)
-            lay.add("log_gamma", (2 * m, K + 1), 1.0, lo[:, None], hi[:, None])  # eq. (46)
+            lay.add("log_gamma", (sys_.n_gamma, K + 1), 1.0, lo[:, None], hi[:, None])  # eq. (46)
         self.layout = lay
 
     def _assemble(self) -> SeparableNLP:

@@ -94,7 +94,7 @@ def to_dataset(result: PipelineResult, verification: dict, spec) -> xr.Dataset:
             "knot": ("time", pts["knot"].astype(np.int8)),
             "k": ("actuator", k, {"units": "N m/rad (SEA) or N/m (MA)"}),
             "n": ("actuator", nn, {"units": "- (SEA) or rad/m (MA)"}),
-            "r": (("actuator", "joint"), np.array([a.r for a in sys_.actuators]), {"units": "m (MA), - (SEA)"}),
+            "r": (("actuator", "joint"), np.array(sys_.radius(gamma)), {"units": "m (MA), - (SEA)"}),
             "T_task": ("task_index", sol.T, {"units": "s"}),
         },
         coords={"time": ("time", pts["t"], {"units": "s"}), "joint": list(JOINTS), "actuator": names,
@@ -270,7 +270,9 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     ma = muscles(ds)
     gamma = None
     if ma:
-        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values])
+        slots = spec_of(ds).config.radius_slots if ds.attrs["spec"]["config"].get("free_radii") else ()
+        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values,
+                                [abs(float(ds.r.values[i, j])) for i, j in slots]])
     both = lambda a, b: np.vstack([ds[a].values.T, ds[b].values.T])  # noqa: E731  (joints, then actuators)
     # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
     return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),

@@ -114,10 +114,11 @@ def start_plan(spec: RunSpec) -> list[dict]:
 
 
 def gamma_of(config: Configuration, design: dict) -> np.ndarray | None:
-    """The design vector (k..., n...) of a muscle -> (k, n) mapping, None for the baseline."""
+    """The design vector (k..., n..., radii as given) of a muscle -> (k, n) mapping, None for the baseline."""
     if not config.codesigned:
         return None
-    return np.array([design[m][0] for m in config.muscles] + [design[m][1] for m in config.muscles], float)
+    return np.array([design[m][0] for m in config.muscles] + [design[m][1] for m in config.muscles]
+                    + config.radius_start(), float)
 
 
 def _fit_time(spec: RunSpec, T: np.ndarray, factors: Sequence[float]) -> np.ndarray:
@@ -248,8 +249,12 @@ def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) 
 
 
 def transfer_dataset(ds, target: Configuration) -> Guess:
-    """A result file's solution as a point of configuration ``target``."""
+    """A result file's solution as a point of configuration ``target`` (whose radii must be the file's)."""
     names = [str(a) for a in ds.actuator.values]
+    for a in target.actuators:
+        if a.name in names and not np.allclose(ds.r.sel(actuator=a.name).values, a.r, rtol=0, atol=1e-12):
+            raise ValueError(f"{a.name}'s pulley radii differ between the result and configuration {target.label}: "
+                             "it is not a point of it")
     acts = {n: (ds.p.values[:, i], ds.pd.values[:, i], ds.pdd.values[:, i], ds.u.values[:, i])
             for i, n in enumerate(names)}
     design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not n.startswith("SEA")}

@@ -2,7 +2,8 @@
 
 State x = [q, p, qd, pd] (eq. 20): joint angles q (3), actuator pretensions p (one per
 actuator), and their rates. Input u = tau_m, the motor torques. Design gamma = (k, n) of every
-co-designed actuator. The second-order coordinates s = [q, p] and their rates v = [qd, pd] are
+co-designed actuator, then the co-designed pulley radii [m] of ``Configuration.free_radii`` (none in
+the paper). The second-order coordinates s = [q, p] and their rates v = [qd, pd] are
 what the collocation works with. Everything here is a CasADi ``Function`` built once per
 (configuration, parameters, model); the optimiser, the simulator and the plots call the same
 functions.
@@ -55,8 +56,9 @@ class RigidSystem:
 class ActuatedSystem:
     """The leg with three SEAs and a configuration's muscle-like actuators (eqs. 1, 4, 12).
 
-    gamma = [k_1..k_m, n_1..n_m] of the m co-designed actuators, in physical units
-    (k [N / m], n [rad / m]); the problem decides how to scale them.
+    gamma = [k_1..k_m, n_1..n_m, rho_1..rho_f] of the m co-designed actuators, in physical units
+    (k [N / m], n [rad / m]), then the magnitudes rho [m] of the f co-designed pulley radii
+    (``Configuration.radius_slots``, signs kept; f = 0 in the paper); the problem decides how to scale them.
     """
 
     kind = "actuated"
@@ -70,16 +72,18 @@ class ActuatedSystem:
         self.n_s, self.n_u = 3 + na, na
         self.codesigned = [i for i, a in enumerate(acts) if a.codesigned]
         m = len(self.codesigned)
-        self.n_gamma = 2 * m
+        self.radius_slots = config.radius_slots
+        self.n_gamma = 2 * m + len(self.radius_slots)
 
         s, v = ca.SX.sym("s", 3 + na), ca.SX.sym("v", 3 + na)
-        u, gamma = ca.SX.sym("u", na), ca.SX.sym("gamma", 2 * m)
+        u, gamma = ca.SX.sym("u", na), ca.SX.sym("gamma", self.n_gamma)
         q, p, qd, pd = s[:3], s[3:], v[:3], v[3:]
         k, n = self.design(gamma)
+        r = self.radii(gamma)
 
-        delta = ca.vertcat(*[elongation(p[i], q, a.r) for i, a in enumerate(acts)])  # eq. (5)
-        delta_rate = ca.vertcat(*[elongation(pd[i], qd, a.r) for i, a in enumerate(acts)])
-        tau_each = ca.horzcat(*[ca.vertcat(*actuator_torque(a.r, k[i], delta[i])) for i, a in enumerate(acts)])
+        delta = ca.vertcat(*[elongation(p[i], q, r[i]) for i in range(na)])  # eq. (5)
+        delta_rate = ca.vertcat(*[elongation(pd[i], qd, r[i]) for i in range(na)])
+        tau_each = ca.horzcat(*[ca.vertcat(*actuator_torque(r[i], k[i], delta[i])) for i in range(na)])
         tau = ca.sum2(tau_each)  # eq. (12)
         qdd = leg.dynamics(model)(q, qd, tau)  # eq. (1)
         pdd = ca.vertcat(*[
@@ -101,8 +105,10 @@ class ActuatedSystem:
         self.power = ca.Function("power", args, [power], names, ["P"])
         self.copper_loss = ca.Function("copper_loss", [u], [loss], ["u"], ["P_loss"])
         self.shaft_power = ca.Function("shaft_power", args, [shaft], names, ["P_shaft"])
-        self.elongation = ca.Function("delta", [s], [delta], ["s"], ["delta"])
-        self.elongation_rate = ca.Function("delta_rate", [v], [delta_rate], ["v"], ["delta_rate"])
+        self.elongation = ca.Function("delta", [s, gamma], [delta], ["s", "gamma"], ["delta"])
+        self.elongation_rate = ca.Function("delta_rate", [v, gamma], [delta_rate], ["v", "gamma"], ["delta_rate"])
+        self.radius = ca.Function("radius", [gamma], [ca.vertcat(*[ca.horzcat(*ri) for ri in r])],
+                                  ["gamma"], ["r"])  # (actuators x joints) [m, or - for an SEA]
         self.torques = ca.Function("torques", [s, gamma], [tau_each], ["s", "gamma"], ["tau"])
         a_in = ca.SX.sym("a", 3 + na)
         self.zmp = ca.Function("zmp", [s, v, a_in, gamma], [leg.zmp(q, qd, a_in[:3])])
@@ -136,6 +142,15 @@ class ActuatedSystem:
                 k.append(a.k)
                 n.append(a.n)
         return ca.vertcat(*k), ca.vertcat(*n)
+
+    def radii(self, gamma: ca.SX | ca.MX) -> list[list]:
+        """Each actuator's radius vector over (ankle, knee, hip) (eq. 5): its own, or for a co-designed
+        radius its Table II sign times gamma's magnitude."""
+        r = [list(a.r) for a in self.actuators]
+        base = 2 * len(self.codesigned)
+        for j, (i, joint) in enumerate(self.radius_slots):
+            r[i][joint] = (1.0 if r[i][joint] > 0 else -1.0) * gamma[base + j]
+        return r
 
     def design_vector(self, k: dict[str, float] | None = None, n: dict[str, float] | None = None) -> np.ndarray:
         """gamma from per-muscle dictionaries {name: value}; missing names raise."""

@@ -178,13 +178,13 @@ class _Transcription:
         free = {r: i for i, r in enumerate(self.pb.free_midpoint_rows)}
         return ca.vertcat(*[v["WC"][free[r]] if r in free else mean[r] for r in range(self.pb.system.n_u)])
 
-    def _slack_rows(self, v: dict, a0, a1, ac, split: bool) -> list[Rows]:
+    def _slack_rows(self, v: dict, g: ca.SX, a0, a1, ac, split: bool) -> list[Rows]:
         """Eq. (44) between the points (``path.SLACK_HULL``): one group, or one per hull row (``split``)."""
         pb = self.pb
         fn = pb.path.slack_between(pb.method) if pb.slack_between else None
         if fn is None:
             return []
-        rows = fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac)
+        rows = fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac, g)
         lo = -SLACK_HULL_M / SLACK_SCALE_M
         if not split:
             return [Rows("slack", rows, lo, np.inf)]
@@ -227,7 +227,7 @@ class Separated(_Transcription):
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         if method.has_midpoint:
             rows.append(Rows("Cc", cc, *pb.path.bounds()))  # eqs. (44), (45) at the midpoint
-        rows += self._slack_rows(v, v["A0"], v["A1"], ac, split=True)
+        rows += self._slack_rows(v, g, v["A0"], v["A1"], ac, split=True)
         return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)
 
 
@@ -251,7 +251,7 @@ class Compressed(_Transcription):
             f = self._mid_share(v) * Lc
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
-        rows += self._slack_rows(v, a0, a1, ac, split=False)
+        rows += self._slack_rows(v, g, a0, a1, ac, split=False)
         if method.has_midpoint:  # eqs. (44), (45) and (43) at the midpoint
             rows += [Rows("Cc", cc, *pb.path.bounds()), Rows("Qc", sc[:3], *pb.q_bounds)]
         return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)

@@ -104,7 +104,7 @@ def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dic
     lo, hi = st.zmp_bounds_rigid if problem.stage == "rigid" else st.zmp_bounds
     viol["zmp_m"] = float(np.max(np.maximum(lo - zmp, 0) + np.maximum(zmp - hi, 0)))
     if isinstance(sys_, ActuatedSystem):
-        delta = np.array(sys_.elongation.map(n)(s))
+        delta = np.array(sys_.elongation.map(n)(s, grid["gamma"]))
         ma = [i for i, a in enumerate(sys_.actuators) if a.kind == "MA"]
         viol["delta_ma_m"] = float(np.max(np.maximum(-delta[ma], 0), initial=0.0))
     moves = problem.tasks.moves  # eqs. (41)-(42) bound the moves; a hold's duration is fixed
@@ -282,7 +282,7 @@ def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
                            else ver["constraints"].get(c) for c in failed}, "objective": r.objective,
             "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
             "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
-            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:].tolist(), strict=True)),
+            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:2 * m].tolist(), strict=True)),
             **({"E_holds": e["E_holds"]} if "E_holds" in e else {})}
 
 
