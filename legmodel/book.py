@@ -134,8 +134,7 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
             with_variants: bool = False) -> Path:
     """Solve what is not cached for a parameter set: the reproduction, the start with pretension, the
     slider sweep, the landscapes, the holds, the free radii and, with ``with_variants``, the reproduction-notes
-    variants; the
-    fidelity chapter's sensitivity map, fits and prediction; and the robustness of config 2's design.
+    variants; the fidelity chapter's sensitivity map, fits and prediction; and the robustness of config 2's design.
 
     Everything runs on one pool of ``jobs`` processes (default: the cores). The two chains of steps
     run side by side, each in its own thread feeding the pool (only the second's last step waits

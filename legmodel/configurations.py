@@ -48,6 +48,9 @@ class Configuration:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "muscles", tuple(self.muscles))
+        if isinstance(self.free_radii, str):
+            raise ConfigurationError(f"configuration {self.name!r}: free_radii must be a list of muscle names, "
+                                     f"not the string {self.free_radii!r}")
         object.__setattr__(self, "free_radii", tuple(self.free_radii))
         if len(set(self.muscles)) != len(self.muscles):
             raise ConfigurationError(f"configuration {self.name!r} names a muscle twice: {', '.join(self.muscles)}")
@@ -126,7 +129,7 @@ class Configuration:
             radii = ", ".join(f"{v:+.3f}" for v in a.r)
             fixed = f"k = {a.k:g}, n = {a.n:g}" if not a.codesigned else "k, n co-designed"
             fixed += ", r co-designed" if a.name in self.free_radii else ""
-            lines.append(f"  {a.name:5s} {a.kind:3s} r = [{radii}]  {fixed:22s} {a.role}")
+            lines.append(f"  {a.name:5s} {a.kind:3s} r = [{radii}]  {fixed:{36 if self.free_radii else 22}s} {a.role}")
         return "\n".join(lines)
 
 

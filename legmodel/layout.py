@@ -20,7 +20,7 @@ class Guess:
     T: task durations [s] (n_tasks,); S, V: coordinates and rates at the knots (n_s, K + 1);
     U: inputs at the knots (n_u, K + 1), joint torques [N m] for the rigid stage, motor torques
     tau_m [N m] otherwise; UC: inputs at the segment midpoints (n_u, K); gamma: design
-    (k..., n...) of the co-designed actuators, physical units, or None.
+    (k..., n..., then any co-designed radii) of the co-designed actuators, physical units, or None.
     """
 
     T: np.ndarray

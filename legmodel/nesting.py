@@ -12,14 +12,14 @@ the nesting certificate checks that of the reported objectives.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from .configurations import Configuration, configuration
 from .layout import Guess
 
-__all__ = ["OFF_K_FACTOR", "ENTRY_SLACK_M", "NESTING_RTOL", "used_muscles", "maps_into", "transfer",
+__all__ = ["OFF_K_FACTOR", "ENTRY_SLACK_M", "NESTING_RTOL", "used_muscles", "maps_into", "transfer", "fits",
            "certificate", "violations"]
 
 #: A muscle whose stiffness is within this factor of k_min is switched off (unused): at most
@@ -41,9 +41,11 @@ def used_muscles(config: Configuration, k: Mapping[str, float]) -> set[str]:
 
 
 def _same_machine(a: Configuration, b: Configuration, muscles: set[str]) -> bool:
-    """The SEAs, motors and bounds agree, and so do the radii of ``muscles``."""
+    """The SEAs, motors and bounds agree, and so do the radii of ``muscles``; a muscle whose radii
+    ``a`` co-designs (``free_radii``: its result's radii are its own) must have them free in ``b`` too."""
     strip = lambda c: dataclasses.replace(c.params, radii=())  # noqa: E731
-    return strip(a) == strip(b) and all(a.params.radius(m) == b.params.radius(m) for m in muscles)
+    return strip(a) == strip(b) and all(a.params.radius(m) == b.params.radius(m)
+                                        and (m not in a.free_radii or m in b.free_radii) for m in muscles)
 
 
 def maps_into(source: Configuration | int | str, used: set[str], target: Configuration | int | str) -> bool:
@@ -100,14 +102,16 @@ def _entry_elongation(T: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndar
 
 def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
              actuators: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
-             design: Mapping[str, tuple[float, float]], target: Configuration) -> Guess:
+             design: Mapping[str, tuple[float, float]], target: Configuration,
+             radii: Mapping[str, Sequence[float]] | None = None) -> Guess:
     """A result as a point of ``target``, on the same collocation points.
 
     joints: (q, qd, qdd), each (3, points); actuators: name -> (p, pd, pdd, tau_m) at the points;
     design: muscle -> (k, n). Shared actuators keep their values; a muscle ``target`` adds
     enters switched off, its pretension following the joints (eq. 5 with Delta = ``ENTRY_SLACK_M``)
-    and its motor torque from eq. (4). The shared muscles' radii are ``target``'s (its co-designed
-    radii start there).
+    and its motor torque from eq. (4). ``radii``: the result's radius vectors [m] per muscle, which
+    ``target``'s co-designed radii take (``Configuration.free_radii``; by default its own); a shared
+    muscle whose radii are not ``target``'s (``fits``) is refused if used, else it enters anew.
     """
     q, qd, qdd = (np.asarray(x, float) for x in joints)
     T = np.asarray(T, float)
@@ -115,9 +119,13 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
     delta, delta_d, delta_dd = _entry_elongation(T, q.shape[1])
     rows = {"p": [], "pd": [], "pdd": [], "u": []}
     k_out, n_out = [], []
+    kept_radii = {}
     for a in target.actuators:
-        if a.name in actuators:
+        kept = a.name in actuators and _keeps(a.name, radii, design, target)
+        if kept:
             p, pd, pdd, u = (np.asarray(x, float) for x in actuators[a.name])
+            if a.kind == "MA" and radii and a.name in radii:
+                kept_radii[a.name] = radii[a.name]
         else:
             if a.kind == "SEA":
                 raise ValueError(f"the result has no {a.name}: it is not a point of configuration {target.label}")
@@ -128,14 +136,39 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
         for key, val in zip(("p", "pd", "pdd", "u"), (p, pd, pdd, u), strict=True):
             rows[key].append(val)
         if a.kind == "MA":
-            k, n = design.get(a.name, (ap.k_min, ap.n_min))
+            k, n = design.get(a.name, (ap.k_min, ap.n_min)) if kept else (ap.k_min, ap.n_min)
             k_out.append(k)
             n_out.append(n)
-    gamma = np.array(k_out + n_out + target.radius_start(), float) if target.codesigned else None
+    tail = [abs(float(kept_radii.get(m, target.params.radius(m))[j]))
+            for m, j in ((target.muscles[i - 3], j) for i, j in target.radius_slots)]  # eq. (5)'s co-designed r
+    gamma = np.array(k_out + n_out + tail, float) if target.codesigned else None
     s = np.vstack([q, *rows["p"]])
     v = np.vstack([qd, *rows["pd"]])
     acc = np.vstack([qdd, *rows["pdd"]])
     return Guess.from_points(T, s, v, acc, np.vstack(rows["u"]), gamma)
+
+
+def fits(name: str, r: Sequence[float], target: Configuration) -> bool:
+    """Whether radii ``r`` [m] are muscle ``name``'s in ``target``: its own, or ones it co-designs
+    (``free_radii``: the same signs, magnitudes within the bounds)."""
+    ap, r = target.params, np.asarray(r, float)
+    own = np.asarray(ap.radius(name))
+    if np.allclose(r, own, rtol=0, atol=1e-12):
+        return True
+    return (name in target.free_radii and np.array_equal(np.sign(r), np.sign(own))
+            and all(ap.radius_min - 1e-12 <= abs(v) <= ap.radius_max + 1e-12 for v in r if v))
+
+
+def _keeps(name: str, radii: Mapping[str, Sequence[float]] | None, design: Mapping[str, tuple[float, float]],
+           target: Configuration) -> bool:
+    """Whether a shared actuator keeps its trajectory: an SEA always, a muscle when its radii fit
+    ``target``'s; an unused one (switched off) whose radii do not enters anew, a used one is refused."""
+    if name not in target.muscles or radii is None or name not in radii or fits(name, radii[name], target):
+        return True
+    if design.get(name, (0.0, 0.0))[0] > OFF_K_FACTOR * target.params.k_min:
+        raise ValueError(f"{name}'s pulley radii differ between the result and configuration {target.label}: "
+                         "it is not a point of it")
+    return False
 
 
 def certificate(entries: Mapping[str, Mapping], rtol: float = NESTING_RTOL) -> list[dict]:

@@ -6,15 +6,18 @@ reproduction result (its design held first, then co-designed from there, as the 
 does), and with every muscle's nonzero radii co-designed beside k and n
 (``Configuration.free_radii``; each radius keeps its sign, its magnitude within
 ``ActuatorParams.radius_min``-``radius_max``), from that optimum. The first optimum is a feasible
-point of the second problem, so the second's optimum is at most as high.
+point of the second problem, so the second's global optimum is at most as high.
 
 What the radii can add is limited by a symmetry of the model: scaling one muscle's radii by a
-factor a, its stiffness by 1/a^2, its transmission by 1/a and its motor position by a leaves its
-joint torques (eq. 12), its motor torque (eq. 4) and its electrical power (eq. 32) unchanged: the
-same machine. Only two things see the scale: the bounds on k and n (eq. 46) and the elongation-rate
-term of the cost (eq. 35, a^2 times larger). So a radius is a design freedom in two ways only: the
-ratio of a biarticular muscle's two radii, and room for a k or n at its bound. ``stiffness``
-gives the invariants (k r_i r_j on the joints spanned) with which the table compares machines.
+factor a, its stiffness by 1/a^2, its transmission by 1/a and its pretension p by a leaves its
+joint torques (eq. 12), its motor torque and angle (eq. 4) and its electrical power (eq. 32)
+unchanged: the same machine. Only two things see the scale: the bounds on k and n (eq. 46) and the elongation-rate
+term of the cost (eq. 35, a^2 times larger). So a radius changes the machine in two ways only: the
+ratio of a biarticular muscle's two radii, and room for a k or n at its bound; and it changes the
+cost in a third, the rate term, which pulls every radius down without changing the machine (the
+change in E_total is therefore the measure of what the machine gained). ``stiffness`` and
+``gearing`` give the invariants (k r_i r_j and n r_i on the joints spanned) with which the table
+compares machines.
 
 The solve with free radii is started twice, and the lower converged optimum kept: from the optimum
 with Table II's radii as it is, and from the same machine moved along the symmetry until each
@@ -41,8 +44,8 @@ from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import RunSpec, digest
 from .verify import failures, summary
 
-__all__ = ["free_spec", "radii_of", "stiffness", "equivalent_start", "jobs", "solve", "study", "table", "answer",
-           "cost_s"]
+__all__ = ["free_spec", "radii_of", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
+           "answer", "cost_s"]
 
 #: A design value counts as at its bound when within this factor of it (eq. 46).
 AT_BOUND = 1.01
@@ -54,8 +57,8 @@ def free_spec(spec: RunSpec) -> RunSpec:
 
 
 def radii_of(config: Configuration, gamma: np.ndarray) -> dict[str, list[float]]:
-    """Each muscle's signed radius vector [m] over (ankle, knee, hip) at design ``gamma``: its own,
-    with the co-designed magnitudes of gamma's tail (``Configuration.radius_slots``)."""
+    """Each muscle's signed radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``:
+    its own, with the co-designed magnitudes of gamma's tail (``Configuration.radius_slots``)."""
     out = {m: list(config.params.radius(m)) for m in config.muscles}
     tail = np.asarray(gamma, float)[2 * len(config.muscles):]
     for (i, j), rho in zip(config.radius_slots, tail, strict=True):
@@ -65,8 +68,9 @@ def radii_of(config: Configuration, gamma: np.ndarray) -> dict[str, list[float]]
 
 
 def stiffness(k: float, r: list[float]) -> dict[str, float]:
-    """What a muscle of stiffness k [N/m] and radii r [m] does to the joints it spans: k r_i^2 on each
-    [N m / rad] (and k r_i r_j between two, the coupling): invariant under the radius scaling above."""
+    """What a muscle of stiffness k [N/m] and radii r [m] does to the joints it spans (eq. 12 with
+    eq. 5): k r_i^2 on each [N m / rad] (and k r_i r_j between two, the coupling), invariant under the
+    radius scaling above."""
     idx = [j for j, v in enumerate(r) if v]
     out = {JOINTS[j]: k * r[j] ** 2 for j in idx}
     if len(idx) == 2:
@@ -74,10 +78,17 @@ def stiffness(k: float, r: list[float]) -> dict[str, float]:
     return out
 
 
+def gearing(n: float, r: list[float]) -> dict[str, float]:
+    """Motor angle per joint angle, n |r_i| [rad/rad], on each joint a muscle of transmission n [rad/m]
+    and radii r [m] spans (eq. 4 with eq. 5): the other invariant of the radius scaling. With
+    ``stiffness`` it fixes the machine (its reflected inertia n^2 r_i^2 I_m too)."""
+    return {JOINTS[j]: n * abs(v) for j, v in enumerate(r) if v}
+
+
 def equivalent_start(config: Configuration, guess: Guess) -> Guess:
     """``guess`` (a solution with ``config``'s radii as given) as a point of the problem with free
     radii, each muscle scaled along the symmetry of the module's docstring (r -> a r, k -> k / a^2,
-    n -> n / a, its motor position -> a p) by the a within the radii's bounds that puts log k and
+    n -> n / a, its pretension -> a p) by the a within the radii's bounds that puts log k and
     log n farthest from their bounds (eq. 46): the same machine, away from the bounds."""
     out = guess.copy()
     ap, m, slots = config.params, len(config.muscles), config.radius_slots
@@ -93,9 +104,10 @@ def equivalent_start(config: Configuration, guess: Guess) -> Guess:
                                   ln - np.log10(ap.n_min), np.log10(ap.n_max) - ln])
         a = 10 ** la[int(np.argmax(room))]
         gamma[i], gamma[m + i], gamma[2 * m + mine] = gamma[i] / a**2, gamma[m + i] / a, rho * a
-        for arr in (out.S, out.V, out.A, *(out.mid or ())):  # the muscle's motor position row
+        row = 3 + 3 + i  # s = [q (3), p of each actuator, the three SEAs first]
+        for arr in (out.S, out.V, out.A, *(out.mid or ())):
             if arr is not None:
-                arr[6 + i] *= a
+                arr[row] *= a
     out.gamma = gamma
     return out
 
@@ -177,6 +189,13 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: objec
     return data
 
 
+def _off(k: float, r: list[float], r0: list[float], k_min: float) -> bool:
+    """Switched off (``nesting.OFF_K_FACTOR``), judged by k r^2 against the given radii's, so that the
+    same machine with other radii is judged alike."""
+    scale = max(abs(v) for v in r) / max(abs(v) for v in r0)
+    return k * scale**2 <= OFF_K_FACTOR * k_min
+
+
 def _at_bound(value: float, lo: float, hi: float) -> str | None:
     return "min" if value <= lo * AT_BOUND else "max" if value * AT_BOUND >= hi else None
 
@@ -194,14 +213,17 @@ def table(data: dict) -> list[dict]:
                 "r0": a["radii"][m], "r": b["radii"][m], "k0": a["k"][m], "k": b["k"][m], "n0": a["n"][m],
                 "n": b["n"][m], "stiffness0": stiffness(a["k"][m], a["radii"][m]),
                 "stiffness": stiffness(b["k"][m], b["radii"][m]),
+                "gearing0": gearing(a["n"][m], a["radii"][m]), "gearing": gearing(b["n"][m], b["radii"][m]),
                 "r_bound": [_at_bound(abs(v), bd["radius_min"], bd["radius_max"]) for v in b["radii"][m] if v],
                 "k_bound": _at_bound(b["k"][m], bd["k_min"], bd["k_max"]),
                 "n_bound": _at_bound(b["n"][m], bd["n_min"], bd["n_max"]),
-                "off": b["k"][m] <= OFF_K_FACTOR * bd["k_min"], "off0": a["k"][m] <= OFF_K_FACTOR * bd["k_min"]}
+                "off": _off(b["k"][m], b["radii"][m], a["radii"][m], bd["k_min"]),
+                "off0": _off(a["k"][m], a["radii"][m], a["radii"][m], bd["k_min"])}
         out.append({"config": row["config"], "E_without": a["E_total"], "E_with": b["E_total"],
                     "saved_J": a["E_total"] - b["E_total"], "saved_pct": 100 * (1 - b["E_total"] / a["E_total"]),
                     "objective_without": a["objective"], "objective_with": b["objective"],
                     "T_without": a["T_total"], "T_with": b["T_total"], "passed": a["passed"] and b["passed"],
+                    "without_passed": a["passed"], "with_passed": b["passed"],
                     "failed": failures(a, "Table II") + failures(b, "free radii"), "muscles": muscles,
                     "higher": b["converged"] and b["objective"] > a["objective"] * (1 + 1e-6),
                     "start_status": row.get("start_status")})
@@ -236,14 +258,20 @@ def answer(rows: list[dict]) -> str:
             + ", ".join(f"{pct(r['objective_with'], r['objective_without'])}" for r in done) + ".")
     if any(r["E_with"] > r["E_without"] for r in done):
         text += " A rise in E_total is energy given up for time or for the cost's other terms."
+    if len(done) > 1:
+        least = [min(done, key=lambda r: r[key]) for key in ("E_without", "E_with")]
+        text += (f" On this mesh and from these starts the least E_total is config {least[0]['config']}'s with Table "
+                 f"II's radii ({least[0]['E_without']:.3g} J{'' if least[0]['without_passed'] else ', indicative'}) "
+                 f"and config {least[1]['config']}'s with the radii free ({least[1]['E_with']:.3g} J"
+                 f"{'' if least[1]['with_passed'] else ', indicative'}).")
     used = [(r["config"], m, mu) for r in done for m, mu in r["muscles"].items() if not mu["off"]]
     bound = [f"{m} (config {c})" for c, m, mu in used if any(mu["r_bound"])]
     if bound:
         text += f" Radii that ran to a bound, of muscles that carry force: {', '.join(bound)}."
     bi = [(c, m, _ratio(mu["r0"]), _ratio(mu["r"])) for c, m, mu in used if _ratio(mu["r0"]) is not None]
     if bi:
-        text += (" The ratio of a biarticular muscle's two radii (the first joint's over the second's), the one thing "
-                 "the radii add that k and n cannot, moved " + ", ".join(f"{m} (config {c}) {a:.2f} → {b:.2f}"
+        text += (" The ratio of a biarticular muscle's two radii (the first joint's over the second's), which k and "
+                 "n cannot change, moved " + ", ".join(f"{m} (config {c}) {a:.2f} → {b:.2f}"
                                                                           for c, m, a, b in bi) + ".")
     off = [f"{m} (config {r['config']})" for r in done for m, mu in r["muscles"].items()
            if mu["off"] and not mu["off0"]]

@@ -228,7 +228,7 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
     for round_ in range(2):  # the best, then (where it did not converge) the runner-up of the middle mesh
         jobs, owner = [], []
         for i, sl in enumerate(slots):
-            records = search.start_records(sl.starts, {}, -1)
+            records = search.start_records(sl.starts, {}, -1, len(sl.spec.config.muscles))
             jobs += [{**common(sl.spec), "candidate": c, "starts": records} for c in chosen.get(i, [])]
             owner += [i] * len(chosen.get(i, []))
         if not jobs:

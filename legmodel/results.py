@@ -270,7 +270,8 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     ma = muscles(ds)
     gamma = None
     if ma:
-        slots = spec_of(ds).config.radius_slots if ds.attrs["spec"]["config"].get("free_radii") else ()
+        free = (ds.attrs.get("spec") or {}).get("config", {}).get("free_radii")
+        slots = spec_of(ds).config.radius_slots if free else ()  # co-designed radii: the file's
         gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values,
                                 [abs(float(ds.r.values[i, j])) for i, j in slots]])
     both = lambda a, b: np.vstack([ds[a].values.T, ds[b].values.T])  # noqa: E731  (joints, then actuators)

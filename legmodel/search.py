@@ -245,20 +245,23 @@ def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) 
     acts = {n: (pts["s"][3 + i], pts["v"][3 + i], pts["a"][3 + i], pts["u"][i]) for i, n in enumerate(names)}
     m = problem.config.muscles
     design = {} if sol.gamma is None else {name: (sol.gamma[i], sol.gamma[len(m) + i]) for i, name in enumerate(m)}
-    return transfer(sol.T, (pts["s"][:3], pts["v"][:3], pts["a"][:3]), acts, design, target)
+    radii = {}
+    if m:  # the solution's own radii (co-designed ones included)
+        r = np.array(problem.system.radius(sol.gamma))
+        radii = {name: r[3 + i].tolist() for i, name in enumerate(m)}
+    return transfer(sol.T, (pts["s"][:3], pts["v"][:3], pts["a"][:3]), acts, design, target, radii)
 
 
 def transfer_dataset(ds, target: Configuration) -> Guess:
-    """A result file's solution as a point of configuration ``target`` (whose radii must be the file's)."""
+    """A result file's solution as a point of configuration ``target`` (whose radii must be the file's,
+    or co-designed)."""
     names = [str(a) for a in ds.actuator.values]
-    for a in target.actuators:
-        if a.name in names and not np.allclose(ds.r.sel(actuator=a.name).values, a.r, rtol=0, atol=1e-12):
-            raise ValueError(f"{a.name}'s pulley radii differ between the result and configuration {target.label}: "
-                             "it is not a point of it")
+    radii = {n: ds.r.values[i].tolist() for i, n in enumerate(names) if not n.startswith("SEA")}
     acts = {n: (ds.p.values[:, i], ds.pd.values[:, i], ds.pdd.values[:, i], ds.u.values[:, i])
             for i, n in enumerate(names)}
     design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not n.startswith("SEA")}
-    return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target)
+    return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target, radii)
+
 
 
 def seed_job(job: dict) -> dict:
@@ -400,7 +403,7 @@ def run_pipeline(spec: RunSpec, log_dir: str | Path | None = None, progress: Cal
         results.append((c, problem, [*c["stages"], *more]))
     ok = [r for r in results if all(s.success for s in r[2])] or results
     c, problem, stages = min(ok, key=lambda r: r[2][-1].objective)
-    records = start_records(starts, {r[0]["index"]: r[2][-1] for r in results}, c["index"])
+    records = start_records(starts, {r[0]["index"]: r[2][-1] for r in results}, c["index"], len(spec.config.muscles))
     return PipelineResult(spec.config.label, stages, problem, None, time.perf_counter() - t0, records)
 
 
@@ -409,19 +412,20 @@ def best_candidate(cands: list[dict]) -> dict:
     return min(cands, key=lambda c: (not c["stages"][-1].success, c["stages"][-1].objective))
 
 
-def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: int) -> list[dict]:
+def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: int, muscles: int) -> list[dict]:
     """What a result file records of every start: kind, starting design, the coarse optimum (its
-    objective, status, motion T_total and design) and, when refined, the refined objective."""
+    objective, status, motion T_total and design: k and n of the ``muscles`` co-designed ones) and,
+    when refined, the refined objective."""
     out = []
     for s in starts:
         r = s["stages"][-1]
         g = r.solution.gamma
-        m = 0 if g is None else g.size // 2
+        m = 0 if g is None else muscles
         rec = {"index": s["index"], "kind": s["kind"], "design0": s["design0"], "retime": s["retime"],
                "objective": r.objective, "status": r.status, "converged": r.success,
                "T_total": float(np.sum(r.solution.T)), "E_total": s.get("E_total"),
                "wall_s": r.wall_s + r.build_s, "chosen": s["index"] == chosen,
-               "k": [] if g is None else g[:m].tolist(), "n": [] if g is None else g[m:].tolist()}
+               "k": [] if g is None else g[:m].tolist(), "n": [] if g is None else g[m:2 * m].tolist()}
         if s["index"] in refined:
             f = refined[s["index"]]
             rec.update(refined_objective=f.objective, refined_converged=f.success)

@@ -145,7 +145,7 @@ class ActuatedSystem:
 
     def radii(self, gamma: ca.SX | ca.MX) -> list[list]:
         """Each actuator's radius vector over (ankle, knee, hip) (eq. 5): its own, or for a co-designed
-        radius its Table II sign times gamma's magnitude."""
+        radius its given sign times gamma's magnitude."""
         r = [list(a.r) for a in self.actuators]
         base = 2 * len(self.codesigned)
         for j, (i, joint) in enumerate(self.radius_slots):
@@ -159,7 +159,7 @@ class ActuatedSystem:
         missing = [m for m in names if m not in k or m not in n]
         if missing:
             raise ValueError(f"design values missing for {', '.join(missing)}")
-        return np.array([k[m] for m in names] + [n[m] for m in names], dtype=float)
+        return np.array([k[m] for m in names] + [n[m] for m in names] + self.config.radius_start(), dtype=float)
 
     def full_design(self, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, n) for every actuator, SEAs included, as numpy arrays."""

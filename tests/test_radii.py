@@ -44,6 +44,8 @@ def test_bad_radius_bounds_and_fields_are_refused():
         ActuatorParams(radius_min=0.2)
     with pytest.raises(ParameterError, match="radius_min"):
         ActuatorParams(radius_min=-0.01)
+    with pytest.raises(ConfigurationError, match="free_radii must be a list of muscle names, not the string 'VAS'"):
+        dataclasses.replace(FREE, free_radii="VAS")
     with pytest.raises(ConfigurationError, match="'free_radii' must be a list"):
         configuration({"name": "x", "muscles": {"VAS": [0, 0.075, 0]}, "free_radii": "VAS"})
 
@@ -87,6 +89,7 @@ def test_scaling_a_muscles_radii_with_k_over_a2_and_n_over_a_is_the_same_machine
     k, k2 = g[1], g2[1]
     r, r2 = radii.radii_of(FREE, g)["GAS"], radii.radii_of(FREE, g2)["GAS"]
     assert radii.stiffness(k2, r2) == pytest.approx(radii.stiffness(k, r), rel=1e-12)
+    assert radii.gearing(g2[3], r2) == pytest.approx(radii.gearing(g[3], r), rel=1e-12)
 
 
 def test_radii_of_keeps_the_signs_of_table_ii():
@@ -151,15 +154,23 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
     assert rows[0]["muscles"]["VAS"]["r_bound"] == ["min"] and rows[0]["muscles"]["VAS"]["n_bound"] == "max"
     assert rows[0]["muscles"]["GAS"]["r_bound"] == [None, None] and not rows[0]["higher"]
     assert rows[0]["muscles"]["GAS"]["off"] and rows[0]["muscles"]["GAS"]["off0"]  # k = 1.5 N/m
+    small = radii.table({**data, "rows": [_row("2", 40.0, 38.0, r0, {**r1, "GAS": [-0.0075, -0.0035, 0]},
+                                               k=(5000.0, 500.0))]})
+    assert small[0]["muscles"]["GAS"]["off"]  # k r^2 as at 5 N/m with Table II's radii: judged by the machine
     text = radii.answer(rows)
     assert text.startswith("**Answer.** With the radii co-designed, E_total changes by -5.0 % in config 2 against")
     assert "ran to a bound, of muscles that carry force: VAS (config 2)." in text
     assert "GAS (config 2)" not in text  # switched off in both: its radii mean nothing
+    assert "least E_total" not in text  # one configuration converged: nothing to rank
     assert text.endswith("Not converged, left out: config 3.")
     on = radii.table({**data, "rows": [_row("2", 40.0, 41.0, r0, r1, k=(5000.0, 2e4))]})
     text = radii.answer(on)
     assert "+2.5 % in config 2" in text and "energy given up for time" in text
     assert "GAS (config 2) 2.14 → 3.00" in text
+    two = radii.table({**data, "rows": [_row("2", 40.0, 41.0, r0, r1, k=(5000.0, 2e4)),
+                                        _row("3", 50.0, 30.0, r0, r1, k=(5000.0, 2e4))]})
+    assert ("the least E_total is config 2's with Table II's radii (40 J) and config 3's with the radii free (30 J)"
+            in radii.answer(two))
     assert radii.cost_s(data) == pytest.approx(2 * (1.5 + 1.5 + 1.0))
     assert radii.answer(rows[1:]).startswith("**Answer.** No configuration")
 
@@ -204,3 +215,28 @@ def test_the_equivalent_start_is_the_same_machine_away_from_the_bounds(config2_s
         assert np.allclose(a1[:3], a0[:3], rtol=1e-9, atol=1e-9)
         assert np.allclose(np.array(sys_.power(moved.S[:, k], moved.V[:, k], moved.U[:, k], moved.gamma)),
                            np.array(sys_.power(start.S[:, k], start.V[:, k], start.U[:, k], as_given)), atol=1e-9)
+
+
+def test_a_result_with_free_radii_maps_only_into_a_configuration_that_frees_them_too():
+    from legmodel.nesting import maps_into
+
+    fixed = configuration(2)
+    assert maps_into(fixed, {"VAS", "GAS"}, dataclasses.replace(FREE, name="free", number=None))
+    assert not maps_into(dataclasses.replace(FREE, name="free", number=None), {"VAS"}, fixed)  # its radii moved
+    only_gas = dataclasses.replace(FREE, name="free-gas", number=None, free_radii=("GAS",))
+    assert maps_into(only_gas, {"VAS"}, fixed)  # VAS's radii are Table II's in both
+
+
+def test_transfer_carries_the_results_radii_into_a_configuration_that_frees_them(config2_short):
+    from legmodel.search import transfer_dataset
+
+    ds = config2_short.copy(deep=True)
+    ds["r"].loc[{"actuator": "GAS"}] = [-0.1, -0.03, 0.0]  # as if co-designed
+    ds["k"].loc[{"actuator": "GAS"}] = 2e4  # and used: a switched-off muscle would enter anew
+    with pytest.raises(ValueError, match="GAS's pulley radii differ"):
+        transfer_dataset(ds, configuration(2))
+    g = transfer_dataset(ds, FREE).gamma
+    assert g[-3:].tolist() == pytest.approx([0.075, 0.1, 0.03])  # VAS as it was, GAS's as the file's
+    ds["k"].loc[{"actuator": "GAS"}] = 1.0  # switched off: it enters anew with configuration 2's radii
+    g = transfer_dataset(ds, configuration(2)).gamma
+    assert g[1] == 1.0 and g[3] == 1.0  # GAS at k_min and n_min

@@ -114,7 +114,7 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
     monkeypatch.setattr(search, "middle_job", middle)
     monkeypatch.setattr(search, "refine_job", final)
-    monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen: [])
+    monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen, muscles: [])
     rep._refine([slot], None, lambda spec: {"spec": spec}, lambda line: None)
     assert refined == [1, 0]  # the best of the middle mesh, then the runner-up
     written = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
