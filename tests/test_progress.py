@@ -55,7 +55,7 @@ def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     params = {**book.defaults(quick=True), "results": str(tmp_path)}
     plan = book.planned_jobs(params)
     assert set(plan) == {"search", "pretension", "sweep", "landscapes", "sensitivity", "calibration", "prediction",
-                         "mechanism", "robustness", "holds", "notebooks"}
+                         "mechanism", "robustness", "holds", "radii", "notebooks"}
     # five configurations and three variant groups of two, none cached: every one has its starts and refinement
     assert plan["search"] >= 5 + 3 * 2
     assert plan["sweep"] == 5 * 3 * 4
@@ -63,6 +63,7 @@ def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     assert plan["pretension"] == 4  # configs 1-4 have muscles
     assert plan["robustness"] == 5 + 1  # config 2's design at five loads and on the alternative waypoints
     assert plan["holds"] == 5  # every configuration with and without the holds
+    assert plan["radii"] == 4  # configs 1-4 with Table II's radii and free ones
     assert plan["sensitivity"] == 1 + 21 + 3 * 3 - 5  # ours, the alternatives, the 3 x 3 map less those
     assert plan["calibration"] == 2 * (1 + 1) + 4  # per reading the start and one step; the summed cost's probes
     assert plan["prediction"] == 0  # the quick book's fit aims at the paper's numbers with other tasks: it misses
