@@ -240,6 +240,15 @@ def _ratio(r: list[float]) -> float | None:
     return nz[0] / nz[1] if len(nz) == 2 else None
 
 
+def _least(rows: list[dict], which: str) -> str:
+    """The configuration(s) with the least E_total of solve ``which``, ties within 0.1 % named together."""
+    low = min(r[f"E_{which}"] for r in rows)
+    tied = [r for r in rows if r[f"E_{which}"] <= low * (1 + 1e-3)]
+    names = " and ".join(r["config"] for r in tied)
+    flag = "" if all(r[f"{which}_passed"] for r in tied) else ", indicative"
+    return (f"config {names}'s" if len(tied) == 1 else f"configs {names}'s (within 0.1 %)") + f" ({low:.3g} J{flag})"
+
+
 def answer(rows: list[dict]) -> str:
     """The section's answer in one paragraph, from ``table``: how E_total and the objective move with
     the radii free in each configuration whose solves converged, which radii of a muscle that carries
@@ -259,11 +268,8 @@ def answer(rows: list[dict]) -> str:
     if any(r["E_with"] > r["E_without"] for r in done):
         text += " A rise in E_total is energy given up for time or for the cost's other terms."
     if len(done) > 1:
-        least = [min(done, key=lambda r: r[key]) for key in ("E_without", "E_with")]
-        text += (f" On this mesh and from these starts the least E_total is config {least[0]['config']}'s with Table "
-                 f"II's radii ({least[0]['E_without']:.3g} J{'' if least[0]['without_passed'] else ', indicative'}) "
-                 f"and config {least[1]['config']}'s with the radii free ({least[1]['E_with']:.3g} J"
-                 f"{'' if least[1]['with_passed'] else ', indicative'}).")
+        text += (f" On this mesh and from these starts the least E_total is {_least(done, 'without')} with Table II's "
+                 f"radii and {_least(done, 'with')} with the radii free.")
     used = [(r["config"], m, mu) for r in done for m, mu in r["muscles"].items() if not mu["off"]]
     bound = [f"{m} (config {c})" for c, m, mu in used if any(mu["r_bound"])]
     if bound:

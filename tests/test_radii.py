@@ -169,8 +169,11 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
     assert "GAS (config 2) 2.14 → 3.00" in text
     two = radii.table({**data, "rows": [_row("2", 40.0, 41.0, r0, r1, k=(5000.0, 2e4)),
                                         _row("3", 50.0, 30.0, r0, r1, k=(5000.0, 2e4))]})
-    assert ("the least E_total is config 2's with Table II's radii (40 J) and config 3's with the radii free (30 J)"
+    assert ("the least E_total is config 2's (40 J) with Table II's radii and config 3's (30 J) with the radii free"
             in radii.answer(two))
+    tie = radii.table({"bounds": {"1": bounds, "2": bounds}, "rows": [_row("2", 40.0, 41.0, r0, r1, k=(5000.0, 2e4)),
+                                        _row("1", 40.01, 30.0, r0, r1, k=(5000.0, 2e4))]})
+    assert "configs 2 and 1's (within 0.1 %) (40 J) with Table II's radii" in radii.answer(tie)
     assert radii.cost_s(data) == pytest.approx(2 * (1.5 + 1.5 + 1.0))
     assert radii.answer(rows[1:]).startswith("**Answer.** No configuration")
 
