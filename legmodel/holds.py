@@ -227,5 +227,6 @@ def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMA
 
 def cost_s(data: dict) -> float:
     """The study's solver time [core-s]: IPOPT and the builds, summed over every solve."""
-    return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] + row[s].get("start_s", 0.0) for row in data["rows"]
-                         for s in ("without", "with")]))
+    from .search import study_cost_s
+
+    return study_cost_s(data["rows"])

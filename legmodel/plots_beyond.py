@@ -66,6 +66,21 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     return fig
 
 
+def _energy_bars(ax: plt.Axes, table: Sequence[dict], bars: tuple, width: float) -> None:
+    """Each configuration's energies side by side on a log scale, one bar per (offset, key, style) of
+    ``bars``; a row whose solves are not good (not converged, or a failed check) is labelled."""
+    x = np.arange(len(table))
+    for dx, key, style in bars:
+        ax.bar(x + dx, [r[key] for r in table], width, **style)
+    for i, r in enumerate(table):
+        if not r["passed"]:
+            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
+    ax.set_ylabel("E_total [J]")
+    ax.legend(fontsize=8, frameon=False)
+
+
 def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
     """Left: each configuration's E_total without and with the holds, and the part of the latter
     spent while holding, side by side on a log scale (the baseline's energies are an order of
@@ -73,18 +88,9 @@ def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
     against its configuration's bound n_max: a muscle at the bound holds its tension as a passive
     spring (``holds.table``; ``n_max`` per configuration)."""
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.3))
-    x = np.arange(len(table))
-    for dx, key, style in ((-0.27, "E_without", {"color": "0.7", "label": "without holds"}),
-                           (0.0, "E_with", {"color": "C3", "alpha": 0.55, "label": "with holds"}),
-                           (0.27, "E_holds", {"color": "C3", "label": "with: while holding"})):
-        ax.bar(x + dx, [r[key] for r in table], 0.27, **style)
-    for i, r in enumerate(table):
-        if not r["passed"]:  # a solve that did not converge or failed a check
-            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
-    ax.set_yscale("log")
-    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
-    ax.set_ylabel("E_total [J]")
-    ax.legend(fontsize=8, frameon=False)
+    _energy_bars(ax, table, ((-0.27, "E_without", {"color": "0.7", "label": "without holds"}),
+                             (0.0, "E_with", {"color": "C3", "alpha": 0.55, "label": "with holds"}),
+                             (0.27, "E_holds", {"color": "C3", "label": "with: while holding"})), 0.27)
     labels, i = [], 0
     for r in table:
         first = i
@@ -110,17 +116,8 @@ def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]])
     from .leg import JOINTS
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.5))
-    x = np.arange(len(table))
-    for dx, key, style in ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
-                           (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})):
-        ax.bar(x + dx, [r[key] for r in table], 0.4, **style)
-    for i, r in enumerate(table):
-        if not r["passed"]:
-            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
-    ax.set_yscale("log")
-    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
-    ax.set_ylabel("E_total [J]")
-    ax.legend(fontsize=8, frameon=False)
+    _energy_bars(ax, table, ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
+                             (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})), 0.4)
     labels, i = [], 0
     for r in table:
         first = i

@@ -47,7 +47,7 @@ from .problem import Guess, StageProblem, StageResult
 from .spec import RunSpec
 
 __all__ = ["START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "REFINE_WITHIN", "MIDDLE_ITER", "starting_designs",
-           "start_plan", "run_study",
+           "start_plan", "run_study", "study_cost_s",
            "gamma_of", "run_map", "rigid_job", "fixed_job", "start_job", "seed_job", "refine_job", "repair_job",
            "candidates", "best_candidate", "middle_job", "run_pipeline", "start_records", "transfer_solution",
            "transfer_dataset"]
@@ -173,6 +173,13 @@ def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | o
     say(header)
     rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"))
     return rows, time.perf_counter() - t0
+
+
+def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")) -> float:
+    """A study's solver time [core-s]: IPOPT, the builds and any starts (``start_s``), summed over the
+    ``solves`` of every row (each a ``verify.summary``)."""
+    return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] + row[s].get("start_s", 0.0) for row in rows
+                         for s in solves]))
 
 
 def _log(job: dict) -> Log:
