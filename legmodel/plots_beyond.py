@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 
@@ -66,16 +67,23 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     return fig
 
 
-def _energy_bars(ax: plt.Axes, table: Sequence[dict], bars: tuple, width: float) -> None:
+def _energy_bars(ax: plt.Axes, table: Sequence[dict], bars: tuple, width: float,
+                 mark: Callable[[dict], list[tuple[float, float]]] | None = None) -> None:
     """Each configuration's energies side by side on a log scale, one bar per (offset, key, style) of
-    ``bars``; a row whose solves are not good (not converged, or a failed check) is labelled."""
+    ``bars``; a solve that is not good (not converged, or a failed check) is labelled above its bar
+    (``mark``: row -> (offset, height) of each such bar; by default the row's "with" bar)."""
     x = np.arange(len(table))
     for dx, key, style in bars:
         ax.bar(x + dx, [r[key] for r in table], width, **style)
+    mark = mark or (lambda r: [] if r["passed"] else [(0.0, r["E_with"])])
+    top = 0.0
     for i, r in enumerate(table):
-        if not r["passed"]:
-            ax.text(i, r["E_with"] * 1.3, "not good", ha="center", fontsize=8)
+        for dx, height in mark(r):
+            ax.text(i + dx, height * 1.3, "not good", ha="center", fontsize=8)
+            top = max(top, height * 1.3)
     ax.set_yscale("log")
+    if top * 1.6 > ax.get_ylim()[1]:  # room for the label inside the frame
+        ax.set_ylim(top=top * 1.6)
     ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
     ax.set_ylabel("E_total [J]")
     ax.legend(fontsize=8, frameon=False)
@@ -117,7 +125,9 @@ def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]])
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.5))
     _energy_bars(ax, table, ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
-                             (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})), 0.4)
+                             (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})), 0.4,
+                 mark=lambda r: [(dx, r[f"E_{w}"]) for dx, w in ((-0.2, "without"), (0.2, "with"))
+                                 if not r[f"{w}_passed"]])
     labels, i = [], 0
     for r in table:
         first = i
@@ -134,6 +144,10 @@ def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]])
             bx.hlines([100 * bd["radius_min"], 100 * bd["radius_max"]], first - 0.4, i - 0.6, color="k", lw=0.8,
                       ls="--", label="bounds" if not first else None)
     bx.set_yscale("log")
+    for axis in (ax.yaxis, bx.yaxis):  # plain numbers (2, 3, 10), not 2x10^0
+        axis.set_minor_locator(mticker.LogLocator(base=10, subs=(2.0, 3.0, 5.0)))
+        axis.set_major_formatter(mticker.FormatStrFormatter("%g"))
+        axis.set_minor_formatter(mticker.FormatStrFormatter("%g"))
     bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
     bx.set_ylabel("pulley radius |r| [cm]")
     bx.legend(fontsize=8, frameon=False, loc="center left", bbox_to_anchor=(1.0, 0.5))

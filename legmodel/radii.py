@@ -273,7 +273,7 @@ def answer(rows: list[dict]) -> str:
     used = [(r["config"], m, mu) for r in done for m, mu in r["muscles"].items() if not mu["off"]]
     bound = [f"{m} (config {c})" for c, m, mu in used if any(mu["r_bound"])]
     if bound:
-        text += f" Radii that ran to a bound, of muscles that carry force: {', '.join(bound)}."
+        text += f" Radii that ran to a bound, of muscles that carry force (not switched off): {', '.join(bound)}."
     bi = [(c, m, _ratio(mu["r0"]), _ratio(mu["r"])) for c, m, mu in used if _ratio(mu["r0"]) is not None]
     if bi:
         text += (" The ratio of a biarticular muscle's two radii (the first joint's over the second's), which k and "

@@ -159,7 +159,7 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
     assert small[0]["muscles"]["GAS"]["off"]  # k r^2 as at 5 N/m with Table II's radii: judged by the machine
     text = radii.answer(rows)
     assert text.startswith("**Answer.** With the radii co-designed, E_total changes by -5.0 % in config 2 against")
-    assert "ran to a bound, of muscles that carry force: VAS (config 2)." in text
+    assert "ran to a bound, of muscles that carry force (not switched off): VAS (config 2)." in text
     assert "GAS (config 2)" not in text  # switched off in both: its radii mean nothing
     assert "least E_total" not in text  # one configuration converged: nothing to rank
     assert text.endswith("Not converged, left out: config 3.")
