@@ -246,7 +246,9 @@ def _least(rows: list[dict], which: str) -> str:
     tied = [r for r in rows if r[f"E_{which}"] <= low * (1 + 1e-3)]
     names = " and ".join(r["config"] for r in tied)
     flag = "" if all(r[f"{which}_passed"] for r in tied) else ", indicative"
-    return (f"config {names}'s" if len(tied) == 1 else f"configs {names}'s (within 0.1 %)") + f" ({low:.3g} J{flag})"
+    if len(tied) == 1:
+        return f"config {names}'s ({low:.3g} J{flag})"
+    return f"configs {names}'s ({low:.3g} J{flag}, within 0.1 % of each other)"
 
 
 def answer(rows: list[dict]) -> str:

@@ -173,7 +173,7 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
             in radii.answer(two))
     tie = radii.table({"bounds": {"1": bounds, "2": bounds}, "rows": [_row("2", 40.0, 41.0, r0, r1, k=(5000.0, 2e4)),
                                         _row("1", 40.01, 30.0, r0, r1, k=(5000.0, 2e4))]})
-    assert "configs 2 and 1's (within 0.1 %) (40 J) with Table II's radii" in radii.answer(tie)
+    assert "configs 2 and 1's (40 J, within 0.1 % of each other) with Table II's radii" in radii.answer(tie)
     assert radii.cost_s(data) == pytest.approx(2 * (1.5 + 1.5 + 1.0))
     assert radii.answer(rows[1:]).startswith("**Answer.** No configuration")
 
