@@ -363,11 +363,12 @@ def radii_path(params: dict) -> Path:
 def radii(params: dict, pool: object | None = None, progress: Callable[[str], None] | None = print) -> dict | None:
     """Every shown configuration with muscles with Table II's radii and with its radii co-designed
     (``radii.study``), on the sweep's mesh; None when no shown configuration has muscles."""
+    from .configurations import configuration
     from .radii import study
     from .results import ResultsFolder
 
     folder = ResultsFolder(results_dir(params))
-    shown = [folder.read(c) for c in params["configs"] if int(c) != 0]
+    shown = [folder.read(c) for c in params["configs"] if configuration(c).codesigned]
     return study(shown, radii_path(params), sweep_mesh(params), pool=pool, progress=progress) if shown else None
 
 

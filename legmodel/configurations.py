@@ -15,6 +15,7 @@ radius's sign kept and its magnitude within ``radius_min``-``radius_max``, start
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -105,9 +106,22 @@ class Configuration:
         return (np.array([ap.k_min] * m + [ap.n_min] * m + [ap.radius_min] * f, float),
                 np.array([ap.k_max] * m + [ap.n_max] * m + [ap.radius_max] * f, float))
 
-    def radius_start(self) -> list[float]:
-        """The magnitudes [m] of the co-designed radii as given (Table II's by default)."""
-        return [abs(self.params.radius(self.muscles[i - 3])[j]) for i, j in self.radius_slots]
+    def radius_tail(self, radii: Mapping[str, Sequence[float]] | None = None) -> list[float]:
+        """gamma's tail: the magnitudes [m] of the co-designed radii, from radius vectors per muscle
+        (eq. 5's r; by default the configuration's own, Table II's unless given otherwise)."""
+        given = radii or {}
+        return [abs(float(given.get(m, self.params.radius(m))[j]))
+                for m, j in ((self.muscles[i - 3], j) for i, j in self.radius_slots)]
+
+    def radii_at(self, gamma) -> dict[str, list]:
+        """Each muscle's radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``: its
+        own, with the co-designed magnitudes of gamma's tail and their own signs (numbers or CasADi)."""
+        out = {m: list(self.params.radius(m)) for m in self.muscles}
+        base = 2 * len(self.muscles)
+        for t, (i, j) in enumerate(self.radius_slots):
+            m = self.muscles[i - 3]
+            out[m][j] = (1.0 if out[m][j] > 0 else -1.0) * gamma[base + t]
+        return out
 
     def to_dict(self) -> dict:
         """Everything that defines the configuration, as JSON-ready data (``configuration`` reads it back)."""

@@ -139,9 +139,7 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
             k, n = design.get(a.name, (ap.k_min, ap.n_min)) if kept else (ap.k_min, ap.n_min)
             k_out.append(k)
             n_out.append(n)
-    tail = [abs(float(kept_radii.get(m, target.params.radius(m))[j]))
-            for m, j in ((target.muscles[i - 3], j) for i, j in target.radius_slots)]  # eq. (5)'s co-designed r
-    gamma = np.array(k_out + n_out + tail, float) if target.codesigned else None
+    gamma = np.array(k_out + n_out + target.radius_tail(kept_radii), float) if target.codesigned else None
     s = np.vstack([q, *rows["p"]])
     v = np.vstack([qd, *rows["pd"]])
     acc = np.vstack([qdd, *rows["pdd"]])

@@ -44,7 +44,7 @@ from .results import cached_json, guess_from_dataset, spec_of, write_json
 from .spec import RunSpec, digest
 from .verify import failures, summary
 
-__all__ = ["free_spec", "radii_of", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
+__all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
            "answer", "cost_s"]
 
 #: A design value counts as at its bound when within this factor of it (eq. 46).
@@ -54,17 +54,6 @@ AT_BOUND = 1.01
 def free_spec(spec: RunSpec) -> RunSpec:
     """``spec`` with every muscle's nonzero radii co-designed, starting from its own (Table II's)."""
     return spec.replace(config=dataclasses.replace(spec.config, free_radii=spec.config.muscles))
-
-
-def radii_of(config: Configuration, gamma: np.ndarray) -> dict[str, list[float]]:
-    """Each muscle's signed radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``:
-    its own, with the co-designed magnitudes of gamma's tail (``Configuration.radius_slots``)."""
-    out = {m: list(config.params.radius(m)) for m in config.muscles}
-    tail = np.asarray(gamma, float)[2 * len(config.muscles):]
-    for (i, j), rho in zip(config.radius_slots, tail, strict=True):
-        m = config.muscles[i - 3]
-        out[m][j] = float(np.sign(out[m][j]) * rho)
-    return out
 
 
 def stiffness(k: float, r: list[float]) -> dict[str, float]:
@@ -92,7 +81,7 @@ def equivalent_start(config: Configuration, guess: Guess) -> Guess:
     log n farthest from their bounds (eq. 46): the same machine, away from the bounds."""
     out = guess.copy()
     ap, m, slots = config.params, len(config.muscles), config.radius_slots
-    gamma = np.concatenate([guess.gamma[:2 * m], config.radius_start()])
+    gamma = np.concatenate([guess.gamma[:2 * m], config.radius_tail()])
     for i in range(m):
         mine = np.array([t for t, (act, _) in enumerate(slots) if act == 3 + i], int)
         if not mine.size:
@@ -136,7 +125,7 @@ def solve(job: dict) -> dict:
     spec, free, seg, names = job["spec"], job["free_spec"], job["segments"], job["names"]
     (_, start), (p_table, r_table) = held_then_free(spec, job["start"], seg)
     as_given = r_table.solution.copy()
-    as_given.gamma = np.concatenate([as_given.gamma, free.config.radius_start()])
+    as_given.gamma = np.concatenate([as_given.gamma, free.config.radius_tail()])
     problem = cached_problem(free, "codesign", seg, True)
     ends = [problem.solve(g, options=ipopt.nearby(free.settings))
             for g in (as_given, equivalent_start(free.config, r_table.solution))]
@@ -147,9 +136,9 @@ def solve(job: dict) -> dict:
     other_s = sum(r.wall_s + r.build_s for r in ends if r is not best)
     return {"config": job["config"], "start_status": start.status, "starts": starts,
             "without": {**summary(p_table, r_table, names), "start_s": start.wall_s + start.build_s,
-                        "radii": radii_of(spec.config, r_table.solution.gamma)},
+                        "radii": spec.config.radii_at(r_table.solution.gamma)},
             "with": {**summary(problem, best, names), "start_s": other_s,
-                     "radii": radii_of(free.config, best.solution.gamma)}}
+                     "radii": free.config.radii_at(best.solution.gamma)}}
 
 
 def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: object | None = None,

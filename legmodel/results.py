@@ -271,9 +271,8 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     gamma = None
     if ma:
         free = (ds.attrs.get("spec") or {}).get("config", {}).get("free_radii")
-        slots = spec_of(ds).config.radius_slots if free else ()  # co-designed radii: the file's
-        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values,
-                                [abs(float(ds.r.values[i, j])) for i, j in slots]])
+        tail = spec_of(ds).config.radius_tail({m: ds.r.sel(actuator=m).values for m in ma}) if free else []
+        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values, tail])
     both = lambda a, b: np.vstack([ds[a].values.T, ds[b].values.T])  # noqa: E731  (joints, then actuators)
     # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
     return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),

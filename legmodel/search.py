@@ -118,7 +118,7 @@ def gamma_of(config: Configuration, design: dict) -> np.ndarray | None:
     if not config.codesigned:
         return None
     return np.array([design[m][0] for m in config.muscles] + [design[m][1] for m in config.muscles]
-                    + config.radius_start(), float)
+                    + config.radius_tail(), float)
 
 
 def _fit_time(spec: RunSpec, T: np.ndarray, factors: Sequence[float]) -> np.ndarray:
@@ -268,7 +268,6 @@ def transfer_dataset(ds, target: Configuration) -> Guess:
             for i, n in enumerate(names)}
     design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not n.startswith("SEA")}
     return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target, radii)
-
 
 
 def seed_job(job: dict) -> dict:

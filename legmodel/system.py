@@ -146,11 +146,8 @@ class ActuatedSystem:
     def radii(self, gamma: ca.SX | ca.MX) -> list[list]:
         """Each actuator's radius vector over (ankle, knee, hip) (eq. 5): its own, or for a co-designed
         radius its given sign times gamma's magnitude."""
-        r = [list(a.r) for a in self.actuators]
-        base = 2 * len(self.codesigned)
-        for j, (i, joint) in enumerate(self.radius_slots):
-            r[i][joint] = (1.0 if r[i][joint] > 0 else -1.0) * gamma[base + j]
-        return r
+        muscles = self.config.radii_at(gamma)
+        return [muscles[a.name] if a.kind == "MA" else list(a.r) for a in self.actuators]
 
     def design_vector(self, k: dict[str, float] | None = None, n: dict[str, float] | None = None) -> np.ndarray:
         """gamma from per-muscle dictionaries {name: value}; missing names raise."""
@@ -159,7 +156,7 @@ class ActuatedSystem:
         missing = [m for m in names if m not in k or m not in n]
         if missing:
             raise ValueError(f"design values missing for {', '.join(missing)}")
-        return np.array([k[m] for m in names] + [n[m] for m in names] + self.config.radius_start(), dtype=float)
+        return np.array([k[m] for m in names] + [n[m] for m in names] + self.config.radius_tail(), dtype=float)
 
     def full_design(self, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, n) for every actuator, SEAs included, as numpy arrays."""

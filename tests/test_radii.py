@@ -20,7 +20,7 @@ FREE = dataclasses.replace(configuration(2), free_radii=("VAS", "GAS"))
 
 def test_free_radii_are_data_and_leave_the_paper_configurations_keys_alone():
     assert FREE.radius_slots == ((3, 1), (4, 0), (4, 1))  # VAS on the knee, GAS on ankle and knee
-    assert FREE.radius_start() == [0.075, 0.075, 0.035]
+    assert FREE.radius_tail() == [0.075, 0.075, 0.035]
     lo, hi = FREE.design_bounds()
     assert lo[-3:].tolist() == [0.02] * 3 and hi[-3:].tolist() == [0.12] * 3 and lo.size == 7
     assert "free_radii" not in configuration(2).to_dict()  # the paper's: the keys written before stand
@@ -60,7 +60,7 @@ def test_at_table_ii_radii_the_free_model_is_the_paper_model():
     fixed, free = get_system(2), get_system(FREE)
     s, v, u = _point(fixed)
     g = np.array([5000.0, 2e4, 1e5, 9e3])
-    g_free = np.concatenate([g, FREE.radius_start()])
+    g_free = np.concatenate([g, FREE.radius_tail()])
     for name in ("acceleration", "power"):
         assert np.allclose(np.array(getattr(free, name)(s, v, u, g_free)), np.array(getattr(fixed, name)(s, v, u, g)),
                            rtol=1e-13)
@@ -87,14 +87,14 @@ def test_scaling_a_muscles_radii_with_k_over_a2_and_n_over_a_is_the_same_machine
     rate, rate2 = (np.array(sys_.elongation_rate(x, y)).ravel() for x, y in ((v, g), (v2, g2)))
     assert rate2[gas] == pytest.approx(a * rate[gas], rel=1e-10)
     k, k2 = g[1], g2[1]
-    r, r2 = radii.radii_of(FREE, g)["GAS"], radii.radii_of(FREE, g2)["GAS"]
+    r, r2 = FREE.radii_at(g)["GAS"], FREE.radii_at(g2)["GAS"]
     assert radii.stiffness(k2, r2) == pytest.approx(radii.stiffness(k, r), rel=1e-12)
     assert radii.gearing(g2[3], r2) == pytest.approx(radii.gearing(g[3], r), rel=1e-12)
 
 
-def test_radii_of_keeps_the_signs_of_table_ii():
+def test_radii_at_keeps_the_signs_of_table_ii():
     g = np.array([1.0, 1.0, 1.0, 1.0, 0.05, 0.1, 0.02])
-    assert radii.radii_of(FREE, g) == {"VAS": [0.0, 0.05, 0.0], "GAS": [-0.1, -0.02, 0.0]}
+    assert FREE.radii_at(g) == {"VAS": [0.0, 0.05, 0.0], "GAS": [-0.1, -0.02, 0.0]}
     assert radii.stiffness(100.0, [-0.1, -0.02, 0.0]) == pytest.approx(
         {"ankle": 1.0, "knee": 0.04, "coupling": 0.2})
 
@@ -108,10 +108,10 @@ def test_a_solve_with_free_radii_keeps_them_within_their_bounds_and_ends_no_high
     r0 = p0.solve(start, options=ipopt.nearby(spec.settings))
     problem = stage_problem(free, "codesign", 6)
     guess = r0.solution.copy()
-    guess.gamma = np.concatenate([guess.gamma, free.config.radius_start()])
+    guess.gamma = np.concatenate([guess.gamma, free.config.radius_tail()])
     r = problem.solve(guess)
     assert r.success and r.objective <= r0.objective * (1 + 1e-8)
-    found = radii.radii_of(free.config, r.solution.gamma)
+    found = free.config.radii_at(r.solution.gamma)
     magnitudes = [abs(x) for m in found.values() for x in m if x]
     assert len(magnitudes) == 3 and all(0.02 - 1e-9 <= x <= 0.12 + 1e-9 for x in magnitudes)
     assert found["GAS"][0] < 0 and found["GAS"][1] < 0 and found["VAS"][1] > 0
@@ -129,7 +129,7 @@ def test_a_result_with_free_radii_stores_them_and_restarts_from_them(tmp_path):
     ds = ResultsFolder(tmp_path).read("single-bi")
     assert spec_of(ds) == spec
     g = guess_from_dataset(ds).gamma
-    assert g.size == 7 and np.allclose(radii.radii_of(FREE, g)["GAS"], ds.r.sel(actuator="GAS").values)
+    assert g.size == 7 and np.allclose(FREE.radii_at(g)["GAS"], ds.r.sel(actuator="GAS").values)
 
 
 def _row(config, e0, e1, r0, r1, k=(5000.0, 1.5), converged=True):
@@ -207,7 +207,7 @@ def test_the_equivalent_start_is_the_same_machine_away_from_the_bounds(config2_s
     start = guess_from_dataset(config2_short)
     start.gamma[1] = 1e5  # GAS at k_max: only larger radii bring it inside
     moved = radii.equivalent_start(FREE, start)
-    as_given = np.concatenate([start.gamma, FREE.radius_start()])
+    as_given = np.concatenate([start.gamma, FREE.radius_tail()])
     sys_ = get_system(FREE)
     lo, hi = FREE.design_bounds()
     assert np.all(moved.gamma >= lo) and np.all(moved.gamma <= hi) and moved.gamma[1] < 1e5
