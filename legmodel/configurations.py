@@ -113,6 +113,14 @@ class Configuration:
         return [abs(float(given.get(m, self.params.radius(m))[j]))
                 for m, j in ((self.muscles[i - 3], j) for i, j in self.radius_slots)]
 
+    def split_design(self, gamma) -> dict[str, tuple[float, float]]:
+        """Each muscle's (k [N/m], n [rad/m]) of design ``gamma`` = [k..., n..., radius tail] (eq. 46):
+        the one reader of gamma's layout; empty for the baseline (``gamma`` None or empty)."""
+        if gamma is None or len(gamma) == 0:
+            return {}
+        m = len(self.muscles)
+        return {name: (float(gamma[i]), float(gamma[m + i])) for i, name in enumerate(self.muscles)}
+
     def radii_at(self, gamma) -> dict[str, list]:
         """Each muscle's radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``: its
         own, with the co-designed magnitudes of gamma's tail and their own signs (numbers or CasADi)."""

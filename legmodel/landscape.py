@@ -77,11 +77,11 @@ def _chain(job: dict, n_values: list[float], i: int, m: int) -> list[dict]:
         t0 = time.perf_counter()
         r = problem.solve(guess, options=ipopt.nearby(problem.settings))
         e = energies(problem, r.solution)
-        g = r.solution.gamma
+        design = cfg.split_design(r.solution.gamma)
         out.append({"k": float(job["k"]), "n": float(n), "objective": r.objective, "converged": r.success,
                     "status": r.status, "iterations": r.iterations, "wall_s": time.perf_counter() - t0,
                     "E_total": e["E_total"], "T_total": e["T_total"],
-                    "design": {name: [float(g[j]), float(g[m + j])] for j, name in enumerate(cfg.muscles)}})
+                    "design": {name: list(kn) for name, kn in design.items()}})
         if r.success:  # the next point starts from this one; else from the last converged point
             guess = r.solution.copy()
     return out

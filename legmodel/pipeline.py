@@ -200,6 +200,10 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     return result
 
 
+#: Iteration budget of a release's refinement loop (after its first polish).
+RELEASE_ITER = 800
+
+
 def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, tuple[float, float]]:
     """The muscles a co-design solution has switched off (k near k_min), with their (k, n).
 
@@ -212,34 +216,33 @@ def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, t
     """
     if problem.stage != "codesign" or gamma is None:
         return {}
-    muscles, m = problem.config.muscles, len(problem.config.muscles)
     k_off = OFF_K_FACTOR * problem.config.params.k_min
-    return {name: (float(gamma[i]), float(gamma[m + i])) for i, name in enumerate(muscles) if gamma[i] <= k_off}
+    return {name: kn for name, kn in problem.config.split_design(gamma).items() if kn[0] <= k_off}
 
 
 def release(problem: StageProblem, held: StageResult, objective_scale: float, log: Callable[[str], Path | None],
-            progress: Callable[[str], None] | None = None) -> StageResult:
+            progress: Callable[[str], None] | None = None, budget: int = RELEASE_ITER) -> StageResult:
     """The last solve: every design value free again, from the solution with some muscles held.
 
     The held solution is close to a solution of the full problem (the held muscles carry
     almost nothing), so the polish alone often converges in 1-40 iterations; if it does not,
     the refinement loop continues from the held solution, as from a converged point, for at most
-    ``RELEASE_ITER`` iterations: a release that creeps beyond that has wandered off (config 4,
+    ``budget`` iterations: a release that creeps beyond that has wandered off (config 4,
     seed 1: 1300 iterations, the objective rising from 203.2 to 204.1) and the search falls back
-    on its next candidate.
+    on its next candidate. ``budget`` 0: the polish only (the search has a next candidate ready).
     """
     r = problem.solve(held.solution, log("-release"), options=ipopt.polish(problem.settings),
                       objective_scale=objective_scale, progress=progress)
-    if r.success:
+    if r.success or budget <= 0:
+        if not r.success and progress is not None:
+            progress(f"  {r.status} (release); not refined further: the next candidate instead")
         return r
     if progress is not None:
         progress(f"  {r.status} (release); refining the full problem")
     return refine(problem, held.solution, objective_scale, lambda tag: log("-release-again" + tag), progress,
-                  before=r, converged_start=True, budget=RELEASE_ITER)
+                  before=r, converged_start=True, budget=budget)
 
 
-#: Iteration budget of a release's refinement loop (after its first polish).
-RELEASE_ITER = 800
 
 
 def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: np.ndarray | None,
@@ -263,10 +266,12 @@ def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: 
 
 def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: Log,
                   progress: Callable[[str], None] | None, upto: int | None = None,
-                  held: dict[str, tuple[float, float]] | None = None) -> tuple[StageProblem, list[StageResult]]:
+                  held: dict[str, tuple[float, float]] | None = None,
+                  release_budget: int = RELEASE_ITER) -> tuple[StageProblem, list[StageResult]]:
     """The last stage re-solved on each further mesh size up to ``upto`` (default: the last), the
     switched-off muscles held at their coarse design (``held``, default ``switched_off`` on the
-    first mesh), then, on the last size, released. Returns the final problem and the new stages."""
+    first mesh), then, on the last size, released (``release``, with ``release_budget``). Returns
+    the final problem and the new stages."""
     sizes, settings = list(spec.mesh), spec.settings
     upto = sizes[-1] if upto is None else upto
     if held is None:
@@ -289,7 +294,8 @@ def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log
                          f"free hold (dual infeasibility {r_last.held_gradient:.1e} <= tol {settings.tol:g})")
         else:
             name = f"{problem.stage}-{sizes[-1]}"
-            stages.append(release(full, r_last, scale_from(r_last), lambda tag: log(name + tag), progress))
+            stages.append(release(full, r_last, scale_from(r_last), lambda tag: log(name + tag), progress,
+                                  release_budget))
         problem = full
     return problem, stages
 

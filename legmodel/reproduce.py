@@ -20,6 +20,7 @@ from . import search
 from .configurations import Configuration
 from .nesting import maps_into, used_muscles, violations
 from .params import LegParams, Method, ParameterError, ProblemSettings, Weights
+from .pipeline import RELEASE_ITER
 from .pool import process_pool
 from .progress import stamped, ticker
 from .results import ResultsFolder, result_attrs, write_json
@@ -174,9 +175,8 @@ def _seeds(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Cal
     for a, ra in zip(slots, best, strict=True):
         if ra is None:
             continue
-        gamma = ra["stages"][-1].solution.gamma
-        k = {} if gamma is None else dict(zip(a.spec.config.muscles, gamma[:len(a.spec.config.muscles)], strict=True))
-        used = used_muscles(a.spec.config, k)
+        design = a.spec.config.split_design(ra["stages"][-1].solution.gamma)
+        used = used_muscles(a.spec.config, {name: k for name, (k, _) in design.items()})
         for i, b in enumerate(slots):
             own = b.best()
             # a seed above b's best start could only find b's best again by luck: from the baseline
@@ -229,7 +229,12 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
         jobs, owner = [], []
         for i, sl in enumerate(slots):
             records = search.start_records(sl.starts, {}, -1, len(sl.spec.config.muscles))
-            jobs += [{**common(sl.spec), "candidate": c, "starts": records} for c in chosen.get(i, [])]
+            # with a runner-up ready, a release that its polish does not converge hands over to it:
+            # measured (config 4, seed 1), the release's refinement loop crept for 800 iterations
+            # (515 s on one core) and failed; the runner-up then converged lower in 46 s
+            budget = 0 if ranked.get(i) else RELEASE_ITER
+            jobs += [{**common(sl.spec), "candidate": c, "starts": records, "release_budget": budget}
+                     for c in chosen.get(i, [])]
             owner += [i] * len(chosen.get(i, []))
         if not jobs:
             break

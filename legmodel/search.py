@@ -30,6 +30,7 @@ from . import ipopt
 from .configurations import Configuration, configuration
 from .nesting import transfer
 from .pipeline import (
+    RELEASE_ITER,
     Log,
     PipelineResult,
     continue_mesh,
@@ -251,7 +252,7 @@ def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) 
     names = [a.name for a in problem.system.actuators]
     acts = {n: (pts["s"][3 + i], pts["v"][3 + i], pts["a"][3 + i], pts["u"][i]) for i, n in enumerate(names)}
     m = problem.config.muscles
-    design = {} if sol.gamma is None else {name: (sol.gamma[i], sol.gamma[len(m) + i]) for i, name in enumerate(m)}
+    design = problem.config.split_design(sol.gamma)
     radii = {}
     if m:  # the solution's own radii (co-designed ones included)
         r = np.array(problem.system.radius(sol.gamma))
@@ -309,8 +310,7 @@ def _problem_at(spec: RunSpec, last: StageResult) -> StageProblem:
 
 
 def _held_values(problem: StageProblem, last: StageResult) -> dict[str, tuple[float, float]]:
-    g, m = last.solution.gamma, len(problem.config.muscles)
-    return {name: (float(g[i]), float(g[m + i])) for i, name in enumerate(problem.config.muscles) if name in last.held}
+    return {name: kn for name, kn in problem.config.split_design(last.solution.gamma).items() if name in last.held}
 
 
 def middle_job(job: dict) -> dict:
@@ -326,14 +326,16 @@ def middle_job(job: dict) -> dict:
 
 
 def refine_job(job: dict):
-    """A candidate refined to the final mesh, verified, as a result Dataset."""
+    """A candidate refined to the final mesh, verified, as a result Dataset (``release_budget``: the
+    iterations its release may take after the polish, ``RELEASE_ITER`` unless the job says less)."""
 
     t0 = time.perf_counter()
     spec, cand = job["spec"], job["candidate"]
     last = cand["stages"][-1]
     problem = _problem_at(spec, last)
     held = _held_values(problem, last) if last.held else None
-    problem, more = continue_mesh(spec, problem, last, _log(job), _say(job), held=held)
+    problem, more = continue_mesh(spec, problem, last, _log(job), _say(job), held=held,
+                                  release_budget=job.get("release_budget", RELEASE_ITER))
     stages = [*cand["stages"], *more]
     return _dataset(spec, stages, problem, t0, job["starts"], candidate=int(cand["index"]))
 

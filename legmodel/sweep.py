@@ -91,9 +91,9 @@ def solve_point(job: dict) -> dict:
                build_s=result.build_s, E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
                t=knots.tolist(), q=sol.S[:3].T.tolist())
     if sol.gamma is not None and stage == "codesign":
-        m = len(job["names"])  # gamma = [k..., n..., co-designed radii...]
-        out["k"] = dict(zip(job["names"], sol.gamma[:m].tolist(), strict=True))
-        out["n"] = dict(zip(job["names"], sol.gamma[m:2 * m].tolist(), strict=True))
+        design = problem.config.split_design(sol.gamma)
+        out["k"] = {name: design[name][0] for name in job["names"]}
+        out["n"] = {name: design[name][1] for name in job["names"]}
     return out
 
 

@@ -275,14 +275,14 @@ def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
     its energies (Table IV) [J], T_total [s], its cost [s] and the design of the muscles ``names``
     (k [N/m], n [rad/m])."""
     ver = verify(problem, r.solution)
-    e, m, failed = ver["energies"], len(names), ver["failed_checks"]
-    g = np.zeros(0) if r.solution.gamma is None else r.solution.gamma
+    e, failed = ver["energies"], ver["failed_checks"]
+    design = problem.config.split_design(r.solution.gamma)
     return {"status": r.status, "converged": r.success, "passed": r.success and not failed, "failed_checks": failed,
             "violations": {c: ver["energy_balance"]["relative_residual"] if c == "energy_balance"
                            else ver["constraints"].get(c) for c in failed}, "objective": r.objective,
             "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
             "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
-            "k": dict(zip(names, g[:m].tolist(), strict=True)), "n": dict(zip(names, g[m:2 * m].tolist(), strict=True)),
+            "k": {name: design[name][0] for name in names}, "n": {name: design[name][1] for name in names},
             **({"E_holds": e["E_holds"]} if "E_holds" in e else {})}
 
 

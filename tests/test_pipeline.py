@@ -148,3 +148,28 @@ def test_stage_c_cold_solve_hands_over_to_the_refinement_loop(monkeypatch):
     fixed = [cap for stage, cap in calls if stage == "fixed"]
     assert fixed[0] == 3 and len(fixed) > 1  # the cold solve, then the loop's attempts
     assert r.converged and r.stages[-1].iterations > 3  # the loop's iterations are counted with the cold one's
+
+
+def test_a_release_without_budget_stops_after_its_polish(monkeypatch):
+    """With a runner-up ready (``budget`` 0) a release whose polish fails is not refined further;
+    with the default budget the refinement loop takes over from the held solution."""
+    import legmodel.pipeline as pipeline
+    from legmodel.problem import StageResult
+
+    def result(ok: bool) -> StageResult:
+        return StageResult(stage="codesign", status="Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded",
+                           success=ok, iterations=100, wall_s=1.0, objective=1.0, infeasibility=0.0,
+                           dual_infeasibility=0.0, solution=None)
+
+    class Problem:
+        settings = ProblemSettings()
+
+        def solve(self, guess, log_file=None, options=None, objective_scale=None, progress=None):
+            return result(False)
+
+    loops = []
+    monkeypatch.setattr(pipeline, "refine", lambda *a, budget=None, **k: loops.append(budget) or result(True))
+    held, lines = result(True), []
+    stopped = pipeline.release(Problem(), held, 1.0, lambda tag: None, lines.append, budget=0)
+    assert not stopped.success and loops == [] and "next candidate" in lines[-1]
+    assert pipeline.release(Problem(), held, 1.0, lambda tag: None).success and loops == [pipeline.RELEASE_ITER]

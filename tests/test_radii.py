@@ -92,6 +92,13 @@ def test_scaling_a_muscles_radii_with_k_over_a2_and_n_over_a_is_the_same_machine
     assert radii.gearing(g2[3], r2) == pytest.approx(radii.gearing(g[3], r), rel=1e-12)
 
 
+def test_split_design_reads_k_and_n_past_a_radius_tail():
+    g = np.array([5600.0, 1.7, 6.3e5, 1.1, 0.05, 0.1, 0.02])  # k VAS, GAS; n VAS, GAS; three radii
+    assert FREE.split_design(g) == {"VAS": (5600.0, 6.3e5), "GAS": (1.7, 1.1)}
+    assert configuration(2).split_design(g[:4]) == FREE.split_design(g)
+    assert configuration(0).split_design(None) == {} == configuration(0).split_design(np.zeros(0))
+
+
 def test_radii_at_keeps_the_signs_of_table_ii():
     g = np.array([1.0, 1.0, 1.0, 1.0, 0.05, 0.1, 0.02])
     assert FREE.radii_at(g) == {"VAS": [0.0, 0.05, 0.0], "GAS": [-0.1, -0.02, 0.0]}

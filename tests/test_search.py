@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from legmodel.params import ActuatorParams, ParameterError, ProblemSettings
-from legmodel.pipeline import retimed
+from legmodel.pipeline import RELEASE_ITER, retimed
 from legmodel.problem import Guess, StageResult
 from legmodel.search import REFINE_MAX, candidates, run_map, start_plan
 from legmodel.spec import RunSpec, Strategy
@@ -96,7 +96,7 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
     s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), strategy=Strategy(mesh=(4, 8, 12)))
     slot = rep._Slot(rep.Group([s], tmp_path), s, [start(0, 10.0), start(1, 10.1), start(2, 10.2)])
-    refined = []
+    refined, budgets = [], []
 
     def middle(job):  # candidate 1 is the best on the middle mesh, then 0, then 2
         c = job["candidate"]
@@ -105,6 +105,7 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
     def final(job):
         i = job["candidate"]["index"]
         refined.append(i)
+        budgets.append(job["release_budget"])
         ok = i != 1  # the middle mesh's best fails on the final one
         status = "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded"
         stages = [{"stage": "codesign", "objective": 9.0 + i, "status": status}]
@@ -117,5 +118,7 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
     monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen, muscles: [])
     rep._refine([slot], None, lambda spec: {"spec": spec}, lambda line: None)
     assert refined == [1, 0]  # the best of the middle mesh, then the runner-up
+    # the best's release hands over to the runner-up after its polish; the runner-up, the last, may refine
+    assert budgets == [0, RELEASE_ITER]
     written = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
     assert int(written.attrs["candidate"]) == 0 and written.attrs["converged"] == 1
