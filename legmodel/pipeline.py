@@ -243,8 +243,6 @@ def release(problem: StageProblem, held: StageResult, objective_scale: float, lo
                   before=r, converged_start=True, budget=budget)
 
 
-
-
 def fixed_stage(spec: RunSpec, rigid: tuple[StageProblem, StageResult], gamma0: np.ndarray | None,
                 log: Log, progress: Callable[[str], None] | None, slack_between: bool,
                 start: Guess | None = None) -> tuple[StageProblem, StageResult]:

@@ -220,33 +220,27 @@ def _middle(slots: list[_Slot], pool, common: Callable[[RunSpec], dict],
 
 
 def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Callable[[str], None]) -> None:
-    """The candidates refined to the final mesh and verified; the best refined one written."""
+    """The candidates refined to the final mesh and verified; the best refined one written.
+
+    Each configuration's best candidate goes first. Where it does not converge, the runner-up of the
+    middle mesh is refined. A runner-up that converged on the middle mesh is a fallback good enough
+    that the best's release gets its polish only: measured (config 4, seed 1), the release's
+    refinement loop crept for 800 iterations (515 s on one core) and failed, and the runner-up then
+    converged lower in 46 s. Where the runner-up fails too, the best is refined again in full.
+    """
     chosen, middle = _middle(slots, pool, common, say)
-    ranked = {i: chosen[i][1:] for i in chosen if i in middle}  # the middle mesh's runners-up
-    chosen = {i: c[:1] if i in middle else c for i, c in chosen.items()}
+    ranked = {i: chosen[i][1:] for i in chosen if i in middle and chosen[i][1:]}  # the middle mesh's runners-up
+    handed = {i for i, r in ranked.items() if r[0]["stages"][-1].success}
+    first = {i: c[:1] if i in middle else c for i, c in chosen.items()}
     done: dict[int, list] = {i: [] for i in range(len(slots))}
-    for round_ in range(2):  # the best, then (where it did not converge) the runner-up of the middle mesh
-        jobs, owner = [], []
-        for i, sl in enumerate(slots):
-            records = search.start_records(sl.starts, {}, -1, len(sl.spec.config.muscles))
-            # with a runner-up ready, a release that its polish does not converge hands over to it:
-            # measured (config 4, seed 1), the release's refinement loop crept for 800 iterations
-            # (515 s on one core) and failed; the runner-up then converged lower in 46 s
-            budget = 0 if ranked.get(i) else RELEASE_ITER
-            jobs += [{**common(sl.spec), "candidate": c, "starts": records, "release_budget": budget}
-                     for c in chosen.get(i, [])]
-            owner += [i] * len(chosen.get(i, []))
-        if not jobs:
-            break
-        say(f"search: {len(jobs)} candidate(s) refined to the final mesh" + (" (runners-up)" if round_ else ""))
-        tick = ticker(len(jobs))
-        results = search.run_map(search.refine_job, jobs, pool, lambda ds, tick=tick: say(
-            tick() + f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
-            f"{_objective(ds):.6g} {ds.attrs['status']}"))
-        for i, ds in zip(owner, results, strict=True):
-            done[i].append(ds)
-        chosen = {i: ranked.pop(i)[:1] for i in list(ranked)
-                  if ranked[i] and not any(d.attrs["converged"] for d in done[i])}
+    plan = {i: [(c, 0 if i in handed else RELEASE_ITER) for c in cands] for i, cands in first.items()}
+    for label in ("", " (runners-up)", " (in full, the runners-up failed)"):
+        _refine_round(slots, plan, pool, common, say, label, done)
+        failed = {i for i in range(len(slots)) if not any(d.attrs["converged"] for d in done[i])}
+        if label == "":
+            plan = {i: [(ranked[i][0], RELEASE_ITER)] for i in ranked if i in failed}
+        else:
+            plan = {i: [(first[i][0], RELEASE_ITER)] for i in handed if i in failed and i in plan}
     for i, sl in enumerate(slots):
         mine = done[i]
         best = mine[0]
@@ -254,6 +248,27 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
             best = ds if _better(ds, best) else best
         _record_refined(best, {int(d.attrs["candidate"]): d for d in mine}, middle.get(i, {}))
         sl.group.folder.write(best)
+
+
+def _refine_round(slots: list[_Slot], plan: dict[int, list[tuple[dict, int]]], pool,
+                  common: Callable[[RunSpec], dict], say: Callable[[str], None], label: str,
+                  done: dict[int, list]) -> None:
+    """One round of ``_refine``: the planned (candidate, release budget) pairs, their results added to ``done``."""
+    jobs, owner = [], []
+    for i, pairs in sorted(plan.items()):  # in the slots' order
+        sl = slots[i]
+        records = search.start_records(sl.starts, {}, -1, len(sl.spec.config.muscles))
+        jobs += [{**common(sl.spec), "candidate": c, "starts": records, "release_budget": b} for c, b in pairs]
+        owner += [i] * len(pairs)
+    if not jobs:
+        return
+    say(f"search: {len(jobs)} candidate(s) refined to the final mesh{label}")
+    tick = ticker(len(jobs))
+    results = search.run_map(search.refine_job, jobs, pool, lambda ds: say(
+        tick() + f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
+        f"{_objective(ds):.6g} {ds.attrs['status']}"))
+    for i, ds in zip(owner, results, strict=True):
+        done[i].append(ds)
 
 
 def _attr(ds, name: str):

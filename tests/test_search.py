@@ -84,9 +84,17 @@ def test_run_map_keeps_the_order_of_the_jobs():
         assert sorted(seen) == [0, 1, 4, 9, 16, 25]
 
 
-def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monkeypatch):
+@pytest.mark.parametrize(("case", "refined_then", "budgets_then", "written"), [
+    ("the best fails", [1, 0], [0, RELEASE_ITER], 0),
+    ("both fail after the hand-over", [1, 0, 1], [0, RELEASE_ITER, RELEASE_ITER], 1),
+    ("the runner-up failed on the middle mesh", [1, 0], [RELEASE_ITER, RELEASE_ITER], 0),
+])
+def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monkeypatch, case, refined_then,
+                                                                  budgets_then, written):
     """On three meshes the best candidate of the middle mesh goes on; if its final solve fails,
-    the runner-up is refined and written instead (never the unconverged one)."""
+    the runner-up is refined and written instead (never the unconverged one). With a runner-up that
+    converged on the middle mesh, the best's release gets its polish only (budget 0); where the
+    runner-up then fails too, the best is refined again in full."""
     import json
 
     import xarray as xr
@@ -100,13 +108,17 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
     def middle(job):  # candidate 1 is the best on the middle mesh, then 0, then 2
         c = job["candidate"]
-        return {**c, "label": "2", "stages": [start(c["index"], {0: 9.6, 1: 9.5, 2: 9.7}[c["index"]])["stages"][0]]}
+        ok = not (case == "the runner-up failed on the middle mesh" and c["index"] != 1)  # (0 and 2)
+        objective = {0: 9.6, 1: 9.5, 2: 9.7}[c["index"]]
+        return {**c, "label": "2", "stages": [start(c["index"], objective, ok)["stages"][0]]}
 
     def final(job):
-        i = job["candidate"]["index"]
+        i, budget = job["candidate"]["index"], job["release_budget"]
         refined.append(i)
-        budgets.append(job["release_budget"])
-        ok = i != 1  # the middle mesh's best fails on the final one
+        budgets.append(budget)
+        # the middle mesh's best fails on the final one; in the second case only the best refined in full converges
+        both = case == "both fail after the hand-over"
+        ok = (i == 1 and budget == RELEASE_ITER) if both else i != 1
         status = "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded"
         stages = [{"stage": "codesign", "objective": 9.0 + i, "status": status}]
         return xr.Dataset(attrs={"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
@@ -117,8 +129,41 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
     monkeypatch.setattr(search, "refine_job", final)
     monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen, muscles: [])
     rep._refine([slot], None, lambda spec: {"spec": spec}, lambda line: None)
-    assert refined == [1, 0]  # the best of the middle mesh, then the runner-up
-    # the best's release hands over to the runner-up after its polish; the runner-up, the last, may refine
-    assert budgets == [0, RELEASE_ITER]
-    written = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
-    assert int(written.attrs["candidate"]) == 0 and written.attrs["converged"] == 1
+    assert refined == refined_then  # the best of the middle mesh, then the runner-up (then the best in full)
+    assert budgets == budgets_then
+    result = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
+    assert int(result.attrs["candidate"]) == written and result.attrs["converged"] == 1
+
+
+def test_a_refinement_job_passes_its_release_budget_down_to_the_release(monkeypatch):
+    """The budget of ``_refine`` reaches ``release`` through ``refine_job`` and ``continue_mesh``."""
+    import legmodel.pipeline as pipeline
+    from legmodel import search
+
+    seen = {}
+
+    def continue_mesh(*args, release_budget, **kwargs):
+        seen["refine_job"] = release_budget
+        raise StopIteration
+
+    s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=8, T_max=9.0), strategy=Strategy(mesh=(4, 8)))
+    monkeypatch.setattr(search, "continue_mesh", continue_mesh)
+    monkeypatch.setattr(search, "_problem_at", lambda spec, last: None)
+    with pytest.raises(StopIteration):
+        search.refine_job({"spec": s, "candidate": start(0, 1.0), "release_budget": 0})
+    assert seen["refine_job"] == 0
+
+    class Problem:  # on the last mesh already, with VAS held and not converged: only the release is left
+        N, stage, gamma_fixed = 8, "codesign", None
+
+        def holding(self, held):
+            return self
+
+    def release(problem, held, scale, log, progress=None, budget=None):
+        seen["release"] = budget
+        return held
+
+    monkeypatch.setattr(pipeline, "release", release)
+    last = start(0, 1.0, success=False)["stages"][0]
+    pipeline.continue_mesh(s, Problem(), last, lambda name: None, None, held={"VAS": (1.0, 1.0)}, release_budget=0)
+    assert seen["release"] == 0
