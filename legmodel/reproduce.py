@@ -233,14 +233,13 @@ def _refine(slots: list[_Slot], pool, common: Callable[[RunSpec], dict], say: Ca
     handed = {i for i, r in ranked.items() if r[0]["stages"][-1].success}
     first = {i: c[:1] if i in middle else c for i, c in chosen.items()}
     done: dict[int, list] = {i: [] for i in range(len(slots))}
+    failed = lambda: {i for i in done if not any(d.attrs["converged"] for d in done[i])}  # noqa: E731
     plan = {i: [(c, 0 if i in handed else RELEASE_ITER) for c in cands] for i, cands in first.items()}
-    for label in ("", " (runners-up)", " (in full, the runners-up failed)"):
-        _refine_round(slots, plan, pool, common, say, label, done)
-        failed = {i for i in range(len(slots)) if not any(d.attrs["converged"] for d in done[i])}
-        if label == "":
-            plan = {i: [(ranked[i][0], RELEASE_ITER)] for i in ranked if i in failed}
-        else:
-            plan = {i: [(first[i][0], RELEASE_ITER)] for i in handed if i in failed and i in plan}
+    _refine_round(slots, plan, pool, common, say, "", done)
+    plan = {i: [(ranked[i][0], RELEASE_ITER)] for i in ranked if i in failed()}
+    _refine_round(slots, plan, pool, common, say, " (runners-up)", done)
+    plan = {i: [(first[i][0], RELEASE_ITER)] for i in handed if i in failed()}  # its runner-up failed too
+    _refine_round(slots, plan, pool, common, say, " (in full, the runners-up failed)", done)
     for i, sl in enumerate(slots):
         mine = done[i]
         best = mine[0]
