@@ -7,7 +7,8 @@ as the differences between configurations. So each configuration is searched, no
    the Table III design on the motion of (c), other designs, and the motion of (c) retimed task by
    task (``start_plan``: seeded, so a search can be rerun with its starts drawn differently);
 2. every other configuration's best coarse result that is a point of this one (``nesting``);
-3. the best few distinct coarse optima refined to the final mesh, the choice made there;
+3. the best few distinct coarse optima, and the one whose motion is most unlike theirs, compared
+   on the middle mesh; the best there refined to the final mesh;
 4. the nesting certificate on the final results, repaired where it fails by solving the
    contained configuration from the containing one's result (``repair_job``).
 
@@ -47,11 +48,11 @@ from .pipeline import (
 from .problem import Guess, StageProblem, StageResult
 from .spec import RunSpec
 
-__all__ = ["START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "REFINE_WITHIN", "MIDDLE_ITER", "starting_designs",
-           "start_plan", "run_study", "study_cost_s",
+__all__ = ["START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "REFINE_WITHIN", "REFINE_MAX", "REFINE_APART",
+           "MIDDLE_ITER", "starting_designs", "start_plan", "run_study", "study_cost_s",
            "gamma_of", "run_map", "rigid_job", "fixed_job", "start_job", "seed_job", "refine_job", "repair_job",
-           "candidates", "best_candidate", "middle_job", "run_pipeline", "start_records", "transfer_solution",
-           "transfer_dataset"]
+           "candidates", "motion_apart", "best_candidate", "middle_job", "run_pipeline", "start_records",
+           "transfer_solution", "transfer_dataset"]
 
 #: Factors on (k, n) of every muscle for the first starting designs, Table III first.
 START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (0.25, 0.25), (4.0, 4.0),
@@ -60,9 +61,13 @@ START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (
 RETIME_RANGE = (0.6, 1.7)
 #: Range of the factors on each k and n of a drawn starting design (log-uniform).
 DESIGN_RANGE = (0.25, 4.0)
-#: Coarse optima refined: those within this fraction of the best coarse objective, at most
-#: ``REFINE_MAX``, through the middle mesh sizes; the best there goes on to the final mesh.
+#: Coarse optima refined: those within this fraction of the best coarse objective, the
+#: ``REFINE_MAX`` best of them, through the middle mesh sizes; the best there goes on to the final mesh.
 REFINE_WITHIN, REFINE_MAX = 0.03, 3
+#: Besides those, the one of the others whose motion is farthest from theirs, if some task's duration
+#: differs by more than this factor: the coarse mesh ranks config 3's motions in the wrong order
+#: (measured: coarse 87.55 ended at 84.81 on 25 segments, the three best coarse, 85.68-87.29, at 86.03).
+REFINE_APART = 1.25
 #: Iteration budget on the middle mesh of every candidate but the best coarse one: one that has
 #: not converged by then is dropped (config 3's second candidate crept for 650 s at 25 and 50).
 MIDDLE_ITER = 400
@@ -285,18 +290,28 @@ def seed_job(job: dict) -> dict:
 
 
 def candidates(starts: list[dict]) -> list[dict]:
-    """The coarse optima worth refining: converged, distinct, within ``REFINE_WITHIN`` of the best."""
+    """The coarse optima worth refining: converged, distinct, within ``REFINE_WITHIN`` of the best;
+    the ``REFINE_MAX`` best of them and the one whose motion is most unlike theirs (``REFINE_APART``)."""
     ok = sorted((s for s in starts if s["stages"][-1].success), key=lambda s: s["stages"][-1].objective)
     if not ok:  # nothing converged: refine the best end, loudly unconverged
         return sorted(starts, key=lambda s: s["stages"][-1].objective)[:1]
-    best, out = ok[0]["stages"][-1].objective, []
+    best, window = ok[0]["stages"][-1].objective, []
     for s in ok:
         f = s["stages"][-1].objective
-        if f > best + REFINE_WITHIN * abs(best) or len(out) == REFINE_MAX:
+        if f > best + REFINE_WITHIN * abs(best):
             break
-        if all(abs(f - c["stages"][-1].objective) > 1e-4 * abs(best) for c in out):
-            out.append(s)
-    return out
+        if all(abs(f - c["stages"][-1].objective) > 1e-4 * abs(best) for c in window):
+            window.append(s)
+    out, rest = window[:REFINE_MAX], window[REFINE_MAX:]
+    apart = {id(s): min(motion_apart(s, c) for c in out) for s in rest}
+    far = max(rest, key=lambda s: apart[id(s)], default=None)
+    return out + [far] if far is not None and apart[id(far)] > REFINE_APART else out
+
+
+def motion_apart(a: dict, b: dict) -> float:
+    """How unlike two starts' motions are: the largest factor between their durations of one task."""
+    ta, tb = (np.asarray(s["stages"][-1].solution.T, float) for s in (a, b))
+    return float(np.exp(np.max(np.abs(np.log(ta / tb)))))
 
 
 def _problem_at(spec: RunSpec, last: StageResult) -> StageProblem:
@@ -422,8 +437,8 @@ def best_candidate(cands: list[dict]) -> dict:
 
 def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: int, muscles: int) -> list[dict]:
     """What a result file records of every start: kind, starting design, the coarse optimum (its
-    objective, status, motion T_total and design: k and n of the ``muscles`` co-designed ones) and,
-    when refined, the refined objective."""
+    objective, status, motion: T_total and each task's duration, and design: k and n of the ``muscles``
+    co-designed ones) and, when refined, the refined objective."""
     out = []
     for s in starts:
         r = s["stages"][-1]
@@ -431,7 +446,8 @@ def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: i
         m = 0 if g is None else muscles
         rec = {"index": s["index"], "kind": s["kind"], "design0": s["design0"], "retime": s["retime"],
                "objective": r.objective, "status": r.status, "converged": r.success,
-               "T_total": float(np.sum(r.solution.T)), "E_total": s.get("E_total"),
+               "T_total": float(np.sum(r.solution.T)), "T_task": np.asarray(r.solution.T, float).tolist(),
+               "E_total": s.get("E_total"),
                "wall_s": r.wall_s + r.build_s, "chosen": s["index"] == chosen,
                "k": [] if g is None else g[:m].tolist(), "n": [] if g is None else g[m:2 * m].tolist()}
         if s["index"] in refined:

@@ -1,6 +1,7 @@
 """The global search's parts: the starts, retiming, the choice of candidates, the job map."""
 
 from concurrent.futures import ThreadPoolExecutor
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import pytest
 from legmodel.params import ActuatorParams, ParameterError, ProblemSettings
 from legmodel.pipeline import RELEASE_ITER, retimed
 from legmodel.problem import Guess, StageResult
-from legmodel.search import REFINE_MAX, candidates, run_map, start_plan
+from legmodel.search import REFINE_MAX, candidates, motion_apart, run_map, start_plan
 from legmodel.spec import RunSpec, Strategy
 from legmodel.tasks import short_tasks
 
@@ -56,9 +57,9 @@ def test_retimed_scales_rates_and_accelerations_per_task():
     np.testing.assert_allclose(r.S, g.S)  # the path is kept
 
 
-def start(index, objective, success=True):
+def start(index, objective, success=True, T=(1.0, 2.0)):
     r = StageResult("codesign", "Solve_Succeeded" if success else "Maximum_Iterations_Exceeded", success, 10, 1.0,
-                    objective, 0.0, 0.0, None)
+                    objective, 0.0, 0.0, SimpleNamespace(T=np.array(T)))
     return {"index": index, "stages": [r]}
 
 
@@ -68,6 +69,16 @@ def test_candidates_are_the_best_few_distinct_converged_optima():
     chosen = candidates(starts)
     assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; 11 is > 3 % away
     assert [c["index"] for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
+
+
+def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones():
+    best = [start(i, 10.0 + 0.1 * i, T=(1.0, 6.0)) for i in range(REFINE_MAX)]
+    near, far = start(7, 10.25, T=(1.2, 5.5)), start(8, 10.28, T=(5.0, 2.0))  # far: task 0 five times as long
+    assert [c["index"] for c in candidates([*best, near, far])] == [*range(REFINE_MAX), 8]
+    assert motion_apart(near, best[0]) == pytest.approx(1.2)
+    # within REFINE_APART of the best ones, or beyond REFINE_WITHIN: not refined
+    assert [c["index"] for c in candidates([*best, near])] == list(range(REFINE_MAX))
+    assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == list(range(REFINE_MAX))
 
 
 def square(job):
