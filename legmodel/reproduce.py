@@ -96,7 +96,7 @@ def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
     for g in groups:
         for s in _todo(g, use_cache):
             coarse = len(search.start_plan(s)) + (1 if s.config.codesigned else 0)  # stage (c), then the starts
-            n += coarse + (search.REFINE_MAX + 1 if len(s.mesh) > 2 else 0) + 1
+            n += coarse + (search.REFINE_MAX + (1 if s.config.codesigned else 0) if len(s.mesh) > 2 else 0) + 1
     return n
 
 

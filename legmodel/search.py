@@ -64,9 +64,10 @@ DESIGN_RANGE = (0.25, 4.0)
 #: Coarse optima refined: those within this fraction of the best coarse objective, the
 #: ``REFINE_MAX`` best of them, through the middle mesh sizes; the best there goes on to the final mesh.
 REFINE_WITHIN, REFINE_MAX = 0.03, 3
-#: Besides those, the one of the others whose motion is farthest from theirs, if some task's duration
-#: differs by more than this factor: the coarse mesh ranks config 3's motions in the wrong order
-#: (measured: coarse 87.55 ended at 84.81 on 25 segments, the three best coarse, 85.68-87.29, at 86.03).
+#: Besides those, of the other distinct optima within ``REFINE_WITHIN``, the one whose motion is
+#: farthest from theirs, if it differs from each of them by more than this factor in some task's
+#: duration: the coarse mesh ranks config 3's motions in the wrong order (seed 2: the three best
+#: coarse, 85.68-87.28, went to 86.03 on 25 segments; the worst of its six, 87.55, to 84.81).
 REFINE_APART = 1.25
 #: Iteration budget on the middle mesh of every candidate but the best coarse one: one that has
 #: not converged by then is dropped (config 3's second candidate crept for 650 s at 25 and 50).
@@ -303,13 +304,15 @@ def candidates(starts: list[dict]) -> list[dict]:
         if all(abs(f - c["stages"][-1].objective) > 1e-4 * abs(best) for c in window):
             window.append(s)
     out, rest = window[:REFINE_MAX], window[REFINE_MAX:]
-    apart = {id(s): min(motion_apart(s, c) for c in out) for s in rest}
-    far = max(rest, key=lambda s: apart[id(s)], default=None)
-    return out + [far] if far is not None and apart[id(far)] > REFINE_APART else out
+    nearest = lambda s: min(motion_apart(s, c) for c in out)  # noqa: E731
+    far = max(rest, key=nearest, default=None)
+    return out + [far] if far is not None and nearest(far) > REFINE_APART else out
 
 
 def motion_apart(a: dict, b: dict) -> float:
-    """How unlike two starts' motions are: the largest factor between their durations of one task."""
+    """How unlike two starts' motions are: the largest factor between their durations of one task.
+    A ratio, not a difference, so that a short task counts as much as a long one; the basins of
+    config 3 differ in which task gets the long, slow part of the motion."""
     ta, tb = (np.asarray(s["stages"][-1].solution.T, float) for s in (a, b))
     return float(np.exp(np.max(np.abs(np.log(ta / tb)))))
 

@@ -72,13 +72,17 @@ def test_candidates_are_the_best_few_distinct_converged_optima():
 
 
 def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones():
-    best = [start(i, 10.0 + 0.1 * i, T=(1.0, 6.0)) for i in range(REFINE_MAX)]
-    near, far = start(7, 10.25, T=(1.2, 5.5)), start(8, 10.28, T=(5.0, 2.0))  # far: task 0 five times as long
-    assert [c["index"] for c in candidates([*best, near, far])] == [*range(REFINE_MAX), 8]
+    assert REFINE_MAX == 3
+    best = [start(0, 10.0, T=(1.0, 6.0)), start(1, 10.1, T=(1.0, 3.0)), start(2, 10.2, T=(2.0, 6.0))]
+    near = start(7, 10.22, T=(1.2, 5.5))  # within a factor 1.25 of start 0
+    apart = start(8, 10.24, T=(1.0, 2.3))  # 2.6 from starts 0 and 2, but only 1.30 from start 1
+    farthest = start(9, 10.28, T=(1.6, 4.0))  # 1.6, 1.6 and 1.5 from them: the farthest from all three
+    assert [c["index"] for c in candidates([*best, near, apart, farthest])] == [0, 1, 2, 9]
     assert motion_apart(near, best[0]) == pytest.approx(1.2)
-    # within REFINE_APART of the best ones, or beyond REFINE_WITHIN: not refined
-    assert [c["index"] for c in candidates([*best, near])] == list(range(REFINE_MAX))
-    assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == list(range(REFINE_MAX))
+    assert motion_apart(apart, best[1]) == pytest.approx(3.0 / 2.3)
+    # apart from each of the best ones by no more than REFINE_APART, or beyond REFINE_WITHIN: not refined
+    assert [c["index"] for c in candidates([*best, near])] == [0, 1, 2]
+    assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == [0, 1, 2]
 
 
 def square(job):
