@@ -52,7 +52,8 @@ def test_every_start_is_recorded(small_run):
     kinds = {s["kind"] for s in starts}
     assert {"paper", "design", "motion"} <= kinds  # seeds only where another result is below its best
     for s in starts:
-        assert {"objective", "E_total", "T_total", "k", "n", "design0", "status"} <= set(s)
+        assert {"objective", "E_total", "T_total", "T_task", "k", "n", "design0", "status"} <= set(s)
+        assert sum(s["T_task"]) == pytest.approx(s["T_total"])
     chosen = next(s for s in starts if s["chosen"])
     assert chosen["refined_objective"] == pytest.approx(summary[2]["objective"])
 
