@@ -90,13 +90,15 @@ class Group:
 
 def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
     """An estimate of the search's jobs before it starts: per configuration to solve, its coarse
-    starts (and stage (c) before them), the candidates on the middle mesh and one refinement.
+    starts (and stage (c) before them), the candidates on the middle mesh (at most ``REFINE_MAX``
+    and the motion-distinct one) and one refinement.
     Seeds and repairs depend on the results and are not counted (their tickers add them)."""
     n = 0
     for g in groups:
         for s in _todo(g, use_cache):
-            coarse = len(search.start_plan(s)) + (1 if s.config.codesigned else 0)  # stage (c), then the starts
-            n += coarse + (search.REFINE_MAX + (1 if s.config.codesigned else 0) if len(s.mesh) > 2 else 0) + 1
+            extra = 1 if s.config.codesigned else 0  # stage (c); the motion-distinct candidate
+            middle = search.REFINE_MAX + extra if len(s.mesh) > 2 else 0
+            n += len(search.start_plan(s)) + extra + middle + 1
     return n
 
 

@@ -310,9 +310,10 @@ def candidates(starts: list[dict]) -> list[dict]:
 
 
 def motion_apart(a: dict, b: dict) -> float:
-    """How unlike two starts' motions are: the largest factor between their durations of one task.
-    A ratio, not a difference, so that a short task counts as much as a long one; the basins of
-    config 3 differ in which task gets the long, slow part of the motion."""
+    """How unlike two starts' motions are: the largest factor (>= 1, no unit) between their
+    durations T_i [s] of one task (the free times of eqs. 40-41). A ratio, not a difference, so that
+    a short task counts as much as a long one; config 3's basins differ in which task gets the
+    long, slow part of the motion."""
     ta, tb = (np.asarray(s["stages"][-1].solution.T, float) for s in (a, b))
     return float(np.exp(np.max(np.abs(np.log(ta / tb)))))
 
@@ -447,10 +448,10 @@ def start_records(starts: list[dict], refined: dict[int, StageResult], chosen: i
         r = s["stages"][-1]
         g = r.solution.gamma
         m = 0 if g is None else muscles
+        T = np.asarray(r.solution.T, float)
         rec = {"index": s["index"], "kind": s["kind"], "design0": s["design0"], "retime": s["retime"],
                "objective": r.objective, "status": r.status, "converged": r.success,
-               "T_total": float(np.sum(r.solution.T)), "T_task": np.asarray(r.solution.T, float).tolist(),
-               "E_total": s.get("E_total"),
+               "T_total": float(T.sum()), "T_task": T.tolist(), "E_total": s.get("E_total"),
                "wall_s": r.wall_s + r.build_s, "chosen": s["index"] == chosen,
                "k": [] if g is None else g[:m].tolist(), "n": [] if g is None else g[m:2 * m].tolist()}
         if s["index"] in refined:
