@@ -56,7 +56,8 @@ def _distinct(values: np.ndarray, rtol: float = 1e-3) -> int:
 
 def basin_summary(table: pd.DataFrame, reported: Mapping[str, float] | None = None) -> pd.DataFrame:
     """Per configuration: starts, converged, distinct coarse optima, their range, how many went on
-    to the middle mesh, and the reported objective (``reported``: label -> objective)."""
+    to the middle mesh, and the reported objective (``reported``: label -> objective). The spread is
+    rounded to 0.01 %: one optimum reached twice differs only by IPOPT's tolerance, not by a basin."""
     rows = []
     for label, g in table.groupby("config", sort=True):
         ok = g[g.converged]
@@ -64,7 +65,7 @@ def basin_summary(table: pd.DataFrame, reported: Mapping[str, float] | None = No
         rows.append({"config": label, "starts": len(g), "converged": len(ok), "distinct optima": _distinct(obj),
                      "best (coarse)": obj.min() if obj.size else np.nan,
                      "worst (coarse)": obj.max() if obj.size else np.nan,
-                     "spread [%]": 100 * (obj.max() / obj.min() - 1) if obj.size else np.nan,
+                     "spread [%]": round(100 * (obj.max() / obj.min() - 1), 2) if obj.size else np.nan,
                      "compared further": int(g.middle_objective.notna().sum() or g.refined_objective.notna().sum()),
                      "reported (final mesh)": (reported or {}).get(label, np.nan)})
     return pd.DataFrame(rows).set_index("config")

@@ -43,3 +43,11 @@ def test_only_the_starts_that_went_on_are_ringed():
     assert len(rings) == 2  # the one refined start, on both panels
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "from another config" not in labels  # no seed was drawn
+
+
+def test_the_spread_of_one_optimum_reached_twice_is_zero_not_solver_noise():
+    table = _table({"3": [83.0138, 83.0138 * (1 + 1.5e-10)], "4": [200.0, 203.0]})
+    bs = basins.basin_summary(table, {"3": 83.0, "4": 200.0})
+    assert bs.loc["3", "spread [%]"] == 0.0
+    assert bs.loc["4", "spread [%]"] == 1.5
+    assert list(bs.loc[:, "distinct optima"]) == [1, 2]
