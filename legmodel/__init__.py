@@ -16,7 +16,7 @@ from .params import (
 )
 from .system import ActuatedSystem, RigidSystem, get_system
 
-__version__ = "0.9.2"
+__version__ = "0.9.3"
 
 __all__ = [
     "CONFIGURATIONS",

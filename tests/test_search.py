@@ -68,6 +68,9 @@ def test_candidates_are_the_best_few_distinct_converged_optima():
               start(5, 11.0)]
     chosen = candidates(starts)
     assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; 11 is > 3 % away
+    # fewer than REFINE_MAX within 3 %: the next distinct ones fill up (the best may be the coarse mesh's own)
+    artefact = [start(0, 7.0), start(1, 8.5), start(2, 8.5000001), start(3, 8.6), start(4, 8.7)]
+    assert [c["index"] for c in candidates(artefact)] == [0, 1, 3]
     assert [c["index"] for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
 
 
@@ -83,6 +86,9 @@ def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones(
     # apart from each of the best ones by no more than REFINE_APART, or beyond REFINE_WITHIN: not refined
     assert [c["index"] for c in candidates([*best, near])] == [0, 1, 2]
     assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == [0, 1, 2]
+    # the motion-distinct one comes from within 3 % of the best only, also where the best three do not
+    assert [c["index"] for c in candidates([start(0, 7.0), start(1, 7.1), start(2, 8.5), start(3, 8.6, T=(5.0, 2.0))])
+            ] == [0, 1, 2]
 
 
 def square(job):
