@@ -61,10 +61,9 @@ START_FACTORS = ((1.0, 1.0), (0.25, 1.0), (4.0, 1.0), (1.0, 0.25), (1.0, 4.0), (
 RETIME_RANGE = (0.6, 1.7)
 #: Range of the factors on each k and n of a drawn starting design (log-uniform).
 DESIGN_RANGE = (0.25, 4.0)
-#: Coarse optima refined through the middle mesh sizes: the ``REFINE_MAX`` best distinct ones, the
-#: best there goes on to the final mesh. Those within ``REFINE_WITHIN`` of the best come first, and where
-#: fewer are, the next ones fill up: a coarse optimum far below the rest can be the coarse mesh's own
-#: (config 3: 70.3 on 10 segments, where the others end at 83-88, did not converge on 25 in 400 iterations).
+#: The ``REFINE_MAX`` best distinct coarse optima go through the middle mesh sizes, and the best there on
+#: to the final mesh. Always three: a coarse optimum far below the rest can be the coarse mesh's own
+#: (config 3: 70.3 on 10 segments, others 83-88; unconverged on 25). ``REFINE_WITHIN``: see ``REFINE_APART``.
 REFINE_WITHIN, REFINE_MAX = 0.03, 3
 #: Besides those, of the other distinct optima within ``REFINE_WITHIN``, the one whose motion is
 #: farthest from theirs, if it differs from each of them by more than this factor in some task's
@@ -293,19 +292,18 @@ def seed_job(job: dict) -> dict:
 
 
 def candidates(starts: list[dict]) -> list[dict]:
-    """The coarse optima worth refining: converged and distinct; the ``REFINE_MAX`` best of them
-    (those beyond ``REFINE_WITHIN`` of the best only where fewer are within) and, of the others within
-    it, the one whose motion is most unlike theirs (``REFINE_APART``)."""
+    """The coarse optima worth refining: converged and distinct; the ``REFINE_MAX`` best of them and,
+    of the others within ``REFINE_WITHIN`` of the best, the one whose motion is most unlike theirs
+    (``REFINE_APART``)."""
     ok = sorted((s for s in starts if s["stages"][-1].success), key=lambda s: s["stages"][-1].objective)
     if not ok:  # nothing converged: refine the best end, loudly unconverged
         return sorted(starts, key=lambda s: s["stages"][-1].objective)[:1]
-    best, window, beyond = ok[0]["stages"][-1].objective, [], []
+    best, distinct = ok[0]["stages"][-1].objective, []
     for s in ok:
-        f = s["stages"][-1].objective
-        if all(abs(f - c["stages"][-1].objective) > 1e-4 * abs(best) for c in window + beyond):
-            (window if f <= best + REFINE_WITHIN * abs(best) else beyond).append(s)
-    out, rest = window[:REFINE_MAX], window[REFINE_MAX:]
-    out += beyond[:REFINE_MAX - len(out)]
+        if all(abs(s["stages"][-1].objective - c["stages"][-1].objective) > 1e-4 * abs(best) for c in distinct):
+            distinct.append(s)
+    out = distinct[:REFINE_MAX]
+    rest = [s for s in distinct[REFINE_MAX:] if s["stages"][-1].objective <= best + REFINE_WITHIN * abs(best)]
     nearest = lambda s: min(motion_apart(s, c) for c in out)  # noqa: E731
     far = max(rest, key=nearest, default=None)
     return out + [far] if far is not None and nearest(far) > REFINE_APART else out

@@ -67,10 +67,12 @@ def test_candidates_are_the_best_few_distinct_converged_optima():
     starts = [start(0, 10.0), start(1, 10.0000001), start(2, 10.2), start(3, 9.0, success=False), start(4, 10.25),
               start(5, 11.0)]
     chosen = candidates(starts)
-    assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; 11 is > 3 % away
-    # fewer than REFINE_MAX within 3 %: the next distinct ones fill up (the best may be the coarse mesh's own)
+    assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; then the best three
+    # always three, also beyond 3 % of the best (which may be the coarse mesh's own), one optimum counted once
     artefact = [start(0, 7.0), start(1, 8.5), start(2, 8.5000001), start(3, 8.6), start(4, 8.7)]
     assert [c["index"] for c in candidates(artefact)] == [0, 1, 3]
+    straddling = [start(0, 10.0), start(1, 10.2999), start(2, 10.3001), start(3, 10.5)]  # 1 and 2 are one optimum
+    assert [c["index"] for c in candidates(straddling)] == [0, 1, 3]
     assert [c["index"] for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
 
 
