@@ -88,7 +88,7 @@ def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones(
     # apart from each of the best ones by no more than REFINE_APART, or beyond REFINE_WITHIN: not refined
     assert [c["index"] for c in candidates([*best, near])] == [0, 1, 2]
     assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == [0, 1, 2]
-    # the motion-distinct one comes from within 3 % of the best only, also where the best three do not
+    # the motion-distinct one is drawn from within 3 % of the best only, even where the best three reach beyond
     assert [c["index"] for c in candidates([start(0, 7.0), start(1, 7.1), start(2, 8.5), start(3, 8.6, T=(5.0, 2.0))])
             ] == [0, 1, 2]
 
