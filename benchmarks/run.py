@@ -38,10 +38,10 @@ ENVIRONMENT = {"uncompiled": {"LEGMODEL_COMPILED": "off"}}
 
 def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> dict:
     """One pipeline run in this process; returns its measurements."""
-    from legmodel.params import Method, ProblemSettings
-    from legmodel.search import run_pipeline
-    from legmodel.spec import RunSpec, Strategy
-    from legmodel.tasks import load_tasks
+    from legmodel.model.params import Method, ProblemSettings
+    from legmodel.model.spec import RunSpec, Strategy
+    from legmodel.model.tasks import load_tasks
+    from legmodel.search.jobs import run_pipeline
 
     seq = load_tasks(tasks)
     # the reproduction's mesh continuation (direct below 26 segments), one starting design; the
@@ -66,11 +66,11 @@ def sweep_row(config: int, tasks: str, segments: int, points: int) -> dict:
     (weights as NLP parameters) against a new build per point."""
     import dataclasses
 
-    from legmodel import ipopt
-    from legmodel.params import ProblemSettings, Weights
-    from legmodel.pipeline import stage_problem
-    from legmodel.search import run_pipeline
-    from legmodel.spec import RunSpec, Strategy
+    from legmodel.model.params import ProblemSettings, Weights
+    from legmodel.model.spec import RunSpec, Strategy
+    from legmodel.ocp import ipopt
+    from legmodel.search.jobs import run_pipeline
+    from legmodel.solve.stages import stage_problem
 
     spec = RunSpec(config, tasks, settings=ProblemSettings(segments=segments, T_max=30.0), strategy=Strategy(starts=1))
     base = run_pipeline(spec, progress=None)

@@ -3,10 +3,9 @@
 Data flows one way: parameters -> model -> problem -> solve -> result -> tables and figures.
 """
 
-from . import _threads  # noqa: F401  (before casadi loads its linear algebra)
-from .configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
-from .leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
-from .params import (
+from .model.configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
+from .model.leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
+from .model.params import (
     ActuatorParams,
     LegParams,
     MotorParams,
@@ -14,7 +13,8 @@ from .params import (
     ProblemSettings,
     Weights,
 )
-from .system import ActuatedSystem, RigidSystem, get_system
+from .model.system import ActuatedSystem, RigidSystem, get_system
+from .runtime import threads as _threads  # noqa: F401  (before casadi loads its linear algebra)
 
 __version__ = "0.9.3"
 

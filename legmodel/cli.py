@@ -6,8 +6,8 @@ import argparse
 import dataclasses
 import sys
 
-from .configurations import CONFIGURATIONS, ConfigurationError, configuration
-from .params import ActuatorParams, LegParams, ParameterError
+from .model.configurations import CONFIGURATIONS, ConfigurationError, configuration
+from .model.params import ActuatorParams, LegParams, ParameterError
 
 __all__ = ["main"]
 
@@ -57,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p_info = sub.add_parser("info", help="parameters, units and the configurations' actuators")
     p_info.add_argument("--config", type=str, default=None, help="one configuration (number, name or JSON file)")
-    from . import pipeline_cli  # the solve commands live beside the pipeline
+    from . import commands as pipeline_cli  # the solve commands live beside the pipeline
 
     pipeline_cli.add_commands(sub)
     return parser

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import legmodel as lm
-from legmodel.actuators import (
+from legmodel.model.actuators import (
     actuator_acceleration,
     actuator_torque,
     electrical_power,
@@ -10,7 +10,7 @@ from legmodel.actuators import (
     muscle,
     sea,
 )
-from legmodel.params import MA_MOTOR, SEA_MOTOR
+from legmodel.model.params import MA_MOTOR, SEA_MOTOR
 
 # design.md section 1: what a positive pull (Delta > 0) does to each joint.
 # +1: positive torque (ankle: resists forward shank tilt / plantar-flexes; knee: flexes;
@@ -101,7 +101,7 @@ def test_system_power_at_zero_speed():
 
 @pytest.mark.parametrize("n", [1.0, 25.0, 6.3e5])
 def test_force_residual_vanishes_at_the_explicit_acceleration(n):
-    from legmodel.actuators import actuator_acceleration, actuator_force_residual
+    from legmodel.model.actuators import actuator_acceleration, actuator_force_residual
 
     args = (0.3, 0.02, 0.01, 5000.0, n, 4.09e-7, 1e-3)  # tau_m, pd, Delta, k, n, I_m, d_m
     pdd = actuator_acceleration(*args)

@@ -6,7 +6,8 @@ matplotlib.use("Agg")
 
 import pandas as pd  # noqa: E402
 
-from legmodel import basins, plots_search  # noqa: E402
+from legmodel.report import plots_search  # noqa: E402
+from legmodel.search import basins
 
 
 def _table(optima: dict[str, list[float]]) -> pd.DataFrame:

@@ -5,7 +5,7 @@ import tarfile
 
 import pytest
 
-from legmodel import book
+from legmodel.book import build as book
 
 
 def test_the_source_archive_names_the_commit_it_was_made_from(tmp_path):

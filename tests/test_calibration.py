@@ -5,10 +5,10 @@ import math
 
 import pytest
 
-from legmodel import calibration as C
-from legmodel import sensitivity as S
-from legmodel.spec import RunSpec
-from legmodel.tasks import TaskError
+from legmodel.model.spec import RunSpec
+from legmodel.model.tasks import TaskError
+from legmodel.studies import calibration as C
+from legmodel.studies import sensitivity as S
 
 
 def _analytic(changes: dict) -> dict:

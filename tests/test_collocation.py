@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from legmodel.collocation import HermiteSimpson, Trapezoidal, integrate, scheme
+from legmodel.ocp.collocation import HermiteSimpson, Trapezoidal, integrate, scheme
 
 SCHEMES = [HermiteSimpson, Trapezoidal]
 

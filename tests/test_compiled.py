@@ -4,10 +4,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from legmodel import compiled
-from legmodel.params import Method, ProblemSettings
-from legmodel.problem import StageProblem
-from legmodel.tasks import short_tasks
+from legmodel.model.params import Method, ProblemSettings
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp import compiled
+from legmodel.ocp.problem import StageProblem
 
 
 def _function(name: str = "f") -> ca.Function:

@@ -4,7 +4,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from legmodel import diagrams  # noqa: E402
+from legmodel.report import diagrams  # noqa: E402
 
 
 def _texts(fig) -> str:

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from legmodel.leg import get_leg, gravity_torque
-from legmodel.params import LegParams
+from legmodel.model.leg import get_leg, gravity_torque
+from legmodel.model.params import LegParams
 
 
 def test_holding_torques_are_the_moments_of_the_masses_above_each_joint():
@@ -21,7 +21,7 @@ def test_holding_torques_are_the_moments_of_the_masses_above_each_joint():
 
 def test_the_papers_reductions_read_from_table_iv():
     """Results, exercise 1: the paper's ~80 % average and ~90 % best (config 2) from its own Table IV."""
-    from legmodel.paper import TABLE_IV
+    from legmodel.model.paper import TABLE_IV
 
     e = TABLE_IV["E_total"]
     saving = {c: 100 * (1 - e[c] / e[0]) for c in (1, 2, 3, 4)}

@@ -1,7 +1,7 @@
 """The explore page's tables and sentences, from a hand-made sweep."""
 
-from legmodel.explore import BARELY, influence, step_table
-from legmodel.params import ActuatorParams
+from legmodel.model.params import ActuatorParams
+from legmodel.report.explore import BARELY, influence, step_table
 
 
 def _point(config: str, weight: str, value: float, e: float, k: dict | None = None) -> dict:
@@ -32,7 +32,7 @@ def test_the_sentence_says_whether_a_weight_matters():
 
 
 def test_the_slider_figure_stacks_its_panels_and_labels_every_log_tick():
-    from legmodel.explore import slider_figure
+    from legmodel.report.explore import slider_figure
 
     pts = [{**p, "t": [0.0, 1.0], "q": [[0, 0, 0], [0, 0.5, 0]]} for p in SWEEP["points"] if p["weight"] == "w_time"]
     fig = slider_figure({**SWEEP, "points": pts, "segments": 10}, "w_time")

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from legmodel import holds
-from legmodel.params import Method, ProblemSettings
-from legmodel.pipeline import rigid_guess
-from legmodel.problem import SolveError, StageProblem
+from legmodel.model.params import Method, ProblemSettings
+from legmodel.model.spec import ParameterError, RunSpec
+from legmodel.model.tasks import TaskError, TaskSequence, load_tasks, short_tasks
+from legmodel.ocp.problem import SolveError, StageProblem
+from legmodel.ocp.verify import fine_grid, verify
 from legmodel.results import guess_from_dataset
-from legmodel.spec import ParameterError, RunSpec
-from legmodel.tasks import TaskError, TaskSequence, load_tasks, short_tasks
-from legmodel.verify import fine_grid, verify
+from legmodel.solve.stages import rigid_guess
+from legmodel.studies import holds
 
 WAY = [[-0.4, 0.9], [-0.15, 0.35], [0.0, 0.0]]
 
@@ -73,7 +73,7 @@ def test_holds_need_the_separated_formulation_and_sit_outside_t_max():
 
 
 def test_the_search_does_not_retime_a_hold():
-    from legmodel.search import _fit_time
+    from legmodel.search.jobs import _fit_time
 
     spec = RunSpec(0, load_tasks({"waypoints": WAY, "hold": 2.0}), settings=ProblemSettings(T_max=3.0))
     f = _fit_time(spec, np.array([1.0, 2.0, 1.0, 2.0, 1.0]), [2.0, 3.0, 2.0, 0.5, 2.0])
@@ -168,7 +168,7 @@ def test_the_study_holds_every_hold_and_is_cached(base, tmp_path, monkeypatch):
     def no_solves(*args, **kwargs):
         raise AssertionError("a cached study solved again")
 
-    monkeypatch.setattr("legmodel.search.run_map", no_solves)
+    monkeypatch.setattr("legmodel.studies.common.run_map", no_solves)
     assert holds.study([base], tmp_path / "holds.json", 6, hold_s=1.0, progress=None) == data
     monkeypatch.setattr(holds, "squat_bottoms", lambda tasks: [])
     with pytest.raises(ValueError, match="has no squat to hold"):
@@ -178,7 +178,7 @@ def test_the_study_holds_every_hold_and_is_cached(base, tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_the_holds_start_from_the_optimum_without_them(base, monkeypatch):
     """One basin: the solve with the holds starts from the solve without them, the holds put in."""
-    import legmodel.robustness as robustness
+    import legmodel.studies.robustness as robustness
 
     seen, pair, put_in = {}, robustness.held_then_free, holds.with_holds
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from legmodel.landscape import grid, landscape
-from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.reproduce import reproduce
+from legmodel.model.params import ActuatorParams, ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy
 from legmodel.results import ResultsFolder
-from legmodel.spec import RunSpec, Strategy
+from legmodel.search.driver import reproduce
+from legmodel.studies.landscape import grid, landscape
 
 pytestmark = pytest.mark.slow
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import legmodel as lm
-from legmodel.leg import get_leg
-from legmodel.simulate import passive_leg
+from legmodel.model.leg import get_leg
+from legmodel.model.simulate import passive_leg
 
 P = lm.LegParams()
 G0 = P.g

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from legmodel import mechanism as M
-from legmodel.params import ActuatorParams
-from legmodel.tasks import load_tasks
+from legmodel.model.params import ActuatorParams
+from legmodel.model.tasks import load_tasks
+from legmodel.studies import mechanism as M
 
 
 def test_our_squats_keep_gas_at_its_length_and_the_designed_ones_stretch_it():

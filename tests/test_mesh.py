@@ -1,10 +1,10 @@
 import numpy as np
 
-from legmodel.mesh import resample
-from legmodel.params import ProblemSettings
-from legmodel.pipeline import rigid_guess
-from legmodel.problem import StageProblem
-from legmodel.tasks import short_tasks
+from legmodel.model.params import ProblemSettings
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp.mesh import resample
+from legmodel.ocp.problem import StageProblem
+from legmodel.solve.stages import rigid_guess
 
 
 def test_resample_keeps_waypoints_and_refines_consistently():

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from legmodel.configurations import configuration
-from legmodel.nesting import NESTING_RTOL, certificate, maps_into, used_muscles, violations
-from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.pipeline import stage_problem
-from legmodel.search import transfer_solution
-from legmodel.spec import RunSpec
-from legmodel.tasks import short_tasks
+from legmodel.model.configurations import configuration
+from legmodel.model.params import ActuatorParams, ProblemSettings
+from legmodel.model.spec import RunSpec
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp.nesting import NESTING_RTOL, certificate, maps_into, used_muscles, violations
+from legmodel.search.jobs import transfer_solution
+from legmodel.solve.stages import stage_problem
 
 
 def entry(c, objective, k):
@@ -54,7 +54,7 @@ def test_certificate_fails_when_a_result_is_made_worse():
 @pytest.fixture(scope="module")
 def baseline():
     spec = RunSpec(0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
-    from legmodel.search import fixed_job, rigid_job
+    from legmodel.search.jobs import fixed_job, rigid_job
 
     r = fixed_job({"spec": spec, "rigid": rigid_job(spec), "log_dir": None})["stages"][-1]
     assert r.success

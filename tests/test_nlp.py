@@ -4,9 +4,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from legmodel.params import Method, ProblemSettings
-from legmodel.problem import StageProblem
-from legmodel.tasks import short_tasks
+from legmodel.model.params import Method, ProblemSettings
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp.problem import StageProblem
 
 
 @pytest.mark.parametrize("stage", ["rigid", "fixed", "codesign"])

@@ -3,7 +3,7 @@ import math
 import pytest
 
 from legmodel import ActuatorParams, LegParams, ParameterError, ProblemSettings, Weights
-from legmodel.params import MA_MOTOR, SEA_MOTOR
+from legmodel.model.params import MA_MOTOR, SEA_MOTOR
 
 
 def test_defaults_are_table_one():

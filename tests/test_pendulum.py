@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from legmodel.book import check_parameters
-from legmodel.params import ParameterError
-from legmodel.pendulum import Pendulum, resonant_k, solve
+from legmodel.book.build import check_parameters
+from legmodel.course.pendulum import Pendulum, resonant_k, solve
+from legmodel.model.params import ParameterError
 
 
 def test_the_co_designed_spring_is_the_resonant_one_and_makes_the_swing_free():

@@ -2,12 +2,12 @@
 
 import pytest
 
-from legmodel import ipopt
-from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.pipeline import estimated_design
-from legmodel.search import run_pipeline, starting_designs
-from legmodel.spec import RunSpec, Strategy
-from legmodel.tasks import short_tasks
+from legmodel.model.params import ActuatorParams, ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp import ipopt
+from legmodel.search.jobs import run_pipeline, starting_designs
+from legmodel.solve.stages import estimated_design
 
 
 def spec(config, settings, mesh=None, starts=1):
@@ -55,8 +55,8 @@ def test_actuator_guess_is_dynamically_consistent():
     """Stage (b) keeps the rigid accelerations: no ZMP blow-up at the midpoints (was 5e6 J)."""
     import numpy as np
 
-    from legmodel.pipeline import actuator_guess, rigid_guess
-    from legmodel.problem import StageProblem
+    from legmodel.ocp.problem import StageProblem
+    from legmodel.solve.stages import actuator_guess, rigid_guess
 
     settings = ProblemSettings(segments=8, T_max=9.0)
     rigid = StageProblem("rigid", 2, short_tasks(), settings=settings)
@@ -78,8 +78,8 @@ def test_actuator_guess_is_dynamically_consistent():
 def test_switched_off_finds_muscles_at_k_min():
     import numpy as np
 
-    from legmodel.pipeline import switched_off
-    from legmodel.problem import StageProblem
+    from legmodel.ocp.problem import StageProblem
+    from legmodel.solve.stages import switched_off
 
     p = StageProblem("codesign", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
     gamma = np.array([5600.0, 1.65, 6.3e5, 1.06])  # VAS on, GAS at k_min (config 2, paper size)
@@ -89,7 +89,7 @@ def test_switched_off_finds_muscles_at_k_min():
 
 @pytest.mark.slow
 def test_refinement_holds_switched_off_muscles_then_releases_them(monkeypatch):
-    import legmodel.pipeline as pipeline
+    import legmodel.solve.stages as pipeline
 
     monkeypatch.setattr(pipeline, "OFF_K_FACTOR", 1e4)  # on short tasks VAS ends near 6e3, GAS near 1.8e4
     lines = []
@@ -112,7 +112,7 @@ def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
     """At a free optimum the held design's gradient is zero; one held elsewhere is not."""
     import numpy as np
 
-    from legmodel.problem import StageProblem
+    from legmodel.ocp.problem import StageProblem
 
     settings = ProblemSettings(segments=6, T_max=9.0)
     r = run_pipeline(spec(2, settings), progress=None)
@@ -134,7 +134,7 @@ def test_held_gradient_tells_a_held_optimum_from_a_held_guess():
 
 def test_stage_c_cold_solve_hands_over_to_the_refinement_loop(monkeypatch):
     """Stage (c)'s cold solve stops at ``ipopt.COLD_ITER`` and the loop goes on from where it stopped."""
-    from legmodel.problem import StageProblem
+    from legmodel.ocp.problem import StageProblem
 
     calls, solve = [], StageProblem.solve
 
@@ -153,8 +153,8 @@ def test_stage_c_cold_solve_hands_over_to_the_refinement_loop(monkeypatch):
 def test_a_release_without_budget_stops_after_its_polish(monkeypatch):
     """With a runner-up ready (``budget`` 0) a release whose polish fails is not refined further;
     with the default budget the refinement loop takes over from the held solution."""
-    import legmodel.pipeline as pipeline
-    from legmodel.problem import StageResult
+    import legmodel.solve.stages as pipeline
+    from legmodel.ocp.problem import StageResult
 
     def result(ok: bool) -> StageResult:
         return StageResult(stage="codesign", status="Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded",

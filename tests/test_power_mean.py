@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from legmodel import power_mean as pm
+from legmodel.studies import power_mean as pm
 
 
 def _dataset(T_task, power, points_per_task=5, ma=0.5):
@@ -73,7 +73,7 @@ def test_a_shared_supply_recovers_what_another_actuator_returns():
 
 
 def test_the_papers_sea_and_ma_means_add_up_to_its_total_as_the_chapter_says():
-    from legmodel.paper import TABLE_IV
+    from legmodel.model.paper import TABLE_IV
 
     for c in (1, 2, 3, 4):
         assert TABLE_IV["P_mean_SEA"][c] + TABLE_IV["P_mean_MA"][c] == pytest.approx(TABLE_IV["P_mean_total"][c])

@@ -6,11 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from legmodel import prediction as P
-from legmodel.params import ParameterError, ProblemSettings
-from legmodel.reproduce import specs_for
+from legmodel.model.params import ParameterError, ProblemSettings
+from legmodel.model.tasks import TaskError, load_tasks
 from legmodel.results import ResultsFolder
-from legmodel.tasks import TaskError, load_tasks
+from legmodel.search.driver import specs_for
+from legmodel.studies import prediction as P
 
 SMALL = ProblemSettings(segments=4, T_max=9.0)
 

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from legmodel import pretension
-from legmodel.params import ProblemSettings
-from legmodel.reproduce import reproduce
+from legmodel.model.params import ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy
+from legmodel.model.tasks import short_tasks
 from legmodel.results import ResultsFolder
-from legmodel.spec import RunSpec, Strategy
-from legmodel.tasks import short_tasks
+from legmodel.search.driver import reproduce
+from legmodel.studies import pretension
 
 
 @pytest.fixture(scope="module")

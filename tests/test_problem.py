@@ -6,10 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from legmodel.collocation import HermiteSimpson, Trapezoidal
-from legmodel.params import Method, ProblemSettings
-from legmodel.problem import SolveError, StageProblem
-from legmodel.tasks import TaskError, load_tasks, short_tasks
+from legmodel.model.params import Method, ProblemSettings
+from legmodel.model.tasks import TaskError, load_tasks, short_tasks
+from legmodel.ocp.collocation import HermiteSimpson, Trapezoidal
+from legmodel.ocp.problem import SolveError, StageProblem
 
 
 @pytest.mark.parametrize("method", [HermiteSimpson, Trapezoidal])
@@ -84,7 +84,7 @@ def test_packaged_sequences():
 
 
 def test_pack_unpack_roundtrip():
-    from legmodel.pipeline import rigid_guess
+    from legmodel.solve.stages import rigid_guess
 
     p = StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
     g = rigid_guess(p)
@@ -96,7 +96,7 @@ def test_pack_unpack_roundtrip():
 
 def test_points_are_the_solutions_own():
     """A separated-form solution is reported with its own accelerations and midpoints."""
-    from legmodel.pipeline import rigid_guess
+    from legmodel.solve.stages import rigid_guess
 
     p = StageProblem("rigid", 0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
     sol = p.solve(rigid_guess(p)).solution
@@ -147,7 +147,7 @@ def test_holding_shares_the_built_problem_and_changes_only_bounds():
 
 def test_slack_hull_is_the_bernstein_form():
     """Inner Bernstein coefficients of 1, sigma and sigma^4 (degree 4): known in closed form."""
-    from legmodel.path import SLACK_SAMPLES, slack_hull
+    from legmodel.ocp.path import SLACK_SAMPLES, slack_hull
 
     s = SLACK_SAMPLES
     np.testing.assert_allclose(slack_hull(list(np.ones(5))), [1, 1, 1], atol=1e-12)
@@ -172,8 +172,8 @@ def test_slack_hull_is_the_bernstein_form():
 @pytest.mark.parametrize("formulation", ["separated", "compressed"])
 def test_muscle_slack_rows_at_knots_midpoints_and_between(formulation):
     """Eq. (44) rows: every knot, midpoint and inner Bernstein coefficient, per muscle (both transcriptions)."""
-    from legmodel.params import Method
-    from legmodel.path import SLACK_HULL, SLACK_HULL_M
+    from legmodel.model.params import Method
+    from legmodel.ocp.path import SLACK_HULL, SLACK_HULL_M
 
     p = StageProblem("fixed", 2, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
                      gamma_fixed=np.array([1e4, 1e4, 10.0, 10.0]), method=Method(formulation=formulation))
@@ -208,9 +208,9 @@ def test_a_summed_path_cost_counts_every_point_once_whatever_the_durations():
     does not change when the same points take twice as long, the integral doubles."""
     import dataclasses
 
-    from legmodel.layout import Guess
-    from legmodel.params import Method, Weights
-    from legmodel.pipeline import rigid_guess
+    from legmodel.model.params import Method, Weights
+    from legmodel.ocp.layout import Guess
+    from legmodel.solve.stages import rigid_guess
 
     st = ProblemSettings(segments=4, T_max=18.0)
     path = {}
@@ -233,10 +233,10 @@ def test_a_summed_path_cost_counts_every_point_once_whatever_the_durations():
 
 @pytest.mark.slow
 def test_periodic_pretension_frees_the_muscles_ends_but_keeps_them_equal():
-    from legmodel import ipopt
-    from legmodel.search import run_pipeline
-    from legmodel.spec import RunSpec, Strategy
-    from legmodel.verify import verify
+    from legmodel.model.spec import RunSpec, Strategy
+    from legmodel.ocp import ipopt
+    from legmodel.ocp.verify import verify
+    from legmodel.search.jobs import run_pipeline
 
     settings = ProblemSettings(segments=6, T_max=9.0)
     base = run_pipeline(RunSpec(2, short_tasks(), settings=settings, strategy=Strategy(mesh=(6,), starts=1)),

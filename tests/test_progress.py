@@ -4,8 +4,8 @@ import re
 
 import pytest
 
-from legmodel import book
-from legmodel.progress import Account, account, clock, phase, ticker
+from legmodel.book import build as book
+from legmodel.runtime.progress import Account, account, clock, phase, ticker
 
 
 def test_a_ticker_counts_its_step_and_estimates_what_remains():
@@ -18,7 +18,7 @@ def test_a_ticker_counts_its_step_and_estimates_what_remains():
 
 def test_the_account_counts_every_step_of_the_run(monkeypatch):
     now = [0.0]
-    monkeypatch.setattr("legmodel.progress.time.perf_counter", lambda: now[0])
+    monkeypatch.setattr("legmodel.runtime.progress.time.perf_counter", lambda: now[0])
     history = {"sweep": {"jobs": 10, "s": 50.0}, "html": {"jobs": 0, "s": 30.0}}
     with account({"search": 4, "sweep": 10}, history) as acc:
         phase("search")
@@ -37,7 +37,7 @@ def test_the_account_counts_every_step_of_the_run(monkeypatch):
 
 def test_the_account_without_history_paces_unstarted_steps_by_the_run_so_far(monkeypatch):
     now = [0.0]
-    monkeypatch.setattr("legmodel.progress.time.perf_counter", lambda: now[0])
+    monkeypatch.setattr("legmodel.runtime.progress.time.perf_counter", lambda: now[0])
     acc = Account({"a": 2, "b": 3})
     acc.begin("a")
     now[0] = 10.0

@@ -7,13 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from legmodel import ipopt, radii
-from legmodel.configurations import Configuration, ConfigurationError, configuration
-from legmodel.params import ActuatorParams, ParameterError, ProblemSettings
-from legmodel.pipeline import stage_problem
+from legmodel.model.configurations import Configuration, ConfigurationError, configuration
+from legmodel.model.params import ActuatorParams, ParameterError, ProblemSettings
+from legmodel.model.spec import RunSpec
+from legmodel.model.system import get_system
+from legmodel.ocp import ipopt
 from legmodel.results import guess_from_dataset, spec_of
-from legmodel.spec import RunSpec
-from legmodel.system import get_system
+from legmodel.solve.stages import stage_problem
+from legmodel.studies import radii
 
 FREE = dataclasses.replace(configuration(2), free_radii=("VAS", "GAS"))
 
@@ -125,10 +126,10 @@ def test_a_solve_with_free_radii_keeps_them_within_their_bounds_and_ends_no_high
 
 
 def test_a_result_with_free_radii_stores_them_and_restarts_from_them(tmp_path):
-    from legmodel.reproduce import reproduce
+    from legmodel.model.spec import Strategy
+    from legmodel.model.tasks import short_tasks
     from legmodel.results import ResultsFolder
-    from legmodel.spec import Strategy
-    from legmodel.tasks import short_tasks
+    from legmodel.search.driver import reproduce
 
     spec = RunSpec(FREE, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
                    strategy=Strategy(mesh=(4,), starts=1))
@@ -194,14 +195,14 @@ def test_the_study_starts_from_the_optimum_with_table_ii_radii_and_is_cached(con
     def no_solves(*args, **kwargs):
         raise AssertionError("a cached study solved again")
 
-    monkeypatch.setattr("legmodel.search.run_map", no_solves)
+    monkeypatch.setattr("legmodel.studies.common.run_map", no_solves)
     assert radii.study([config2_short], tmp_path / "radii.json", 6, progress=None) == data
     with pytest.raises(ValueError, match="no configuration with muscles"):
         radii.study([], tmp_path / "none.json", 6, progress=None)
 
 
 def test_a_source_with_other_radii_is_not_a_point_of_the_configuration(config2_short):
-    from legmodel.search import transfer_dataset
+    from legmodel.search.jobs import transfer_dataset
 
     other = Configuration("other", ("VAS", "GAS"), ActuatorParams(radii=(("VAS", (0, 0.05, 0)),
                                                                          ("GAS", (-0.075, -0.035, 0)))))
@@ -228,7 +229,7 @@ def test_the_equivalent_start_is_the_same_machine_away_from_the_bounds(config2_s
 
 
 def test_a_result_with_free_radii_maps_only_into_a_configuration_that_frees_them_too():
-    from legmodel.nesting import maps_into
+    from legmodel.ocp.nesting import maps_into
 
     fixed = configuration(2)
     assert maps_into(fixed, {"VAS", "GAS"}, dataclasses.replace(FREE, name="free", number=None))
@@ -238,7 +239,7 @@ def test_a_result_with_free_radii_maps_only_into_a_configuration_that_frees_them
 
 
 def test_transfer_carries_the_results_radii_into_a_configuration_that_frees_them(config2_short):
-    from legmodel.search import transfer_dataset
+    from legmodel.search.jobs import transfer_dataset
 
     ds = config2_short.copy(deep=True)
     ds["r"].loc[{"actuator": "GAS"}] = [-0.1, -0.03, 0.0]  # as if co-designed

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from legmodel.cli import main
-from legmodel.params import ActuatorParams, ProblemSettings
-from legmodel.reproduce import reproduce as _reproduce
-from legmodel.reproduce import specs_for
+from legmodel.model.params import ActuatorParams, ProblemSettings
 from legmodel.results import read_result, write_dataset
+from legmodel.search.driver import reproduce as _reproduce
+from legmodel.search.driver import specs_for
 
 pytestmark = pytest.mark.slow
 
@@ -165,10 +165,10 @@ def test_cli_refuses_bad_input_before_solving(argv, message, capsys, tmp_path):
 def worse_on_purpose(folder, spec):
     """Config 2's result replaced by a converged point of it with both muscles held switched off
     (the baseline's machine): feasible, verified, and worse than config 1's result."""
-    from legmodel.pipeline import PipelineResult, stage_problem
-    from legmodel.results import ResultsFolder, to_dataset
-    from legmodel.search import transfer_dataset
-    from legmodel.verify import verify
+    from legmodel.ocp.verify import verify
+    from legmodel.results import PipelineResult, ResultsFolder, to_dataset
+    from legmodel.search.jobs import transfer_dataset
+    from legmodel.solve.stages import stage_problem
 
     f = ResultsFolder(folder)
     ap = spec.config.params
@@ -183,7 +183,7 @@ def worse_on_purpose(folder, spec):
 def test_a_worse_result_fails_the_certificate_and_reproduce_repairs_it(small_run, tmp_path, monkeypatch, capsys):
     import shutil
 
-    import legmodel.reproduce as rep
+    import legmodel.search.driver as rep
     from legmodel.results import ResultsFolder
 
     out, summary, _ = small_run

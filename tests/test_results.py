@@ -5,9 +5,9 @@ import multiprocessing
 
 import pytest
 
-from legmodel.params import ParameterError, ProblemSettings
-from legmodel.reproduce import default_jobs, reproduce, specs_for
+from legmodel.model.params import ParameterError, ProblemSettings
 from legmodel.results import ResultsFolder
+from legmodel.search.driver import default_jobs, reproduce, specs_for
 
 pytestmark = pytest.mark.slow
 
@@ -89,7 +89,7 @@ def test_notebook_parameters_refused_before_any_work(params, words, capsys):
 
 
 def test_check_parameters_refuses_an_unknown_notebook():
-    from legmodel.book import check_parameters
+    from legmodel.book.build import check_parameters
 
     with pytest.raises(ParameterError, match="choose from pendulum, modelling"):
         check_parameters("result", {})

@@ -6,12 +6,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from legmodel.params import ActuatorParams, ParameterError, ProblemSettings
-from legmodel.pipeline import RELEASE_ITER, retimed
-from legmodel.problem import Guess, StageResult
-from legmodel.search import REFINE_MAX, candidates, motion_apart, run_map, start_plan
-from legmodel.spec import RunSpec, Strategy
-from legmodel.tasks import short_tasks
+from legmodel.model.params import ActuatorParams, ParameterError, ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp.problem import Guess, StageResult
+from legmodel.runtime.parallel import run_map
+from legmodel.search.jobs import REFINE_MAX, candidates, motion_apart, start_plan
+from legmodel.solve.stages import RELEASE_ITER, retimed
 
 
 def spec(config, starts=8, seed=0):
@@ -122,8 +123,8 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
     import xarray as xr
 
-    import legmodel.reproduce as rep
-    from legmodel import search
+    import legmodel.search.driver as rep
+    from legmodel.search import jobs as search
 
     s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), strategy=Strategy(mesh=(4, 8, 12)))
     slot = rep._Slot(rep.Group([s], tmp_path), s, [start(0, 10.0), start(1, 10.1), start(2, 10.2)])
@@ -160,8 +161,8 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
 def test_a_refinement_job_passes_its_release_budget_down_to_the_release(monkeypatch):
     """The budget of ``_refine`` reaches ``release`` through ``refine_job`` and ``continue_mesh``."""
-    import legmodel.pipeline as pipeline
-    from legmodel import search
+    import legmodel.solve.stages as pipeline
+    from legmodel.search import jobs as search
 
     seen = {}
 

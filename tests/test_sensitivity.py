@@ -5,11 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from legmodel import sensitivity as S
-from legmodel.configurations import configuration
-from legmodel.params import ProblemSettings
-from legmodel.spec import RunSpec, Strategy
-from legmodel.tasks import TaskError
+from legmodel.model.configurations import configuration
+from legmodel.model.params import ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy
+from legmodel.model.tasks import TaskError
+from legmodel.studies import sensitivity as S
 
 
 @pytest.fixture

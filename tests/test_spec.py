@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from legmodel.configurations import ConfigurationError, configuration
-from legmodel.params import ParameterError, ProblemSettings
-from legmodel.spec import RunSpec, Strategy, parse_overrides
+from legmodel.model.configurations import ConfigurationError, configuration
+from legmodel.model.params import ParameterError, ProblemSettings
+from legmodel.model.spec import RunSpec, Strategy, parse_overrides
 
 SMALL = ProblemSettings(segments=6, T_max=9.0)
 
@@ -85,10 +85,10 @@ def test_strategy_mesh_must_end_at_the_segments():
 @pytest.mark.slow
 def test_result_file_rebuilds_its_problem(tmp_path):
     """The specification read back from a result file re-solves, from the stored solution, to the stored objective."""
-    from legmodel import ipopt
-    from legmodel.pipeline import stage_problem
-    from legmodel.reproduce import reproduce
+    from legmodel.ocp import ipopt
     from legmodel.results import ResultsFolder, guess_from_dataset, spec_of
+    from legmodel.search.driver import reproduce
+    from legmodel.solve.stages import stage_problem
 
     spec = RunSpec(2, "short", settings=SMALL, strategy=Strategy(starts=1)).override(["leg.J4=0.25"])
     reproduce([spec], tmp_path, progress=None, jobs=1)
@@ -105,8 +105,8 @@ def test_result_file_rebuilds_its_problem(tmp_path):
 
 def test_weights_and_fixed_design_are_parameters_of_one_build():
     """Changing a weight or the fixed design shares the built NLP and changes the objective as it should."""
-    from legmodel.params import Weights
-    from legmodel.pipeline import rigid_guess, stage_problem
+    from legmodel.model.params import Weights
+    from legmodel.solve.stages import rigid_guess, stage_problem
 
     spec = RunSpec(2, "short", settings=SMALL)
     gamma = np.array([5000.0, 2e4, 3e5, 9e3])
@@ -118,7 +118,7 @@ def test_weights_and_fixed_design_are_parameters_of_one_build():
     f = lambda prob: float(prob.nlp.objective(rigid.pack(guess), prob.parameters()))  # noqa: E731
     r2 = rigid.with_values(weights=Weights(w_time=3.0))
     assert f(r2) - f(rigid) == pytest.approx(2.0 * guess.T.sum(), rel=1e-9)  # w_time multiplies T_total
-    from legmodel.problem import SolveError
+    from legmodel.ocp.problem import SolveError
 
     with pytest.raises(SolveError, match="beta_zmp"):
         p.with_values(weights=Weights(beta_zmp=50.0))
@@ -126,9 +126,9 @@ def test_weights_and_fixed_design_are_parameters_of_one_build():
 
 def test_a_shared_build_is_billed_once():
     """The NLP build is billed to the first solve of a problem or of its first variant, and never again."""
-    from legmodel import ipopt
-    from legmodel.params import Weights
-    from legmodel.pipeline import rigid_guess, stage_problem
+    from legmodel.model.params import Weights
+    from legmodel.ocp import ipopt
+    from legmodel.solve.stages import rigid_guess, stage_problem
 
     spec = RunSpec(0, "short", settings=SMALL)
     p = stage_problem(spec, "rigid", 6)

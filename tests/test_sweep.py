@@ -2,10 +2,10 @@
 
 import pytest
 
-from legmodel.params import ProblemSettings
-from legmodel.reproduce import reproduce, specs_for
+from legmodel.model.params import ProblemSettings
 from legmodel.results import ResultsFolder
-from legmodel.sweep import energies_at, run_sweep, sweep_jobs
+from legmodel.search.driver import reproduce, specs_for
+from legmodel.studies.sweep import energies_at, run_sweep, sweep_jobs
 
 pytestmark = pytest.mark.slow
 
@@ -69,6 +69,6 @@ def test_coarse_guess_takes_points_of_the_stored_grid(base):
 
 
 def test_sweep_mesh_at_paper_size():
-    from legmodel.sweep import sweep_segments
+    from legmodel.studies.sweep import sweep_segments
 
     assert sweep_segments(50) == 10 and sweep_segments(10) == 10 and sweep_segments(20) == 20

@@ -1,10 +1,10 @@
 """Tables III and IV, the verification tables and the page header, from hand-made summaries."""
 
-from legmodel import page
-from legmodel.book import defaults
-from legmodel.params import ActuatorParams
-from legmodel.tables import design_flag, diagnostics_table, reductions, table_iii, table_iv, verification_table
-from legmodel.verify import TOLERANCES
+from legmodel.book.build import defaults
+from legmodel.model.params import ActuatorParams
+from legmodel.ocp.verify import TOLERANCES
+from legmodel.report import page
+from legmodel.report.tables import design_flag, diagnostics_table, reductions, table_iii, table_iv, verification_table
 
 
 def _entry(e_total: float, passed: bool = True, joint: float = 0.0) -> dict:
@@ -72,8 +72,8 @@ def test_the_header_labels_quick_builds_and_hides_machine_paths():
 def test_design_flags_read_a_result_against_its_own_bounds():
     import xarray as xr
 
-    from legmodel.spec import RunSpec
-    from legmodel.tables import design_flags
+    from legmodel.model.spec import RunSpec
+    from legmodel.report.tables import design_flags
 
     def result(spec: RunSpec) -> xr.Dataset:
         ap = spec.config.params  # VAS at n_max, GAS at k_min (switched off)

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from legmodel.collocation import quadratic_inputs
-from legmodel.params import ProblemSettings
-from legmodel.pipeline import actuator_guess, rigid_guess
-from legmodel.problem import StageProblem
-from legmodel.tasks import short_tasks
-from legmodel.verify import SUB, resimulate, segment_flow
+from legmodel.model.params import ProblemSettings
+from legmodel.model.tasks import short_tasks
+from legmodel.ocp.collocation import quadratic_inputs
+from legmodel.ocp.problem import StageProblem
+from legmodel.ocp.verify import SUB, resimulate, segment_flow
+from legmodel.solve.stages import actuator_guess, rigid_guess
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,2 @@
+"""The book's build: offline assets, cached solves, papermill execution, Jupyter Book.
+"""

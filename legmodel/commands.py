@@ -1,0 +1,147 @@
+"""Solve commands of the command line: ``reproduce``, ``book``, ``notebook``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .model.params import METHOD_CHOICES, ProblemSettings, Weights
+from .model.spec import Strategy
+
+__all__ = ["add_commands"]
+
+
+def _list(text: str) -> list[str]:
+    return [c.strip() for c in text.split(",") if c.strip()]
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .model.params import Method
+    from .search.driver import reproduce, specs_for
+
+    weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
+                      w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
+    settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
+    mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh else None
+    method = Method(**{name: getattr(args, name) for name in METHOD_CHOICES})
+    specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
+                      strategy=Strategy(mesh=mesh, starts=args.starts, seed=args.seed), overrides=args.set)
+    if specs[0].tasks.reading:  # it replaces the weights and method given above; only --set beats it
+        print(f"tasks {specs[0].tasks.name}: its reading applies: "
+              + ", ".join(f"{k}={v}" for k, v in specs[0].tasks.reading) + " (change it with --set)", file=sys.stderr)
+    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs, scheduler=args.scheduler)
+    status = 0
+    failed = [c for c, e in summary.items() if not e["converged"]]
+    if failed:
+        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
+              file=sys.stderr)
+        status = 1
+    broken = [p for e in summary.values() for p in e.get("nesting", []) if not p["holds"]]
+    for p in broken:
+        print(f"NESTING CERTIFICATE FAILED: config {p['to']} ends at objective {p['objective_to']:.6g}, above "
+              f"config {p['from']}'s {p['objective_from']:.6g}, whose result is a point of config {p['to']}",
+              file=sys.stderr)
+    return 1 if broken else status
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register the solve commands."""
+    w, s = Weights(), ProblemSettings()
+    p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
+    p.add_argument("--configs", default="0,1,2,3,4",
+                   help="comma-separated numbers, names or configuration files (JSON); default all five")
+    p.add_argument("--tasks", default="paper",
+                   help="task file (JSON), or 'paper' / 'short' / 'alt' / 'calibrated' (the fidelity chapter's fit: "
+                        "it brings its reading, method.path_cost and weights.w_time, which --set can override)")
+    p.add_argument("--segments", type=int, default=s.segments, help="collocation segments per task")
+    p.add_argument("--out", default="results", help="output folder")
+    p.add_argument("--t-max", type=float, default=s.T_max, help="bound on the total time [s]")
+    p.add_argument("--tol", type=float, default=s.tol, help="IPOPT tolerance")
+    p.add_argument("--max-iter", type=int, default=s.max_iter, help="IPOPT iteration cap per stage")
+    for name in ("w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp", "eps_power"):
+        p.add_argument("--" + name.replace("_", "-"), dest=name, type=float, default=getattr(w, name))
+    for name, choices in METHOD_CHOICES.items():
+        p.add_argument("--" + name.replace("_", "-"), dest=name, default=choices[0], choices=choices)
+    p.add_argument("--mesh", default=None,
+                   help="mesh continuation sizes, e.g. 10,25,50 (default: 10,25,N when N > 25)")
+    p.add_argument("--starts", type=int, default=Strategy().starts,
+                   help="starts of the co-design stage per configuration on the coarse mesh (global search)")
+    p.add_argument("--seed", type=int, default=Strategy().seed, help="seed of the drawn starts")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the search's solves on this Dask scheduler instead of local processes")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="override any parameter, e.g. --set actuators.sea_k=800 --set leg.m4=12 "
+                        "(sections: actuators, leg, weights, settings, method, strategy)")
+    p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
+    p.add_argument("--jobs", type=int, default=None, help="configurations solved in parallel (default: the cores)")
+    p.set_defaults(run=_reproduce)
+
+    lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
+    lp.add_argument("--results", required=True, help="results folder of a reproduction")
+    lp.add_argument("--config", default="2", help="configuration (number or name)")
+    lp.add_argument("--muscle", default="GAS", help="the muscle whose (k, n) is held on the grid")
+    lp.add_argument("--size", type=int, default=8, help="grid points per axis")
+    lp.add_argument("--segments", type=int, default=10, help="segments per task of the held solves")
+    lp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
+    lp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the rows on this Dask scheduler")
+    lp.set_defaults(run=_landscape)
+
+    b = sub.add_parser("book", help="compute what is not cached, execute the notebooks, build the HTML book")
+    b.add_argument("--quick", action="store_true", help="small sizes (3 tasks x 10 segments)")
+    b.add_argument("--jobs", type=int, default=None, help="parallel solves (default: the cores)")
+    b.add_argument("--no-html", action="store_true", help="stop after executing the notebooks")
+    b.set_defaults(run=_book)
+
+    n = sub.add_parser("notebook", help="rerun one notebook with other parameters (papermill)")
+    n.add_argument("name", help="modelling, trajectory_optimisation, results, explore or reproduction_notes")
+    n.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                   help="a parameter, its value as Python literal (e.g. -p configs \"[0, 2]\" -p w_time 2.0)")
+    n.add_argument("--quick", action="store_true", help="start from the quick defaults")
+    n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated)")
+    n.set_defaults(run=_notebook)
+
+
+def _landscape(args: argparse.Namespace) -> int:
+    from .results import ResultsFolder
+    from .runtime.pool import process_pool
+    from .search.driver import default_jobs
+    from .studies.landscape import landscape
+
+    folder = ResultsFolder(args.results)
+    ds = folder.read(args.config)
+    out = folder.path / f"landscape-{ds.attrs['configuration']}-{args.muscle}.json"
+    if args.scheduler:
+        from distributed import Client
+
+        with Client(args.scheduler) as client:
+            data = landscape(ds, args.muscle, out, args.size, args.segments, client)
+    else:
+        with process_pool(args.jobs or default_jobs()) as pool:
+            data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
+    bad = sum(not p["converged"] for p in data["points"])
+    print(f"{out}: {len(data['points'])} points, {bad} not converged, {data['wall_s']:.0f} s")
+    return 1 if bad else 0
+
+
+def _book(args: argparse.Namespace) -> int:
+    from .book.build import build
+
+    return build(quick=args.quick, jobs=args.jobs, html=not args.no_html)
+
+
+def _notebook(args: argparse.Namespace) -> int:
+    import ast
+    from pathlib import Path
+
+    from .book.build import GENERATED, check_parameters, execute
+
+    params = {}
+    for name, value in args.parameter:
+        try:
+            params[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            params[name] = value  # a plain string, such as a task file
+    check_parameters(args.name, params, quick=args.quick)
+    out = execute(args.name, params, Path(args.out) if args.out else GENERATED, quick=args.quick)
+    print(f"executed {args.name} -> {out}")
+    return 0

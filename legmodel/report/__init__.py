@@ -1,0 +1,2 @@
+"""Figures, tables, the animation, the paper's schematics and what every chapter shows first.
+"""

@@ -1,0 +1,132 @@
+"""Starting with pretension (Section V-C): a question the paper left open, computed.
+
+The paper starts every motion with slack muscles, so no energy is stored at the start, and its
+Fig. 7 shows the muscle-like actuators peaking in power there while they build tension from zero.
+Its attempt to start with pretension "produced no valid results". Here the muscles' motor positions
+are free at both ends of the motion but equal (``Method.pretension = "periodic"``); the leg is
+upright and at rest at both ends, as before. Every configuration with muscles is solved this way on
+its own mesh, starting from its result without pretension. That result is a feasible point of the
+periodic problem, so the periodic problem's optimum is at most as high; IPOPT, a local method, is
+expected (not guaranteed) to end there or lower, and the book flags it when it does not. The
+difference is what pretension is worth per cycle of a repeated motion: building the pretension
+once, before the first cycle, is not counted.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from ..model.spec import RunSpec
+from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
+
+__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power"]
+
+#: the one change against the reproduction's specification
+OVERRIDE = ("method.pretension=periodic",)
+
+
+def periodic_spec(spec: RunSpec) -> RunSpec:
+    return spec.override(list(OVERRIDE))
+
+
+def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[dict]:
+    """One job per configuration with muscles whose periodic result is not in ``out`` yet (decided
+    from the files' attributes; a result is loaded only for a job)."""
+    todo = []
+    for c in configs:
+        if not base.exists(c):
+            continue
+        attrs = result_attrs(base.file(c))
+        spec = periodic_spec(RunSpec.from_dict(json.loads(attrs["spec"])))
+        if not spec.config.codesigned:
+            continue
+        if out.exists(c):
+            kept = result_attrs(out.file(c))  # a failed solve is kept too, not tried again on every build
+            if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == attrs["cache_key"]:
+                continue
+        ds = base.read(c)
+        todo.append({"spec": spec, "source": ds, "objective_from": summary_entry(ds)["objective"],
+                     "key_from": attrs["cache_key"], "from": f"{spec.config.label} without pretension", "starts": [],
+                     "log_dir": str(out.logs), "verbose": False})
+    return todo
+
+
+def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object | None = None,
+          progress: Callable[[str], None] | None = print) -> ResultsFolder:
+    """Every configuration with muscles solved with periodic pretension into ``out`` (cached by its
+    specification and the result it started from); a solve that fails is written too, marked as not
+    converged, and not tried again until one of them changes. Each solve is ``search.repair_job``:
+    the result without pretension as the start, its switched-off muscles held first, then released."""
+    from ..runtime.parallel import run_map
+    from ..runtime.progress import ticker
+    from ..search.jobs import repair_job
+
+    folder = ResultsFolder(out)
+    todo = jobs(base, folder, configs)
+    by_label = {job["spec"].config.label: job for job in todo}
+    say = progress or (lambda _: None)
+    tick = ticker(len(todo))
+
+    def done(ds) -> None:  # each result written and reported as it arrives
+        if ds is None:
+            return
+        e = summary_entry(ds)
+        job = by_label[str(e["configuration"])]
+        ds.attrs["pretension_from"] = job["key_from"]
+        folder.write(ds)
+        say(f"  {tick()}pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
+            f"{job['objective_from']:.6g}), {ds.attrs['status']}")
+
+    for job, ds in zip(todo, run_map(repair_job, todo, pool, done), strict=True):
+        if ds is None:
+            say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
+    return folder
+
+
+def startup(ds: xr.Dataset) -> dict[str, float]:
+    """The muscles at the start: their spring force at t = 0 [N] (k times eq. (5)'s stretch), the
+    energy their springs store then [J], and the peak of their summed electrical power (eq. 32) in
+    the first task and in the rest of the motion [W]."""
+    names = muscles(ds)
+    k = ds.k.sel(actuator=names).values
+    delta0 = elongation(ds, names)[0]
+    _, power = muscle_power(ds)
+    first = ds.time.values <= float(ds.T_task.values[0]) + 1e-12
+    out = {f"F0_{m}_N": float(f) for m, f in zip(names, k * delta0, strict=True)}
+    out["E0_J"] = float(0.5 * np.sum(k * delta0**2))  # stored in the springs
+    out.update(P_peak_first_task_W=float(power[first].max()),
+               P_peak_rest_W=float(power[~first].max()) if (~first).any() else float("nan"))  # nan: one task
+    return out
+
+
+def pairs(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> dict[str, tuple]:
+    """Per configuration with muscles: its result without pretension and with it (None: missing),
+    each loaded once."""
+    out = {}
+    for c in configs:
+        if zero.exists(c) and muscles(ds := zero.read(c)):
+            out[c] = (ds, periodic.read(c) if periodic.exists(c) else None)
+    return out
+
+
+def _record(ds: xr.Dataset) -> dict:
+    e = summary_entry(ds)
+    return {**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
+            "passed": bool(e["verification"].get("passed")), **startup(ds)}
+
+
+def rows(results: dict[str, tuple]) -> list[dict]:
+    """Per configuration of ``pairs``: Table IV's energies, the objective and the start, without
+    and with pretension (``None`` where a result is missing)."""
+    return [{"config": c, "zero": _record(z), "periodic": None if p is None else _record(p)}
+            for c, (z, p) in results.items()]
+
+
+def muscle_power(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Time [s] and the muscles' summed electrical power [W] (eq. 32; Fig. 7's MA panel, summed)."""
+    return ds.time.values, ds.power.sel(actuator=muscles(ds)).sum("actuator").values
