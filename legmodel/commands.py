@@ -124,7 +124,7 @@ def _landscape(args: argparse.Namespace) -> int:
 
 
 def _book(args: argparse.Namespace) -> int:
-    from .book.build import build
+    from .book import build
 
     return build(quick=args.quick, jobs=args.jobs, html=not args.no_html)
 
@@ -133,7 +133,7 @@ def _notebook(args: argparse.Namespace) -> int:
     import ast
     from pathlib import Path
 
-    from .book.build import GENERATED, check_parameters, execute
+    from .book import GENERATED, check_parameters, execute
 
     params = {}
     for name, value in args.parameter:

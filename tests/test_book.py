@@ -5,7 +5,7 @@ import tarfile
 
 import pytest
 
-from legmodel.book import build as book
+from legmodel import book
 
 
 def test_the_source_archive_names_the_commit_it_was_made_from(tmp_path):
@@ -14,7 +14,7 @@ def test_the_source_archive_names_the_commit_it_was_made_from(tmp_path):
                           check=True).stdout.strip()
     assert f"commit `{head} (" in (tmp_path / "source.md").read_text()
     with tarfile.open(out) as tar:
-        assert "legmodel/legmodel/book.py" in tar.getnames()
+        assert "legmodel/legmodel/book/build.py" in tar.getnames()
 
 
 @pytest.mark.slow

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from legmodel.book.build import check_parameters
+from legmodel.book import check_parameters
 from legmodel.course.pendulum import Pendulum, resonant_k, solve
 from legmodel.model.params import ParameterError
 

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from legmodel.book import build as book
+from legmodel import book
 from legmodel.runtime.progress import Account, account, clock, phase, ticker
 
 

@@ -89,7 +89,7 @@ def test_notebook_parameters_refused_before_any_work(params, words, capsys):
 
 
 def test_check_parameters_refuses_an_unknown_notebook():
-    from legmodel.book.build import check_parameters
+    from legmodel.book import check_parameters
 
     with pytest.raises(ParameterError, match="choose from pendulum, modelling"):
         check_parameters("result", {})

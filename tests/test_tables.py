@@ -1,6 +1,6 @@
 """Tables III and IV, the verification tables and the page header, from hand-made summaries."""
 
-from legmodel.book.build import defaults
+from legmodel.book import defaults
 from legmodel.model.params import ActuatorParams
 from legmodel.ocp.verify import TOLERANCES
 from legmodel.report import page

@@ -1,3 +1,29 @@
 """The book's studies: each computes from the reproduction's results or its run specifications,
-caches its answer as JSON beside them, and says its cost.
+caches its answer as JSON beside them, says its cost, and declares itself to the book as a
+``protocol.Study`` (``STUDY``; the book's registry lists them).
+
+The modules are exported, not their functions: they share names (``jobs``, ``study``, ``table``,
+``answer``, ``from_setting``).
 """
+
+from . import (
+    calibration,
+    common,
+    holds,
+    landscape,
+    mechanism,
+    power_mean,
+    prediction,
+    pretension,
+    protocol,
+    radii,
+    robustness,
+    sensitivity,
+    sweep,
+    unknowns,
+)
+from .protocol import SEARCH, Setting, Study, needed, ordered
+
+__all__ = ["calibration", "common", "holds", "landscape", "mechanism", "power_mean", "prediction", "pretension",
+           "protocol", "radii", "robustness", "sensitivity", "sweep", "unknowns", "SEARCH", "Setting", "Study",
+           "needed", "ordered"]

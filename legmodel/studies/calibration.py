@@ -28,10 +28,13 @@ import numpy as np
 from ..model.spec import RunSpec, digest
 from ..model.tasks import TaskError
 from ..results import cached_json, write_json
-from .sensitivity import PAPER_BASELINE, apply, baseline_spec, good, grid_good, grid_values, run_points
+from .protocol import Study
+from .sensitivity import PAPER_BASELINE, baseline_spec, good, grid_good, grid_values, run_points
+from .unknowns import apply
 
 __all__ = ["FIT", "depth_bound", "calibrate", "TRUST", "MAX_EVALS", "TARGET_WITHIN", "verdict", "evaluations",
-           "start_from_map", "READINGS", "probe_design", "PROBES", "READING_WORDS", "PROGRESS", "OFF_MAP_STARTS"]
+           "start_from_map", "READINGS", "probe_design", "PROBES", "READING_WORDS", "PROGRESS", "OFF_MAP_STARTS",
+           "book_steps", "planned", "from_setting", "STUDY"]
 
 #: The issue's target: config 0 within this relative distance of the paper's E_total and T_total.
 TARGET_WITHIN = 0.10
@@ -277,3 +280,38 @@ def verdict(cal: dict) -> str:
                  f"motion still does not slow to {T0:g} s. Plausibly a slower motion holds the load longer and pays "
                  "more copper loss; then something else must make slow motions cheaper in the paper's problem.")
     return text.rstrip()
+
+
+def book_steps(setting, reading: str = "sum") -> int:
+    """Searches of a fit after its first in the book: ``MAX_EVALS`` (8) for the summed cost; one
+    round for ours, whose limits the map already shows (the fit only confirms them beyond its grid);
+    1 in the quick book, whose short tasks cannot be compared with the paper's numbers anyway."""
+    return 1 if setting.quick or reading == "integral" else MAX_EVALS
+
+
+def planned(setting) -> int:
+    """The fits' searches at most: each reading's start and steps, and the probes of the readings
+    the map does not cover."""
+    probes = PROBES * sum(1 for r in READINGS.values() if r)
+    return sum(book_steps(setting, name) + 1 for name in READINGS) + probes
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+    """Config 0 fitted to the paper's under each of ``READINGS`` (reading -> fit), from the
+    sensitivity map among ``inputs``, cached beside the results; None when the map is not over the
+    fitted pair or config 0 is not shown."""
+    if 0 not in setting.configs:
+        return None
+    sens = inputs["sensitivity"]
+    if list(sens["pair"]) != list(FIT):
+        if progress:
+            progress(f"calibration: the map is over {sens['pair']}, not {list(FIT)}: no fit")
+        return None
+    return {name: calibrate(setting.baseline, sens, Path(setting.folder) / f"calibration-{name}.json",
+                            segments=setting.mesh, progress=progress, max_evals=book_steps(setting, name),
+                            reading=name, pool=pool)
+            for name in READINGS}
+
+
+STUDY = Study("calibration", "the baseline fitted to the paper's", from_setting, plan=planned,
+              after=("sensitivity",), notebook="fidelity")

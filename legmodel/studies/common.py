@@ -1,4 +1,5 @@
-"""What every study shares: its jobs mapped with progress lines, and its solver time."""
+"""What every study shares: its jobs mapped with progress lines, its solver time, and the words of
+its answer for rows that did not converge or failed a check."""
 
 from __future__ import annotations
 
@@ -11,7 +12,12 @@ import numpy as np
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 
-__all__ = ["run_study", "study_cost_s"]
+__all__ = ["run_study", "study_cost_s", "pair_line", "AT_BOUND", "mark", "converged", "left_out", "NO_PAIR"]
+
+#: A design value counts as at its bound when within this factor of it (eq. 46).
+AT_BOUND = 1.01
+#: The answer of a study none of whose rows converged.
+NO_PAIR = "**Answer.** No configuration of this study has a converged pair of solves in this build."
 
 
 def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | object | None,
@@ -24,8 +30,34 @@ def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | o
     return rows, time.perf_counter() - t0
 
 
+def pair_line(label: Callable[[dict], str], solves: tuple[str, str], words: tuple[str, str]) -> Callable[[dict], str]:
+    """The progress line of a row of two solves (``solves``, each a ``verify.summary``): its
+    ``label``, each solve's E_total with its ``words``, and both statuses."""
+    def line(row: dict) -> str:
+        a, b = row[solves[0]], row[solves[1]]
+        return (f"{label(row)}: E_total {a['E_total']:.4g} J {words[0]}, {b['E_total']:.4g} J {words[1]} "
+                f"({a['status']}, {b['status']})")
+    return line
+
+
 def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")) -> float:
     """A study's solver time [core-s]: IPOPT, the builds and any starts (``start_s``), summed over the
     ``solves`` of every row (each a ``verify.summary``)."""
     return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] + row[s].get("start_s", 0.0) for row in rows
                          for s in solves]))
+
+
+def mark(row: dict) -> str:
+    """' (indicative: ...)' for a table row whose solves converged but failed a check."""
+    return "" if row["passed"] else f" (indicative: {', '.join(row['failed'])})"
+
+
+def converged(rows: list[dict]) -> list[dict]:
+    """The table rows whose solves converged (those that failed a check only stay, marked)."""
+    return [r for r in rows if not any("not converged" in f for f in r["failed"])]
+
+
+def left_out(rows: list[dict], done: list[dict]) -> str:
+    """The answer's last sentence: the configurations of ``rows`` not in ``done`` (empty if none)."""
+    lost = [r for r in rows if r not in done]
+    return (" Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + ".") if lost else ""

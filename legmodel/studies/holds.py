@@ -30,14 +30,15 @@ from ..model.tasks import TaskSequence
 from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.verify import failures, summary
-from ..results import cached_json, guess_from_dataset, spec_of, write_json
+from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
+from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
+from .protocol import SEARCH, Study
 
-__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s"]
+__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
+           "from_setting", "STUDY"]
 
 #: Seconds the bottom of each squat is held (the paper names no duration: "some seconds").
 HOLD_S = 2.0
-#: A muscle counts as passive when its n is within this factor of n_max (eq. 46).
-AT_BOUND = 1.01
 
 
 def squat_bottoms(tasks: TaskSequence) -> list[int]:
@@ -127,7 +128,6 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
     """Every configuration of ``results`` solved without and with the holds (``solve``) into
     ``out`` (JSON), cached by the results it starts from, the holds and the mesh."""
     from .. import __version__
-    from .common import run_study
 
     if not results:
         raise ValueError("holds.study: no results given; give at least one configuration's")
@@ -145,12 +145,7 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
             progress(f"holds: cached {out}")
         return cached
     todo = jobs(results, segments, hold_s)
-
-    def line(row: dict) -> str:
-        a, b = row["without"], row["with"]
-        return (f"config {row['config']}: E_total {a['E_total']:.4g} J without, {b['E_total']:.4g} J with the holds "
-                f"({a['status']}, {b['status']})")
-
+    line = pair_line(lambda row: f"config {row['config']}", ("without", "with"), ("without", "with the holds"))
     rows, wall = run_study(solve, todo, pool, progress, f"holds of {hold_s:g} s: {len(todo)} configurations, "
                            f"without and with, on {segments} segments per task", line)
     held = todo[0]["held_spec"].tasks
@@ -181,11 +176,6 @@ def table(data: dict) -> list[dict]:
     return out
 
 
-def _mark(r: dict) -> str:
-    """' (indicative: ...)' for a row whose solves converged but failed a check."""
-    return "" if r["passed"] else f" (indicative: {', '.join(r['failed'])})"
-
-
 def _passive(m: str, done: list[dict]) -> str:
     """Whether muscle ``m`` stays at its bound, becomes passive or leaves it with the holds."""
     have = [r for r in done if m in r["passive"]]
@@ -206,27 +196,33 @@ def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMA
     """The section's answer in one paragraph, from ``table``: what the holds cost each configuration
     whose solves converged (marked indicative where one failed a verification check), which is
     cheapest with them, and whether ``muscles`` stay passive; unconverged rows are named."""
-    done = [r for r in rows if not any("not converged" in f for f in r["failed"])]
+    done = converged(rows)
     if not done:
-        return "**Answer.** No configuration of this study has a converged pair of solves in this build."
+        return NO_PAIR
     squats = "the squat" if data["holds"] == 1 else f"each of the {data['holds']} squats"
     text = (f"Holding the bottom of {squats} {data['hold_s']:g} s costs "
-            + ", ".join(f"config {r['config']} {r['cost_J']:+.3g} J ({r['cost_pct']:+.0f} %){_mark(r)}" for r in done)
+            + ", ".join(f"config {r['config']} {r['cost_J']:+.3g} J ({r['cost_pct']:+.0f} %){mark(r)}" for r in done)
             + ".")
     if any(r["cost_J"] < 0 for r in done):
         text += (" A negative cost is two local optima apart: the solve with the holds found a better motion "
                  "for the moves than the one without.")
     best = min(done, key=lambda r: r["E_with"])
-    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J){_mark(best)}."
-    text += "".join(_passive(m, done) for m in muscles)
-    lost = [r for r in rows if r not in done]
-    if lost:
-        text += " Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + "."
+    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J){mark(best)}."
+    text += "".join(_passive(m, done) for m in muscles) + left_out(rows, done)
     return "**Answer.** " + text
 
 
 def cost_s(data: dict) -> float:
-    """The study's solver time [core-s]: IPOPT and the builds, summed over every solve."""
-    from .common import study_cost_s
-
+    """The study's solver time [core-s]: IPOPT, the builds and the starts, summed over every solve."""
     return study_cost_s(data["rows"])
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+    """Every shown configuration of the book on its tasks with holds and without, on the studies' mesh."""
+    folder = ResultsFolder(setting.folder)
+    return study([folder.read(c) for c in setting.configs], folder.path / "holds.json", setting.mesh, pool=pool,
+                 progress=progress)
+
+
+STUDY = Study("holds", "every configuration on the tasks with the holds and without", from_setting,
+              plan=lambda setting: len(setting.specs), after=(SEARCH,), cost=cost_s, notebook="beyond")

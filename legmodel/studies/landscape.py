@@ -26,9 +26,10 @@ from ..ocp.verify import energies
 from ..results import cached_json, guess_from_dataset, spec_of, write_json
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
+from .protocol import SEARCH, Study
 from .sweep import cached_problem
 
-__all__ = ["GRID", "grid", "row_job", "landscape", "LANDSCAPE_SEGMENTS"]
+__all__ = ["GRID", "grid", "row_job", "landscape", "LANDSCAPE_SEGMENTS", "BOOK", "book_size", "from_setting", "STUDY"]
 
 #: Grid points per axis (log-spaced over the bounds of eq. 46).
 GRID = 8
@@ -122,3 +123,36 @@ def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, se
             "result_objective": float(ds.attrs["stages"][-1]["objective"])}
     write_json(data, out)
     return data
+
+
+#: The landscapes of the book's search chapter: the configuration and its muscles.
+BOOK = ("2", ("GAS", "VAS"))
+
+
+def book_size(setting) -> int:
+    """Grid points per axis in the book: ``landscape_size`` if given, else ``GRID`` (8), or 4 in the quick book."""
+    return setting.params.get("landscape_size") or (4 if setting.quick else GRID)
+
+
+def from_setting(setting, pool: Executor | object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict:
+    """The landscapes of ``BOOK`` (muscle -> landscape), cached beside its result; {} when its
+    configuration is not shown."""
+    from ..results import ResultsFolder
+
+    config, muscles = BOOK
+    if int(config) not in setting.configs:
+        return {}
+    out, size = Path(setting.folder), book_size(setting)
+    ds = ResultsFolder(out).read(config)
+    return {m: landscape(ds, m, out / f"landscape-{config}-{m}.json", size=size, pool=pool, progress=progress)
+            for m in muscles}
+
+
+def _planned(setting) -> int:
+    return len(BOOK[1]) * (book_size(setting) + 1) * (int(BOOK[0]) in setting.configs)
+
+
+STUDY = Study("landscapes", "the design landscapes", from_setting, plan=_planned, after=(SEARCH,),
+              cost=lambda maps: sum(d["cpu_s"] for d in maps.values()), notebook="search",
+              parameters={"landscape_size": (None, (int, type(None)))})

@@ -9,14 +9,19 @@ the angle that holds the pose, as ``tasks.holding_hip_angle`` chooses it), muscl
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 
 from ..model.actuators import MUSCLES
 from ..model.params import ActuatorParams, LegParams
 from ..model.tasks import TaskSequence, holding_hip_angle
 from ..results import elongation
+from .protocol import Study
 
-__all__ = ["stretch", "stretch_rows", "joint_powers", "transfer"]
+__all__ = ["stretch", "stretch_rows", "joint_powers", "transfer", "DESIGNED", "DESIGNED_CONFIGS", "DESIGNED_STARTS",
+           "designed_specs", "designed_folder", "from_setting", "STUDY"]
 
 
 def stretch(tasks: TaskSequence, muscle: str, params: ActuatorParams | None = None,
@@ -89,3 +94,22 @@ def designed_specs(specs: list, segments: int, quick: bool = False) -> list:
         s = s.on_one_mesh(5 if quick else segments, DESIGNED_STARTS)
         out.append(s.replace(tasks=load_tasks(DESIGNED, s.leg, s.settings.theta2_min)))
     return out
+
+
+def designed_folder(results) -> Path:
+    """Where the searches on the designed sequence are kept: beside the reproduction's ``results``."""
+    return Path(results) / f"tasks-{DESIGNED}"
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+    """``DESIGNED_CONFIGS`` of the book searched on the designed sequence on the studies' mesh, cached
+    beside the results: summary entries by configuration number."""
+    from ..search.driver import Group, search_once
+
+    group = Group(designed_specs(list(setting.specs), setting.mesh, setting.quick), designed_folder(setting.folder))
+    return {int(label): e for label, e in search_once(group, pool, progress).items()}
+
+
+STUDY = Study("mechanism", "the configurations on tasks designed to stretch GAS", from_setting,
+              plan=lambda setting: 2 * 3,  # configs 0 and 2: stage (c), one start, its refinement
+              notebook="fidelity")

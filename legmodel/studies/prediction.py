@@ -18,10 +18,12 @@ import numpy as np
 from ..model.spec import RunSpec, digest
 from ..model.tasks import TaskSequence
 from .calibration import OFF_MAP_STARTS, TARGET_WITHIN
-from .sensitivity import apply, good
+from .protocol import Study
+from .sensitivity import good
+from .unknowns import apply
 
 __all__ = ["PREDICT_STARTS", "meets_target", "fitted_changes", "calibrated_spec", "predict", "CUES", "cues",
-           "task_file", "errors", "verdict", "folder_for", "headline", "packaged_note"]
+           "task_file", "errors", "verdict", "folder_for", "headline", "packaged_note", "from_setting", "STUDY"]
 
 #: Starts per configuration of the predicting search: the fit's (one, the paper's own pipeline;
 #: the reproduction's: 6); the seeds from the other configurations and the certificate's repairs
@@ -178,3 +180,21 @@ def packaged_note(fit: dict) -> str:
             + ("holds this fit." if same else
                f"is not this build's fit (depth x {c['depth']:.4g}, w_time = {c['w_time']:.4g}); "
                "`legmodel.prediction.task_file` writes it anew."))
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict[int, dict] | None:
+    """Every shown configuration searched on the summed-cost fit's problem (``predict``), cached
+    beside the results: summary entries by configuration, or None when that fit (among ``inputs``)
+    misses its target or there is none."""
+    fit = (inputs["calibration"] or {}).get("sum")
+    if not meets_target(fit):
+        if progress and fit is not None:
+            progress("prediction: the fit misses its target, so nothing is predicted")
+        return None
+    return predict(list(setting.specs), fit, folder_for(setting.folder, fit), setting.mesh, pool, progress)
+
+
+STUDY = Study("prediction", "configs 1-4 predicted from the fit", from_setting, after=("calibration",),
+              plan=lambda setting: 0 if setting.quick else len(setting.specs) * (PREDICT_STARTS + 1),
+              notebook="fidelity")

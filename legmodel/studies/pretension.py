@@ -23,11 +23,15 @@ import xarray as xr
 
 from ..model.spec import RunSpec
 from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
+from .protocol import SEARCH, Study
 
-__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power"]
+__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power", "FOLDER",
+           "from_setting", "STUDY"]
 
 #: the one change against the reproduction's specification
 OVERRIDE = ("method.pretension=periodic",)
+#: The folder of the results with periodic pretension, beside the reproduction's.
+FOLDER = "pretension-periodic"
 
 
 def periodic_spec(spec: RunSpec) -> RunSpec:
@@ -130,3 +134,15 @@ def rows(results: dict[str, tuple]) -> list[dict]:
 def muscle_power(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
     """Time [s] and the muscles' summed electrical power [W] (eq. 32; Fig. 7's MA panel, summed)."""
     return ds.time.values, ds.power.sel(actuator=muscles(ds)).sum("actuator").values
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> ResultsFolder:
+    """Every shown configuration of the book with muscles solved with periodic pretension (``study``)."""
+    return study(ResultsFolder(setting.folder), Path(setting.folder) / FOLDER, [str(c) for c in setting.configs],
+                 pool, progress)
+
+
+STUDY = Study("pretension", "every configuration with muscles started with periodic pretension", from_setting,
+              plan=lambda setting: sum(1 for s in setting.specs if s.config.codesigned), after=(SEARCH,),
+              notebook="beyond")

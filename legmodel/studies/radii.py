@@ -42,13 +42,12 @@ from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.nesting import OFF_K_FACTOR
 from ..ocp.verify import failures, summary
-from ..results import cached_json, guess_from_dataset, spec_of, write_json
+from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
+from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
+from .protocol import SEARCH, Study
 
 __all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
-           "answer", "cost_s"]
-
-#: A design value counts as at its bound when within this factor of it (eq. 46).
-AT_BOUND = 1.01
+           "answer", "cost_s", "from_setting", "STUDY"]
 
 
 def free_spec(spec: RunSpec) -> RunSpec:
@@ -146,7 +145,6 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: objec
     """Every configuration of ``results`` with muscles solved with Table II's radii and with its
     radii co-designed (``solve``) into ``out`` (JSON), cached by the results it starts from and the mesh."""
     from .. import __version__
-    from .common import run_study
 
     todo = jobs(results, segments)
     if not todo:
@@ -162,12 +160,8 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: objec
         if progress:
             progress(f"radii: cached {out}")
         return cached
-
-    def line(row: dict) -> str:
-        a, b = row["without"], row["with"]
-        return (f"config {row['config']}: E_total {a['E_total']:.4g} J with Table II's radii, {b['E_total']:.4g} J "
-                f"co-designed ({a['status']}, {b['status']})")
-
+    line = pair_line(lambda row: f"config {row['config']}", ("without", "with"),
+                     ("with Table II's radii", "co-designed"))
     rows, wall = run_study(solve, todo, pool, progress, f"pulley radii: {len(todo)} configurations, with Table II's "
                            f"and co-designed, on {segments} segments per task", line)
     bounds = {job["config"]: {key: getattr(job["spec"].config.params, key)
@@ -219,10 +213,6 @@ def table(data: dict) -> list[dict]:
     return out
 
 
-def _mark(r: dict) -> str:
-    return "" if r["passed"] else f" (indicative: {', '.join(r['failed'])})"
-
-
 def _ratio(r: list[float]) -> float | None:
     """|r_first / r_second| of a biarticular muscle, None for a monoarticular one."""
     nz = [abs(v) for v in r if v]
@@ -245,15 +235,15 @@ def answer(rows: list[dict]) -> str:
     the radii free in each configuration whose solves converged, which radii of a muscle that carries
     force ran to a bound, and how the ratio of each such biarticular muscle's radii moved; unconverged
     rows are named."""
-    done = [r for r in rows if not any("not converged" in f for f in r["failed"])]
+    done = converged(rows)
     if not done:
-        return "**Answer.** No configuration of this study has a converged pair of solves in this build."
+        return NO_PAIR
 
     def pct(new: float, old: float) -> str:
         return f"{100 * (new / old - 1):+.1f} %"
 
     text = ("With the radii co-designed, E_total changes by "
-            + ", ".join(f"{pct(r['E_with'], r['E_without'])} in config {r['config']}{_mark(r)}" for r in done)
+            + ", ".join(f"{pct(r['E_with'], r['E_without'])} in config {r['config']}{mark(r)}" for r in done)
             + " against Table II's radii, and the objective by "
             + ", ".join(f"{pct(r['objective_with'], r['objective_without'])}" for r in done) + ".")
     if any(r["E_with"] > r["E_without"] for r in done):
@@ -274,14 +264,24 @@ def answer(rows: list[dict]) -> str:
            if mu["off"] and not mu["off0"]]
     if off:
         text += f" Switched off with the radii free: {', '.join(off)}."
-    lost = [r for r in rows if r not in done]
-    if lost:
-        text += " Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + "."
-    return "**Answer.** " + text
+    return "**Answer.** " + text + left_out(rows, done)
 
 
 def cost_s(data: dict) -> float:
-    """The study's solver time [core-s]: IPOPT and the builds, summed over every solve."""
-    from .common import study_cost_s
-
+    """The solver time [core-s] of both solves of every row, their builds and starts included."""
     return study_cost_s(data["rows"])
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+    """Every shown configuration with muscles with Table II's radii and with its radii co-designed, on the
+    studies' mesh; None when no shown configuration has muscles."""
+    from ..model.configurations import configuration
+
+    folder = ResultsFolder(setting.folder)
+    shown = [folder.read(c) for c in setting.configs if configuration(c).codesigned]
+    return study(shown, folder.path / "radii.json", setting.mesh, pool=pool, progress=progress) if shown else None
+
+
+STUDY = Study("radii", "every configuration with muscles with Table II's radii and with free ones", from_setting,
+              plan=lambda setting: sum(1 for s in setting.specs if s.config.codesigned), after=(SEARCH,), cost=cost_s,
+              notebook="beyond")

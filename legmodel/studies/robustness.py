@@ -25,11 +25,13 @@ from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.problem import StageProblem, StageResult
 from ..ocp.verify import failures, summary
-from ..results import cached_json, guess_from_dataset, spec_of, write_json
+from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
+from .common import pair_line, run_study, study_cost_s
+from .protocol import SEARCH, Study
 
 __all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "held_then_free", "solve",
            "study", "penalties", "answer", "stiffness_line",
-           "cost_s"]
+           "cost_s", "book_conditions", "from_setting", "STUDY"]
 
 #: The configuration whose design is tested (the paper's best) and the loads [kg] of ``leg.m4``.
 CONFIG = "2"
@@ -90,7 +92,6 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
     """Every condition solved (``solve``) into ``out`` (JSON), cached by the results it starts
     from, the loads and the mesh."""
     from .. import __version__
-    from .common import run_study
 
     if not loads:
         raise ValueError("robustness.study: no loads given; give at least the design's own")
@@ -104,12 +105,7 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
             progress(f"robustness: cached {out}")
         return cached
     todo = jobs(base, alternative, segments, loads)
-
-    def line(row: dict) -> str:
-        f, c = row["fixed"], row["codesign"]
-        return (f"{row['name']}: E_total {f['E_total']:.4g} J held, {c['E_total']:.4g} J co-designed "
-                f"({f['status']}, {c['status']})")
-
+    line = pair_line(lambda row: row["name"], ("fixed", "codesign"), ("held", "co-designed"))
     rows, wall = run_study(solve, todo, pool, progress, f"robustness of config {CONFIG}'s design: {len(todo)} "
                            f"conditions x 2 solves on {segments} segments per task", line)
     names = todo[0]["names"]
@@ -204,5 +200,27 @@ def stiffness_line(table: list[dict], muscle: str) -> tuple[float, float] | None
 
 def cost_s(data: dict) -> float:
     """The study's solver time [core-s]: IPOPT and the builds, summed over every solve."""
-    return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] for row in data["rows"]
-                         for s in ("fixed", "codesign")]))
+    return study_cost_s(data["rows"], ("fixed", "codesign"))
+
+
+def book_conditions(setting) -> list[dict]:
+    """The conditions in the book (none without ``CONFIG``; the alternative waypoints only with the
+    reproduction-notes variants, whose result there the study starts from)."""
+    return conditions(alternative=setting.with_variants) if int(CONFIG) in setting.configs else []
+
+
+def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+    """Config 2's design held for other loads and on the alternative waypoints (where the variants
+    have a result there), against one co-designed for each, on the studies' mesh; None without config 2."""
+    from ..search.driver import cached
+
+    if int(CONFIG) not in setting.configs:
+        return None
+    case = setting.variants["alternative waypoints"]
+    alt, spec = ResultsFolder(case["out"]), next(s for s in case["specs"] if s.config.label == CONFIG)
+    return study(ResultsFolder(setting.folder).read(CONFIG), alt.read(CONFIG) if cached(alt, spec) else None,
+                 setting.folder / "robustness.json", setting.mesh, pool=pool, progress=progress)
+
+
+STUDY = Study("robustness", "a design held for other loads and waypoints", from_setting,
+              plan=lambda setting: len(book_conditions(setting)), after=(SEARCH,), cost=cost_s, notebook="beyond")

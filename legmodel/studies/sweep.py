@@ -24,9 +24,10 @@ from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, w
 from ..runtime.pool import process_pool
 from ..runtime.progress import ticker
 from ..solve.stages import stage_problem
+from .protocol import SEARCH, Study
 
 __all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at", "point_job",
-           "cached_problem"]
+           "cached_problem", "from_setting", "planned", "STUDY"]
 
 #: The weights on the sliders and the factors applied to their paper values.
 SWEPT = ("w_time", "w_zmp", "w_delta_ma")
@@ -200,3 +201,18 @@ def energies_at(data: dict, weight: str, value: float) -> dict[str, float]:
     """E_total per configuration at one slider value."""
     return {p["config"]: p["E_total"] for p in data["points"]
             if p["weight"] == weight and np.isclose(p["value"], value)}
+
+
+def from_setting(setting, pool: Executor | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+    """The sweep of the book's shown configurations on the studies' mesh (``run_sweep``)."""
+    return run_sweep(setting.folder, [s.config.label for s in setting.specs], progress=progress,
+                     segments=setting.mesh, pool=pool)
+
+
+def planned(setting) -> int:
+    """The sweep's points, the base re-solved on the studies' mesh where that is not the results' own."""
+    rebase = setting.mesh != setting.params["segments"]
+    return len(setting.specs) * (len(SWEPT) * (len(FACTORS) - 1) + rebase)
+
+
+STUDY = Study("sweep", "the slider sweep", from_setting, plan=planned, after=(SEARCH,), notebook="explore")

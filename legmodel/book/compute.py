@@ -1,0 +1,114 @@
+"""The book's solves: every registered step started as soon as what it runs after is done, all
+feeding one pool of processes; the plan of their jobs; and one study's result for a notebook.
+
+Each step runs in its own thread and only submits jobs to the pool, so a core that one step's
+stragglers leave idle takes another step's next job, and no step waits for one it does not need
+(measured before the steps ran side by side: 93 % of both cores busy over a paper-size build).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from pathlib import Path
+
+from ..runtime.progress import phase, phase_over
+from ..studies.protocol import Setting, Study, needed, ordered
+from .notebooks import NOTEBOOKS
+from .params import setting_for
+from .registry import REGISTRY
+
+__all__ = ["compute", "run_steps", "planned_jobs", "study"]
+
+
+def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
+            with_variants: bool = False, steps: Sequence[Study] = REGISTRY) -> Path:
+    """Solve what is not cached for a parameter set: every step of the registry (the search, with
+    ``with_variants`` the reproduction-notes variants too, and every study), on one pool of
+    ``jobs`` processes (default: the cores). Returns the results folder."""
+    from ..runtime.pool import process_pool
+    from ..search.driver import default_jobs
+
+    setting = setting_for(params, with_variants)
+    with process_pool(jobs or default_jobs()) as pool:
+        run_steps(steps, setting, pool, progress)
+    return setting.folder
+
+
+def run_steps(steps: Sequence[Study], setting: Setting, pool: object | None,
+              progress: Callable[[str], None] | None = print) -> dict[str, object]:
+    """Each step in its own thread, started when every step it runs after is done (their results
+    are its ``inputs``); a step whose input failed is not started. Returns the results by step;
+    raises the first failure once every step that could run has finished."""
+    order = ordered(steps)
+    say = progress or (lambda _: None)
+    results: dict[str, object] = {}
+    failed: dict[str, BaseException] = {}
+    waiting = list(order)
+    with ThreadPoolExecutor(max_workers=max(1, len(order))) as threads:
+        running: dict[Future, Study] = {}
+        while waiting or running:
+            for s in [s for s in waiting if any(a in failed for a in s.after)]:
+                waiting.remove(s)
+                failed[s.name] = _Skipped(s.name)
+                say(f"book: solves, {s.name}: not started ({', '.join(a for a in s.after if a in failed)} failed)")
+            for s in [s for s in waiting if all(a in results for a in s.after)]:
+                waiting.remove(s)
+                say(f"book: solves, {s.name}: {s.title}")
+                inputs = {a: results[a] for a in s.after}
+                running[threads.submit(_step, s, setting, pool, progress, inputs)] = s
+            if not running:
+                break
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                s = running.pop(future)
+                try:
+                    results[s.name] = future.result()
+                except Exception as err:  # the others go on; raised at the end
+                    failed[s.name] = err
+                    say(f"book: solves, {s.name}: FAILED ({type(err).__name__}: {err})")
+                else:
+                    _ready(s, results[s.name], say)
+    errors = [e for e in failed.values() if not isinstance(e, _Skipped)]
+    if errors:
+        raise errors[0]
+    return results
+
+
+class _Skipped(Exception):
+    """A step not started because a step it runs after failed."""
+
+
+def _step(s: Study, setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
+          inputs: Mapping[str, object]) -> object:
+    """One step in its own thread, counted in the build's account under its name."""
+    phase(s.name)
+    try:
+        return s.compute(setting, pool, progress, inputs)
+    finally:
+        phase_over()
+
+
+def _ready(s: Study, result: object, say: Callable[[str], None]) -> None:
+    """The line of a finished step: its solver time where it records one."""
+    if s.cost is not None and result is not None:
+        say(f"book: solves, {s.name}: ready (its solves: {s.cost(result):.0f} core s)")
+
+
+def planned_jobs(params: dict, with_variants: bool = True, steps: Sequence[Study] = REGISTRY) -> dict[str, int]:
+    """An estimate of the whole build's jobs per step, before it starts (cached results not
+    counted; a cached sweep or landscape is found out when its step begins), and the notebooks."""
+    setting = setting_for(params, with_variants)
+    return {**{s.name: s.plan(setting) for s in ordered(steps)}, "notebooks": len(NOTEBOOKS)}
+
+
+def study(name: str, params: dict, pool: object | None = None, progress: Callable[[str], None] | None = None,
+          steps: Sequence[Study] = REGISTRY) -> object:
+    """The result of the registered step ``name`` for a parameter set, what a notebook shows:
+    computed where not cached, after the steps it runs after (in this process unless ``pool``;
+    cached in a built book, so read back)."""
+    setting = setting_for(params)
+    results: dict[str, object] = {}
+    for s in needed(steps, name):
+        results[s.name] = s.compute(setting, pool, progress, {a: results[a] for a in s.after})
+    return results[name]
