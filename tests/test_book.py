@@ -1,11 +1,15 @@
-"""The book's build helpers that need no solve: the source archive and its note."""
+"""The book's build helpers that need no solve: the source archive and its note, the registry's plan
+and scheduler run with toy studies, and the notebooks' parameters."""
 
 import subprocess
 import tarfile
+import threading
 
 import pytest
 
 from legmodel import book
+from legmodel.model.params import ParameterError
+from legmodel.studies.protocol import SEARCH, Study, needed, ordered
 
 
 def test_the_source_archive_names_the_commit_it_was_made_from(tmp_path):
@@ -39,3 +43,88 @@ def test_the_inputs_key_follows_the_results_folder(tmp_path):
     (folder / "summary.json").write_text("{}")
     assert book.inputs_key("results", merged) != before
     assert book.inputs_key("results", merged) == book.inputs_key("results", merged)
+
+
+def _toy(name, after=(), jobs=1, compute=None):
+    """A study that solves nothing: its result is its name and its inputs' results."""
+    def run(setting, pool, progress, inputs):
+        return {"name": name, "inputs": dict(inputs), "folder": setting.folder}
+    return Study(name, f"the toy {name}", compute or run, plan=lambda setting: jobs, after=after)
+
+
+@pytest.fixture
+def quick(tmp_path):
+    return {**book.defaults(quick=True), "results": str(tmp_path)}
+
+
+def test_a_registered_toy_study_is_in_the_books_plan(quick):
+    toy = _toy("toy", after=(SEARCH,), jobs=7)
+    plan = book.planned_jobs(quick, steps=book.REGISTRY + (toy,))
+    assert plan["toy"] == 7
+    assert set(plan) == {s.name for s in book.REGISTRY} | {"toy", "notebooks"}
+    assert {k: v for k, v in plan.items() if k != "toy"} == book.planned_jobs(quick)
+    assert book.step("holds").after == (SEARCH,) and book.step("prediction").after == ("calibration",)
+
+
+def test_the_scheduler_hands_each_step_its_inputs_and_starts_none_it_need_not_wait_for(quick):
+    released = threading.Event()
+
+    def slow(setting, pool, progress, inputs):  # holds its thread until the independent step has run
+        assert released.wait(30), "the independent step waited for a step it does not need"
+        return "slow"
+
+    def independent(setting, pool, progress, inputs):
+        released.set()
+        return "independent"
+
+    steps = [_toy("root"), _toy("after root", after=("root",)), Study("slow", "slow", slow, plan=lambda s: 1),
+             _toy("after both", after=("after root", "slow")),
+             Study("independent", "independent", independent, plan=lambda s: 1)]
+    lines = []
+    results = book.run_steps(steps, book.setting_for(quick), None, lines.append)
+    assert results["after root"]["inputs"] == {"root": results["root"]}
+    assert results["after both"]["inputs"] == {"after root": results["after root"], "slow": "slow"}
+    assert results["root"]["folder"] == book.results_dir(quick)
+    assert "book: solves, after both: the toy after both" in lines
+
+
+def test_a_failed_step_stops_what_runs_after_it_and_nothing_else(quick):
+    def broken(setting, pool, progress, inputs):
+        raise RuntimeError("no result")
+
+    ran = []
+    steps = [Study("broken", "broken", broken, plan=lambda s: 1), _toy("after broken", after=("broken",)),
+             _toy("on its own", compute=lambda *args: ran.append("on its own"))]
+    lines = []
+    with pytest.raises(RuntimeError, match="no result"):
+        book.run_steps(steps, book.setting_for(quick), None, lines.append)
+    assert ran == ["on its own"]
+    assert "book: solves, after broken: not started (broken failed)" in lines
+
+
+def test_the_steps_are_refused_when_one_runs_after_an_unknown_one_or_they_wait_in_a_circle():
+    with pytest.raises(ValueError, match="runs after 'nowhere', which is not registered"):
+        ordered([_toy("a", after=("nowhere",))])
+    with pytest.raises(ValueError, match="wait for each other: a, b"):
+        ordered([_toy("a", after=("b",)), _toy("b", after=("a",))])
+    with pytest.raises(ValueError, match="registered twice: a"):
+        ordered([_toy("a"), _toy("a")])
+    assert [s.name for s in ordered([_toy("b", after=("a",)), _toy("a")])] == ["a", "b"]
+
+
+def test_a_notebook_reads_a_study_with_the_steps_it_runs_after_only(quick):
+    steps = (_toy("a"), _toy("b", after=("a",)), _toy("c"))
+    assert [s.name for s in needed(steps, "b")] == ["a", "b"]
+    got = book.study("b", quick, steps=steps)
+    assert got["inputs"]["a"]["name"] == "a"
+    with pytest.raises(ValueError, match="no step 'z'"):
+        book.study("z", quick, steps=steps)
+
+
+def test_the_chapters_come_from_the_toc_and_a_study_adds_its_parameters_to_its_notebook(quick):
+    toc = (book.ROOT / "_toc.yml").read_text()
+    assert book.NOTEBOOKS and all(f"book/generated/{n}\n" in toc for n in book.NOTEBOOKS)
+    assert book.check_parameters("search", {"landscape_size": 3}, quick=True)["landscape_size"] == 3
+    assert "map_size" in book.chapter_parameters("fidelity") and "map_size" not in book.chapter_parameters("search")
+    with pytest.raises(ParameterError, match="map_size = 'big' must be int or NoneType"):
+        book.check_parameters("fidelity", {"map_size": "big"}, quick=True)
