@@ -128,3 +128,12 @@ def test_the_chapters_come_from_the_toc_and_a_study_adds_its_parameters_to_its_n
     assert "map_size" in book.chapter_parameters("fidelity") and "map_size" not in book.chapter_parameters("search")
     with pytest.raises(ParameterError, match="map_size = 'big' must be int or NoneType"):
         book.check_parameters("fidelity", {"map_size": "big"}, quick=True)
+
+
+def test_the_accessor_reads_the_search_from_its_folder_and_does_not_run_it_again(quick):
+    def searched(*args):
+        raise AssertionError("the search ran again")
+
+    root = Study(SEARCH, "the search", searched, plan=lambda s: 0)
+    got = book.study("after", quick, steps=(root, _toy("after", after=(SEARCH,))))
+    assert got["inputs"] == {SEARCH: book.results_dir(quick)}

@@ -13,7 +13,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 
 from ..runtime.progress import phase, phase_over
-from ..studies.protocol import Setting, Study, needed, ordered
+from ..studies.protocol import SEARCH, Setting, Study, needed, ordered
 from .notebooks import NOTEBOOKS
 from .params import setting_for
 from .registry import REGISTRY
@@ -105,10 +105,15 @@ def planned_jobs(params: dict, with_variants: bool = True, steps: Sequence[Study
 def study(name: str, params: dict, pool: object | None = None, progress: Callable[[str], None] | None = None,
           steps: Sequence[Study] = REGISTRY) -> object:
     """The result of the registered step ``name`` for a parameter set, what a notebook shows:
-    computed where not cached, after the steps it runs after (in this process unless ``pool``;
-    cached in a built book, so read back)."""
+    computed where not cached, after the studies it runs after (in this process unless ``pool``;
+    cached in a built book, so read back). The search is not run again: its results are read from
+    the folder ``compute`` solved them into (a failed certificate's repair would be tried again by
+    every call)."""
     setting = setting_for(params)
     results: dict[str, object] = {}
     for s in needed(steps, name):
+        if s.name == SEARCH:
+            results[s.name] = setting.folder
+            continue
         results[s.name] = s.compute(setting, pool, progress, {a: results[a] for a in s.after})
     return results[name]

@@ -43,7 +43,7 @@ def _search(setting: Setting, pool: object | None, progress: Callable[[str], Non
 
     groups = search_groups(setting)
     if progress:
-        progress(f"book: the search of {len(groups[0].specs)} configurations"
+        progress(f"book: search: {len(groups[0].specs)} configurations"
                  + (f", and {len(groups) - 1} variants of the reproduction notes" if len(groups) > 1 else ""))
     reproduce_groups(groups, pool, progress)
     return setting.folder
@@ -56,7 +56,7 @@ def _search_jobs(setting: Setting) -> int:
 
 
 #: The root step: every configuration searched (Fig. 5 from many starts, the nesting certificate).
-SEARCH_STEP = Study(SEARCH, "the search", _search, plan=_search_jobs)
+SEARCH_STEP = Study(SEARCH, "the reproduction's search", _search, plan=_search_jobs)
 
 #: Every step of the book's build. A step starts when those it runs after are done; among those
 #: ready at once, the earlier here is started first (the pretension first: its longest solve takes minutes).
