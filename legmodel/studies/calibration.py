@@ -28,7 +28,7 @@ import numpy as np
 from ..model.spec import RunSpec, digest
 from ..model.tasks import TaskError
 from ..results import cached_json, write_json
-from .protocol import Study
+from .protocol import Setting, Study
 from .sensitivity import PAPER_BASELINE, baseline_spec, good, grid_good, grid_values, run_points
 from .unknowns import apply
 
@@ -282,21 +282,22 @@ def verdict(cal: dict) -> str:
     return text.rstrip()
 
 
-def book_steps(setting, reading: str = "sum") -> int:
+def book_steps(setting: Setting, reading: str = "sum") -> int:
     """Searches of a fit after its first in the book: ``MAX_EVALS`` (8) for the summed cost; one
     round for ours, whose limits the map already shows (the fit only confirms them beyond its grid);
     1 in the quick book, whose short tasks cannot be compared with the paper's numbers anyway."""
     return 1 if setting.quick or reading == "integral" else MAX_EVALS
 
 
-def planned(setting) -> int:
+def planned(setting: Setting) -> int:
     """The fits' searches at most: each reading's start and steps, and the probes of the readings
     the map does not cover."""
     probes = PROBES * sum(1 for r in READINGS.values() if r)
     return sum(book_steps(setting, name) + 1 for name in READINGS) + probes
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict | None:
     """Config 0 fitted to the paper's under each of ``READINGS`` (reading -> fit), from the
     sensitivity map among ``inputs``, cached beside the results; None when the map is not over the
     fitted pair or config 0 is not shown."""

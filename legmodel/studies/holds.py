@@ -32,7 +32,7 @@ from ..ocp.layout import Guess
 from ..ocp.verify import failures, summary
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 
 __all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
            "from_setting", "STUDY"]
@@ -217,7 +217,7 @@ def cost_s(data: dict) -> float:
     return study_cost_s(data["rows"])
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
     """Every shown configuration of the book on its tasks with holds and without, on the studies' mesh."""
     folder = ResultsFolder(setting.folder)
     return study([folder.read(c) for c in setting.configs], folder.path / "holds.json", setting.mesh, pool=pool,

@@ -26,7 +26,7 @@ from ..ocp.verify import energies
 from ..results import cached_json, guess_from_dataset, spec_of, write_json
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 from .sweep import cached_problem
 
 __all__ = ["GRID", "grid", "row_job", "landscape", "LANDSCAPE_SEGMENTS", "BOOK", "book_size", "from_setting", "STUDY"]
@@ -129,12 +129,12 @@ def landscape(ds: xr.Dataset, muscle: str, out: str | Path, size: int = GRID, se
 BOOK = ("2", ("GAS", "VAS"))
 
 
-def book_size(setting) -> int:
+def book_size(setting: Setting) -> int:
     """Grid points per axis in the book: ``landscape_size`` if given, else ``GRID`` (8), or 4 in the quick book."""
     return setting.params.get("landscape_size") or (4 if setting.quick else GRID)
 
 
-def from_setting(setting, pool: Executor | object | None, progress: Callable[[str], None] | None,
+def from_setting(setting: Setting, pool: Executor | object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> dict:
     """The landscapes of ``BOOK`` (muscle -> landscape), cached beside its result; {} when its
     configuration is not shown."""
@@ -149,7 +149,7 @@ def from_setting(setting, pool: Executor | object | None, progress: Callable[[st
             for m in muscles}
 
 
-def _planned(setting) -> int:
+def _planned(setting: Setting) -> int:
     return len(BOOK[1]) * (book_size(setting) + 1) * (int(BOOK[0]) in setting.configs)
 
 

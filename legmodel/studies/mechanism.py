@@ -18,7 +18,7 @@ from ..model.actuators import MUSCLES
 from ..model.params import ActuatorParams, LegParams
 from ..model.tasks import TaskSequence, holding_hip_angle
 from ..results import elongation
-from .protocol import Study
+from .protocol import Setting, Study
 
 __all__ = ["stretch", "stretch_rows", "joint_powers", "transfer", "DESIGNED", "DESIGNED_CONFIGS", "DESIGNED_STARTS",
            "designed_specs", "designed_folder", "from_setting", "STUDY"]
@@ -101,7 +101,7 @@ def designed_folder(results) -> Path:
     return Path(results) / f"tasks-{DESIGNED}"
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
     """``DESIGNED_CONFIGS`` of the book searched on the designed sequence on the studies' mesh, cached
     beside the results: summary entries by configuration number."""
     from ..search.driver import Group, search_once

@@ -18,7 +18,7 @@ import numpy as np
 from ..model.spec import RunSpec, digest
 from ..model.tasks import TaskSequence
 from .calibration import OFF_MAP_STARTS, TARGET_WITHIN
-from .protocol import Study
+from .protocol import Setting, Study
 from .sensitivity import good
 from .unknowns import apply
 
@@ -182,7 +182,7 @@ def packaged_note(fit: dict) -> str:
                "`legmodel.prediction.task_file` writes it anew."))
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None,
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> dict[int, dict] | None:
     """Every shown configuration searched on the summed-cost fit's problem (``predict``), cached
     beside the results: summary entries by configuration, or None when that fit (among ``inputs``)

@@ -23,7 +23,7 @@ import xarray as xr
 
 from ..model.spec import RunSpec
 from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 
 __all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power", "FOLDER",
            "from_setting", "STUDY"]
@@ -136,7 +136,7 @@ def muscle_power(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
     return ds.time.values, ds.power.sel(actuator=muscles(ds)).sum("actuator").values
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None,
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> ResultsFolder:
     """Every shown configuration of the book with muscles solved with periodic pretension (``study``)."""
     return study(ResultsFolder(setting.folder), Path(setting.folder) / FOLDER, [str(c) for c in setting.configs],

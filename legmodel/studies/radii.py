@@ -44,7 +44,7 @@ from ..ocp.nesting import OFF_K_FACTOR
 from ..ocp.verify import failures, summary
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 
 __all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
            "answer", "cost_s", "from_setting", "STUDY"]
@@ -272,7 +272,8 @@ def cost_s(data: dict) -> float:
     return study_cost_s(data["rows"])
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict | None:
     """Every shown configuration with muscles with Table II's radii and with its radii co-designed, on the
     studies' mesh; None when no shown configuration has muscles."""
     from ..model.configurations import configuration

@@ -27,7 +27,7 @@ from ..ocp.problem import StageProblem, StageResult
 from ..ocp.verify import failures, summary
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import pair_line, run_study, study_cost_s
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 
 __all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "held_then_free", "solve",
            "study", "penalties", "answer", "stiffness_line",
@@ -203,13 +203,14 @@ def cost_s(data: dict) -> float:
     return study_cost_s(data["rows"], ("fixed", "codesign"))
 
 
-def book_conditions(setting) -> list[dict]:
+def book_conditions(setting: Setting) -> list[dict]:
     """The conditions in the book (none without ``CONFIG``; the alternative waypoints only with the
     reproduction-notes variants, whose result there the study starts from)."""
     return conditions(alternative=setting.with_variants) if int(CONFIG) in setting.configs else []
 
 
-def from_setting(setting, pool: object | None, progress: Callable[[str], None] | None, inputs: dict) -> dict | None:
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict | None:
     """Config 2's design held for other loads and on the alternative waypoints (where the variants
     have a result there), against one co-designed for each, on the studies' mesh; None without config 2."""
     from ..search.driver import cached

@@ -31,7 +31,7 @@ from ..results import cached_json, write_json
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 from ..search.jobs import run_pipeline
-from .protocol import Study
+from .protocol import Setting, Study
 from .unknowns import UNKNOWNS, Unknown, apply, unknown
 
 __all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
@@ -265,12 +265,12 @@ def sensitivity_map(spec: RunSpec, out: str | Path, segments: int = 10, size: in
     return data
 
 
-def book_size(setting) -> int:
+def book_size(setting: Setting) -> int:
     """Points per axis of the book's map: ``map_size`` if given, else ``MAP_SIZE`` (3)."""
     return setting.params.get("map_size") or MAP_SIZE
 
 
-def from_setting(setting, pool: Executor | object | None, progress: Callable[[str], None] | None,
+def from_setting(setting: Setting, pool: Executor | object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> dict:
     """Config 0's sensitivity to the paper's unknowns on the studies' mesh, cached beside the results."""
     return sensitivity_map(setting.baseline, Path(setting.folder) / "sensitivity.json", segments=setting.mesh,

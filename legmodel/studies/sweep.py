@@ -24,7 +24,7 @@ from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, w
 from ..runtime.pool import process_pool
 from ..runtime.progress import ticker
 from ..solve.stages import stage_problem
-from .protocol import SEARCH, Study
+from .protocol import SEARCH, Setting, Study
 
 __all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at", "point_job",
            "cached_problem", "from_setting", "planned", "STUDY"]
@@ -203,13 +203,13 @@ def energies_at(data: dict, weight: str, value: float) -> dict[str, float]:
             if p["weight"] == weight and np.isclose(p["value"], value)}
 
 
-def from_setting(setting, pool: Executor | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
+def from_setting(setting: Setting, pool: Executor | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
     """The sweep of the book's shown configurations on the studies' mesh (``run_sweep``)."""
     return run_sweep(setting.folder, [s.config.label for s in setting.specs], progress=progress,
                      segments=setting.mesh, pool=pool)
 
 
-def planned(setting) -> int:
+def planned(setting: Setting) -> int:
     """The sweep's points, the base re-solved on the studies' mesh where that is not the results' own."""
     rebase = setting.mesh != setting.params["segments"]
     return len(setting.specs) * (len(SWEPT) * (len(FACTORS) - 1) + rebase)
