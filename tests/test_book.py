@@ -94,12 +94,14 @@ def test_a_failed_step_stops_what_runs_after_it_and_nothing_else(quick):
 
     ran = []
     steps = [Study("broken", "broken", broken, plan=lambda s: 1), _toy("after broken", after=("broken",)),
+             _toy("after that", after=("after broken",)),
              _toy("on its own", compute=lambda *args: ran.append("on its own"))]
     lines = []
     with pytest.raises(RuntimeError, match="no result"):
         book.run_steps(steps, book.setting_for(quick), None, lines.append)
     assert ran == ["on its own"]
     assert "book: solves, after broken: not started (broken failed)" in lines
+    assert "book: solves, after that: not started (after broken failed)" in lines
 
 
 def test_the_steps_are_refused_when_one_runs_after_an_unknown_one_or_they_wait_in_a_circle():

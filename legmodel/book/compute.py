@@ -48,10 +48,11 @@ def run_steps(steps: Sequence[Study], setting: Setting, pool: object | None,
     with ThreadPoolExecutor(max_workers=max(1, len(order))) as threads:
         running: dict[Future, Study] = {}
         while waiting or running:
-            for s in [s for s in waiting if any(a in failed for a in s.after)]:
-                waiting.remove(s)
-                failed[s.name] = _Skipped(s.name)
-                say(f"book: solves, {s.name}: not started ({', '.join(a for a in s.after if a in failed)} failed)")
+            while lost := next((s for s in waiting if any(a in failed for a in s.after)), None):  # transitively
+                waiting.remove(lost)
+                failed[lost.name] = _Skipped(lost.name)
+                say(f"book: solves, {lost.name}: not started "
+                    f"({', '.join(a for a in lost.after if a in failed)} failed)")
             for s in [s for s in waiting if all(a in results for a in s.after)]:
                 waiting.remove(s)
                 say(f"book: solves, {s.name}: {s.title}")
