@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .actuators import Actuator, muscle, sea
+from .design import Design
 from .jsonfile import read_json
 from .params import ActuatorParams, ParameterError
 
@@ -103,33 +104,22 @@ class Configuration:
         """Bounds of the design vector gamma (eq. 46): k [N/m] and n [rad/m] of each muscle, then the
         magnitude [m] of each co-designed radius (``radius_slots``)."""
         ap, m, f = self.params, len(self.muscles), len(self.radius_slots)
-        return (np.array([ap.k_min] * m + [ap.n_min] * m + [ap.radius_min] * f, float),
-                np.array([ap.k_max] * m + [ap.n_max] * m + [ap.radius_max] * f, float))
+        return (Design(self.muscles, (ap.k_min,) * m, (ap.n_min,) * m, (ap.radius_min,) * f).vector(),
+                Design(self.muscles, (ap.k_max,) * m, (ap.n_max,) * m, (ap.radius_max,) * f).vector())
 
     def radius_tail(self, radii: Mapping[str, Sequence[float]] | None = None) -> list[float]:
-        """gamma's tail: the magnitudes [m] of the co-designed radii, from radius vectors per muscle
-        (eq. 5's r; by default the configuration's own, Table II's unless given otherwise)."""
-        given = radii or {}
-        return [abs(float(given.get(m, self.params.radius(m))[j]))
-                for m, j in ((self.muscles[i - 3], j) for i, j in self.radius_slots)]
+        """gamma's tail: the magnitudes [m] of the co-designed radii (``Design.tail``)."""
+        return list(Design.tail(self, radii))
 
     def split_design(self, gamma) -> dict[str, tuple[float, float]]:
-        """Each muscle's (k [N/m], n [rad/m]) of design ``gamma`` = [k..., n..., radius tail] (eq. 46):
-        the one reader of gamma's layout; empty for the baseline (``gamma`` None or empty)."""
-        if gamma is None or len(gamma) == 0:
-            return {}
-        m = len(self.muscles)
-        return {name: (float(gamma[i]), float(gamma[m + i])) for i, name in enumerate(self.muscles)}
+        """Each muscle's (k [N/m], n [rad/m]) of design ``gamma`` (eq. 46; ``Design.by_muscle``); empty for
+        the baseline (``gamma`` None or empty)."""
+        return Design.of(self, gamma).by_muscle()
 
     def radii_at(self, gamma) -> dict[str, list]:
-        """Each muscle's radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``: its
-        own, with the co-designed magnitudes of gamma's tail and their own signs (numbers or CasADi)."""
-        out = {m: list(self.params.radius(m)) for m in self.muscles}
-        base = 2 * len(self.muscles)
-        for t, (i, j) in enumerate(self.radius_slots):
-            m = self.muscles[i - 3]
-            out[m][j] = (1.0 if out[m][j] > 0 else -1.0) * gamma[base + t]
-        return out
+        """Each muscle's radius vector r of eq. (5) [m] over (ankle, knee, hip) at design ``gamma``
+        (``Design.radius_vectors``; numbers or CasADi)."""
+        return Design.of(self, gamma).radius_vectors(self)
 
     def to_dict(self) -> dict:
         """Everything that defines the configuration, as JSON-ready data (``configuration`` reads it back)."""

@@ -25,6 +25,7 @@ from .actuators import (
     elongation,
 )
 from .configurations import Configuration, configuration
+from .design import Design
 from .leg import Leg, Model, get_leg
 from .params import ActuatorParams, LegParams
 
@@ -131,13 +132,13 @@ class ActuatedSystem:
 
     def design(self, gamma: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
         """k and n per actuator: fixed for SEAs, from gamma for co-designed ones (any CasADi type)."""
-        m = len(self.codesigned)
+        d = Design.of(self.config, gamma)
         k, n = [], []
         for i, a in enumerate(self.actuators):
             if a.codesigned:
                 j = self.codesigned.index(i)
-                k.append(gamma[j])
-                n.append(gamma[m + j])
+                k.append(d.k[j])
+                n.append(d.n[j])
             else:
                 k.append(a.k)
                 n.append(a.n)
@@ -146,7 +147,7 @@ class ActuatedSystem:
     def radii(self, gamma: ca.SX | ca.MX) -> list[list]:
         """Each actuator's radius vector over (ankle, knee, hip) (eq. 5): its own, or for a co-designed
         radius its given sign times gamma's magnitude."""
-        muscles = self.config.radii_at(gamma)
+        muscles = Design.of(self.config, gamma).radius_vectors(self.config)
         return [muscles[a.name] if a.kind == "MA" else list(a.r) for a in self.actuators]
 
     def design_vector(self, k: dict[str, float] | None = None, n: dict[str, float] | None = None) -> np.ndarray:
@@ -156,14 +157,14 @@ class ActuatedSystem:
         missing = [m for m in names if m not in k or m not in n]
         if missing:
             raise ValueError(f"design values missing for {', '.join(missing)}")
-        return np.array([k[m] for m in names] + [n[m] for m in names] + self.config.radius_tail(), dtype=float)
+        return Design.from_muscles(self.config, {m: (k[m], n[m]) for m in names}).vector()
 
     def full_design(self, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, n) for every actuator, SEAs included, as numpy arrays."""
         k, n = self.k_fixed.copy(), self.n_fixed.copy()
-        m = len(self.codesigned)
+        d = Design.of(self.config, gamma)
         for j, i in enumerate(self.codesigned):
-            k[i], n[i] = gamma[j], gamma[m + j]
+            k[i], n[i] = d.k[j], d.n[j]
         return k, n
 
 

@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..model.configurations import Configuration, configuration
+from ..model.design import Design
 from .layout import Guess
 
 __all__ = ["OFF_K_FACTOR", "ENTRY_SLACK_M", "NESTING_RTOL", "used_muscles", "maps_into", "transfer", "fits",
@@ -118,7 +119,7 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
     ap = target.params
     delta, delta_d, delta_dd = _entry_elongation(T, q.shape[1])
     rows = {"p": [], "pd": [], "pdd": [], "u": []}
-    k_out, n_out = [], []
+    design_out: dict[str, tuple[float, float]] = {}
     kept_radii = {}
     for a in target.actuators:
         kept = a.name in actuators and _keeps(a.name, radii, design, target)
@@ -136,10 +137,8 @@ def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
         for key, val in zip(("p", "pd", "pdd", "u"), (p, pd, pdd, u), strict=True):
             rows[key].append(val)
         if a.kind == "MA":
-            k, n = design.get(a.name, (ap.k_min, ap.n_min)) if kept else (ap.k_min, ap.n_min)
-            k_out.append(k)
-            n_out.append(n)
-    gamma = np.array(k_out + n_out + target.radius_tail(kept_radii), float) if target.codesigned else None
+            design_out[a.name] = design.get(a.name, (ap.k_min, ap.n_min)) if kept else (ap.k_min, ap.n_min)
+    gamma = Design.from_muscles(target, design_out, kept_radii).vector() if target.codesigned else None
     s = np.vstack([q, *rows["p"]])
     v = np.vstack([qd, *rows["pd"]])
     acc = np.vstack([qdd, *rows["pdd"]])

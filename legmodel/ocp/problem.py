@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.configurations import Configuration, configuration
+from ..model.design import Design
 from ..model.params import LegParams, Method, ProblemSettings, Weights
 from ..model.system import ActuatedSystem, RigidSystem, get_system
 from ..model.tasks import TaskSequence
@@ -232,10 +233,9 @@ class StageProblem:
         if not held:
             return
         lb, ub = self.layout.unpack(self.lbx), self.layout.unpack(self.ubx)
-        m = len(self.config.muscles)
         for name, (k_held, n_held) in held.items():
-            i = self.config.muscles.index(name)
-            for row, value in ((i, k_held), (m + i, n_held)):
+            row_k, row_n = Design.positions(self.config.muscles, name)
+            for row, value in ((row_k, k_held), (row_n, n_held)):
                 lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
                                                                       ub["log_gamma"][row, 0])
         self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
@@ -357,10 +357,9 @@ def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objec
     g = problem.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
     lo, hi = (problem.layout.unpack(b)["log_gamma"][:, 0] for b in problem.layout.bounds())  # eq. (46)
     value = problem.layout.unpack(x)["log_gamma"][:, 0]
-    m, worst = len(problem.config.muscles), 0.0
+    worst = 0.0
     for name in problem.held:
-        i = problem.config.muscles.index(name)
-        for row in (i, m + i):
+        for row in Design.positions(problem.config.muscles, name):
             r = g[row]
             if value[row] <= lo[row] + 1e-12:
                 r = min(r, 0.0)  # at the lower bound a positive gradient is the bound's multiplier

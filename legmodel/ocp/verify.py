@@ -11,6 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..model.design import Design
 from ..model.system import ActuatedSystem, get_system
 from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem, StageResult
@@ -276,7 +277,7 @@ def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
     (k [N/m], n [rad/m])."""
     ver = verify(problem, r.solution)
     e, failed = ver["energies"], ver["failed_checks"]
-    design = problem.config.split_design(r.solution.gamma)
+    design = Design.of(problem.config, r.solution.gamma).by_muscle()
     return {"status": r.status, "converged": r.success, "passed": r.success and not failed, "failed_checks": failed,
             "violations": {c: ver["energy_balance"]["relative_residual"] if c == "energy_balance"
                            else ver["constraints"].get(c) for c in failed}, "objective": r.objective,

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.design import Design
 from ..model.leg import JOINTS
 from ..model.spec import digest
 from ..model.system import ActuatedSystem
@@ -218,8 +219,9 @@ def guess_from_dataset(ds: xr.Dataset, segments: int | None = None):
     gamma = None
     if ma:
         free = (ds.attrs.get("spec") or {}).get("config", {}).get("free_radii")
-        tail = spec_of(ds).config.radius_tail({m: ds.r.sel(actuator=m).values for m in ma}) if free else []
-        gamma = np.concatenate([ds.k.sel(actuator=ma).values, ds.n.sel(actuator=ma).values, tail])
+        tail = Design.tail(spec_of(ds).config, {m: ds.r.sel(actuator=m).values for m in ma}) if free else ()
+        gamma = Design(tuple(ma), tuple(ds.k.sel(actuator=ma).values), tuple(ds.n.sel(actuator=ma).values),
+                       tail).vector()
     both = lambda a, b: np.vstack([ds[a].values.T, ds[b].values.T])  # noqa: E731  (joints, then actuators)
     # the solution's own accelerations and midpoints: re-deriving them spoils the start (see points)
     return Guess.from_points(ds.T_task.values, both("q", "p"), both("qd", "pd"), both("qdd", "pdd"),

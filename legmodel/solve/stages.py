@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.configurations import Configuration, configuration
+from ..model.design import Design
 from ..model.leg import get_leg
 from ..model.paper import TABLE_III
 from ..model.spec import RunSpec
@@ -197,7 +198,7 @@ def switched_off(problem: StageProblem, gamma: np.ndarray | None) -> dict[str, t
     if problem.stage != "codesign" or gamma is None:
         return {}
     k_off = OFF_K_FACTOR * problem.config.params.k_min
-    return {name: kn for name, kn in problem.config.split_design(gamma).items() if kn[0] <= k_off}
+    return {name: kn for name, kn in Design.of(problem.config, gamma).by_muscle().items() if kn[0] <= k_off}
 
 
 def release(problem: StageProblem, held: StageResult, objective_scale: float, log: Callable[[str], Path | None],

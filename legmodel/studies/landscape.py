@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.design import Design
 from ..model.spec import digest
 from ..ocp import ipopt
 from ..ocp.verify import energies
@@ -58,22 +59,20 @@ def row_job(job: dict) -> list[dict]:
     A chain from the far end started from a transmission 1e5 times off the result's and carried
     that basin along the row (config 2's VAS: best cell 126 against 44.7)."""
     cfg = job["spec"].config
-    i, m = cfg.muscles.index(job["muscle"]), len(cfg.muscles)
     out = []
-    for chain in _outward(job["n_values"], job["start"].gamma[m + i]):
-        out += _chain(job, chain, i, m)
+    for chain in _outward(job["n_values"], Design.of(cfg, job["start"].gamma).by_muscle()[job["muscle"]][1]):
+        out += _chain(job, chain)
     return sorted(out, key=lambda p: p["n"])
 
 
-def _chain(job: dict, n_values: list[float], i: int, m: int) -> list[dict]:
+def _chain(job: dict, n_values: list[float]) -> list[dict]:
     spec, muscle, segments = job["spec"], job["muscle"], job["segments"]
     cfg = spec.config
     base = cached_problem(spec, "codesign", segments, segments == spec.settings.segments)
     guess, out = job["start"].copy(), []
     for n in n_values:
         problem = base.holding({muscle: (job["k"], n)})
-        guess.gamma = np.array(guess.gamma, float)
-        guess.gamma[i], guess.gamma[m + i] = job["k"], n
+        guess.gamma = Design.of(cfg, np.array(guess.gamma, float)).with_muscle(muscle, job["k"], n).vector()
         t0 = time.perf_counter()
         r = problem.solve(guess, options=ipopt.nearby(problem.settings))
         e = energies(problem, r.solution)

@@ -36,6 +36,7 @@ import numpy as np
 import xarray as xr
 
 from ..model.configurations import Configuration
+from ..model.design import Design
 from ..model.leg import JOINTS
 from ..model.spec import RunSpec, digest
 from ..ocp import ipopt
@@ -81,23 +82,24 @@ def equivalent_start(config: Configuration, guess: Guess) -> Guess:
     log n farthest from their bounds (eq. 46): the same machine, away from the bounds."""
     out = guess.copy()
     ap, m, slots = config.params, len(config.muscles), config.radius_slots
-    gamma = np.concatenate([guess.gamma[:2 * m], config.radius_tail()])
+    given = Design.of(config, guess.gamma)  # its k and n; the radii as given (``Design.tail``)
+    k, n, radii = list(given.k), list(given.n), np.array(Design.tail(config), float)
     for i in range(m):
         mine = np.array([t for t, (act, _) in enumerate(slots) if act == 3 + i], int)
         if not mine.size:
             continue
-        rho = gamma[2 * m + mine]
+        rho = radii[mine]
         la = np.linspace(np.log10(ap.radius_min / rho.min()), np.log10(ap.radius_max / rho.max()), 401)
-        lk, ln = np.log10(gamma[i]) - 2 * la, np.log10(gamma[m + i]) - la
+        lk, ln = np.log10(k[i]) - 2 * la, np.log10(n[i]) - la
         room = np.minimum.reduce([lk - np.log10(ap.k_min), np.log10(ap.k_max) - lk,
                                   ln - np.log10(ap.n_min), np.log10(ap.n_max) - ln])
         a = 10 ** la[int(np.argmax(room))]
-        gamma[i], gamma[m + i], gamma[2 * m + mine] = gamma[i] / a**2, gamma[m + i] / a, rho * a
+        k[i], n[i], radii[mine] = k[i] / a**2, n[i] / a, rho * a
         row = 3 + 3 + i  # s = [q (3), p of each actuator, the three SEAs first]
         for arr in (out.S, out.V, out.A, *(out.mid or ())):
             if arr is not None:
                 arr[row] *= a
-    out.gamma = gamma
+    out.gamma = Design(config.muscles, tuple(k), tuple(n), tuple(radii)).vector()
     return out
 
 
