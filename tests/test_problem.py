@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from legmodel.model.params import Method, ProblemSettings
+from legmodel.model.params import Method, ProblemSettings, Weights
 from legmodel.model.tasks import TaskError, load_tasks, short_tasks
 from legmodel.ocp.collocation import HermiteSimpson, Trapezoidal
 from legmodel.ocp.problem import SolveError, StageProblem
@@ -254,3 +254,14 @@ def test_periodic_pretension_frees_the_muscles_ends_but_keeps_them_equal():
     assert r.objective <= base.objective * (1 + 1e-6)  # zero pretension is one of its points
     checks = verify(p, r.solution)
     assert checks["constraints"]["boundary"] < 1e-6 and "boundary" not in checks["failed_checks"]
+
+
+def test_the_weights_are_read_by_name_from_the_nlp_parameters():
+    from legmodel.ocp import cost
+
+    w = Weights(w_power=2.0, w_time=3.0, w_zmp=5.0, beta_zmp=50.0)
+    p = cost.parameters(0.5, w, [7.0, 8.0])
+    assert p.size == cost.n_parameters(2) and p[0] == 0.5
+    assert cost.named(cost.weights_in(p)) == {name: getattr(w, name) for name in cost.WEIGHTS}
+    assert cost.fixed_design(p).tolist() == [7.0, 8.0]
+    assert cost.shaping(w) == Weights(beta_zmp=50.0) and cost.shaping(Weights(w_time=9.0)) == Weights()

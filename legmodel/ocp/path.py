@@ -2,9 +2,9 @@
 constraints with their bounds, eqs. (31)-(46), as CasADi Functions.
 
 The optimiser maps them over the mesh (``transcription.py``); the verification and the result
-files evaluate the same ZMP and bounds on their own grids. The weights that only scale terms of
-the cost (``WEIGHTS``) are inputs, so one built problem serves every weight setting; the ZMP
-sharpness beta and the smoothing width of P^+ shape the cost and are built in.
+files evaluate the same ZMP and bounds on their own grids. The path cost's terms are ``cost.py``'s;
+the weights that only scale them (``cost.WEIGHTS``) are inputs, so one built problem serves every
+weight setting; the ZMP sharpness beta and the smoothing width of P^+ shape the cost and are built in.
 """
 
 from __future__ import annotations
@@ -17,18 +17,9 @@ import numpy as np
 
 from ..model.params import ActuatorParams, LegParams, ProblemSettings, Weights
 from ..model.system import ActuatedSystem, RigidSystem
+from .cost import WEIGHTS, PathCost, named
 
-__all__ = ["WEIGHTS", "Scales", "PathFunctions", "SLACK_SCALE_M", "SLACK_SAMPLES", "SLACK_HULL", "SLACK_HULL_M",
-           "slack_hull", "weight_vector"]
-
-#: Weights that enter the NLP as parameters, in this order (after the objective scale).
-WEIGHTS = ("w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp")
-
-
-def weight_vector(weights: Weights) -> np.ndarray:
-    """The weights of eqs. (39)-(40) in ``WEIGHTS`` order (w_power [1/J], w_time [1/s], the rest as in ``Weights``)."""
-    return np.array([getattr(weights, name) for name in WEIGHTS], float)
-
+__all__ = ["Scales", "PathFunctions", "SLACK_SCALE_M", "SLACK_SAMPLES", "SLACK_HULL", "SLACK_HULL_M", "slack_hull"]
 
 #: Eq. (44) rows are in cm: the muscle elongation divided by this [m].
 SLACK_SCALE_M = 0.01
@@ -81,33 +72,24 @@ class Scales:
         return cls(s, s.copy(), 10.0 * s, u)
 
 
-def _capped_exp(z: ca.SX, z0: float) -> ca.SX:
-    """exp(z) up to z0, then exp(z0) (1 + d + d^2 / 2) with d = z - z0 (C2 continuation)."""
-    d = z - z0
-    return ca.if_else(d <= 0, ca.exp(ca.fmin(z, z0)), np.exp(z0) * (1 + d + 0.5 * d**2))
-
-
 class PathFunctions:
     """The per-point model of one stage: ``implicit``, ``explicit``, ``bounds``, ``zmp``, ``slack_between``.
 
     implicit(s, v, a, w, gamma, weights) -> (scaled residual of eqs. (1), (4), L, c);
     explicit(s, v, w, gamma, weights) -> (acceleration, L, c), with w the output efforts (joint
-    torques in the rigid stage) and L the path cost of eq. (39); c the path constraints of
-    eqs. (44) (in cm) and (45), bounded by ``bounds``.
+    torques in the rigid stage), weights as ``cost.WEIGHTS`` and L the path cost of eq. (39)
+    (``cost.PathCost``); c the path constraints of eqs. (44) (in cm) and (45), bounded by ``bounds``.
     """
 
     def __init__(self, system: RigidSystem | ActuatedSystem, weights: Weights, settings: ProblemSettings,
                  leg: LegParams, actuators: ActuatorParams, zmp: str = "cart-table") -> None:
         self.system, self.settings, self.leg, self.actuators = system, settings, leg, actuators
-        self.beta, self.eps_power = weights.beta_zmp, weights.eps_power
         self.rigid = isinstance(system, RigidSystem)
         self.scales = Scales.of(system)
         self.zmp = system.zmp if zmp == "cart-table" else system.zmp_multibody  # eq. (37) as corrected, or exact
         self.muscles = [] if self.rigid else [i for i, a in enumerate(system.actuators) if a.kind == "MA"]
         lo, hi = self.bounds()
-        z_heel = max(self.beta * (leg.x_heel - lo[-1]), 0.0)
-        z_toe = max(self.beta * (hi[-1] - leg.x_toe), 0.0)
-        self._z0 = (z_heel, z_toe)
+        self.cost = PathCost(weights, leg, actuators, (lo[-1], hi[-1]))  # the ZMP box: eq. (45)'s last row
         n_s, n_u, n_g = system.n_s, system.n_u, system.n_gamma
         s, v, a = ca.SX.sym("s", n_s), ca.SX.sym("v", n_s), ca.SX.sym("a", n_s)
         w, g, wt = ca.SX.sym("w", n_u), ca.SX.sym("gamma", n_g), ca.SX.sym("weights", len(WEIGHTS))
@@ -124,32 +106,18 @@ class PathFunctions:
         hi = np.concatenate([np.full(n_ma, np.inf), [st.zmp_bounds[1]]])
         return lo, hi
 
-    def zmp_cost(self, x_zmp: ca.SX) -> ca.SX:
-        """J_ZMP = exp(beta (x_heel - x_zmp)) + exp(beta (x_zmp - x_toe)), eq. (36).
-
-        Inside the hard ZMP box of eq. (45) this is the paper's cost exactly. Beyond the box,
-        where only intermediate iterates go, exp is continued by its second-order Taylor
-        polynomial at the box edge (C2), so that one bad trial point cannot produce 1e12.
-        """
-        lp, beta = self.leg, self.beta
-        return (_capped_exp(beta * (lp.x_heel - x_zmp), self._z0[0])
-                + _capped_exp(beta * (x_zmp - lp.x_toe), self._z0[1]))
-
     def _point(self, s, v, eff, g, wt, a=None) -> tuple:
         """Dynamics, path cost J_path (eq. 39) and path-constraint values at one point.
 
         Without ``a`` the first output is the explicit acceleration; with ``a`` it is the scaled
         residual of the implicit dynamics.
         """
-        sys_ = self.system
-        w_power, _, w_delta_sea, w_delta_ma, w_zmp = (wt[i] for i in range(len(WEIGHTS)))
+        sys_, w = self.system, named(wt)
         if self.rigid:
             tau = eff
             acc = sys_.acceleration(s, v, tau, g) if a is None else a
             x_zmp = self.zmp(s, v, acc, g)
-            act = self.actuators
-            c_tau = act.sea_motor.loss_coefficient / act.sea_n**2  # SEA Joule loss per (N m)^2 at the joint
-            L = c_tau * ca.sumsqr(tau) + w_zmp * self.zmp_cost(x_zmp)
+            L = self.cost.rigid(tau, x_zmp, w)
             first = acc if a is None else sys_.residual(s, v, a, tau, g) / 50.0
             return first, L, x_zmp
         k, n = sys_.design(g)
@@ -157,10 +125,8 @@ class PathFunctions:
         acc = sys_.acceleration(s, v, tau_m, g) if a is None else a
         x_zmp = self.zmp(s, v, acc, g)
         P = sys_.power(s, v, tau_m, g)  # eqs. (32)-(34)
-        P_plus = 0.5 * P * (1 + ca.tanh(P / self.eps_power))  # smoothed positive part of eq. (31)
         rate = sys_.elongation_rate(v, g)
-        w_delta = ca.vertcat(*[w_delta_sea if act.kind == "SEA" else w_delta_ma for act in sys_.actuators])
-        L = w_power * ca.sum1(P_plus) + ca.dot(w_delta, rate**2) + w_zmp * self.zmp_cost(x_zmp)  # eq. (39)
+        L = self.cost.actuated(P, rate, x_zmp, w, [act.kind == "SEA" for act in sys_.actuators])  # eq. (39)
         delta = sys_.elongation(s, g)
         c = ca.vertcat(*(delta[i] / SLACK_SCALE_M for i in self.muscles), x_zmp)  # eq. (44) in cm, eq. (45)
         if a is None:

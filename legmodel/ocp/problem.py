@@ -6,9 +6,9 @@ All tasks are transcribed at once on one time grid: the last knot of task i is t
 of task i+1, so the continuity of x and u between tasks (eqs. 26-30) holds by construction.
 
 This module declares the decision variables and their bounds, and solves; what holds at a point
-is ``path.py``, how it is mapped over the mesh ``transcription.py``, IPOPT's settings ``ipopt.py``.
-Decision variables are scaled to O(1) (physical = scale * decision); the co-design values are
-optimised as log10 k and log10 n, since both span five decades. The weights (``path.WEIGHTS``)
+is ``path.py``, the cost's terms ``cost.py``, how they are mapped over the mesh ``transcription.py``,
+IPOPT's settings ``ipopt.py``. Decision variables are scaled to O(1) (physical = scale * decision);
+the co-design values are optimised as log10 k and log10 n, since both span five decades. The weights (``cost.WEIGHTS``)
 and the fixed stage's design are NLP parameters: one build serves every value.
 """
 
@@ -32,9 +32,10 @@ from ..model.tasks import TaskSequence
 from ..model.tasks import validate as validate_tasks
 from . import guesses, ipopt
 from .collocation import scheme as get_scheme
+from .cost import n_parameters, parameters, shaping
 from .layout import Guess, Layout
 from .nlp import SeparableNLP
-from .path import WEIGHTS, PathFunctions, weight_vector
+from .path import PathFunctions
 from .transcription import linear_rows, transcription
 
 __all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
@@ -121,7 +122,7 @@ class StageProblem:
         if stage == "fixed" and m2 and (gamma_fixed is None or len(gamma_fixed) != m2):
             raise SolveError(f"the fixed stage needs {m2} design values")
         self.gamma_fixed = None if gamma_fixed is None or not m2 else np.asarray(gamma_fixed, float)
-        self.n_p = 1 + len(WEIGHTS) + (m2 if stage == "fixed" else 0)
+        self.n_p = n_parameters(m2 if stage == "fixed" else 0)
         self.held: dict[str, tuple[float, float]] = {}
         self._check_held(held or {})
         self.N, self.K = st.segments, tasks.n_tasks * st.segments
@@ -212,10 +213,10 @@ class StageProblem:
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:
-        """The NLP parameters: the objective scale [-], the weights of eqs. (39)-(40) (``path.WEIGHTS``) and the
+        """The NLP parameters (``cost.parameters``): the objective scale [-], the weights of eqs. (39)-(40) and the
         fixed stage's design (k [N/m]..., n [rad/m]...; eq. (46) is then not a decision)."""
         tail = [] if self.stage != "fixed" or self.gamma_fixed is None else list(self.gamma_fixed)
-        return np.concatenate([[objective_scale], weight_vector(self.weights), tail])
+        return parameters(objective_scale, self.weights, tail)
 
     # ---- variants that share the built NLP ------------------------------------------------
     def _check_held(self, held: dict[str, tuple[float, float]]) -> None:
@@ -258,7 +259,7 @@ class StageProblem:
         only NLP parameters differ, so the build is shared."""
         other = self._variant()
         if weights is not None:
-            if (weights.beta_zmp, weights.eps_power) != (self.weights.beta_zmp, self.weights.eps_power):
+            if shaping(weights) != shaping(self.weights):
                 raise SolveError("beta_zmp and eps_power shape the NLP: build a new problem for them")
             other.weights = weights
         if gamma_fixed is not None:

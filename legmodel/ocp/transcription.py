@@ -19,12 +19,10 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
+from .cost import Shares, fixed_design, named, weights_in
 from .layout import Layout
 from .nlp import Piece
-from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, WEIGHTS
-
-#: Segments per task at which each point of a summed path cost counts one second (the paper's mesh).
-SUM_SEGMENTS = 50
+from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M
 
 __all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows", "linear_rows"]
 
@@ -89,7 +87,7 @@ class _Transcription:
         pb = self.pb
         if pb.stage == "codesign":
             return 10 ** v["log_gamma"]
-        return p[1 + len(WEIGHTS):]  # the fixed stage's design is an NLP parameter (empty if none)
+        return fixed_design(p)  # the fixed stage's design is an NLP parameter (empty if none)
 
     def _knot_gather(self) -> Gather:
         pb, K = self.pb, self.pb.K
@@ -103,34 +101,19 @@ class _Transcription:
             gat.add("log_gamma", "log_gamma", k)
         return gat
 
-    def _knot_data(self) -> np.ndarray:
-        """Per knot: its quadrature weight towards each neighbouring segment, and its time-cost factor."""
-        pb, K, N = self.pb, self.pb.K, self.pb.N
-        k = np.arange(K + 1)
-        w = pb.method.knot_weight
-        # T_i = N h at task i's first knot; a hold's fixed time adds a constant (left in: taking it out
-        # moved IPOPT's path, as in ``linear_rows``)
-        time = np.where((k % N == 0) & (k < K), float(N), 0.0)
-        if self.summed:
-            return np.vstack([np.full(K + 1, self.point_weight), np.zeros(K + 1), time])
-        return np.vstack([np.where(k > 0, w, 0.0), np.where(k < K, w, 0.0), time])
-
     @property
-    def summed(self) -> bool:
-        return self.pb.method_options.path_cost == "sum"
-
-    @property
-    def point_weight(self) -> float:
-        """A collocation point's share of the summed path cost [s]: one second at the paper's
-        segments per task, so that a coarser mesh sums to about the same."""
-        return SUM_SEGMENTS / self.pb.N
+    def shares(self) -> Shares:
+        """Each point's share of the cost's integrals (``cost.Shares``)."""
+        pb = self.pb
+        method = pb.method
+        return Shares(pb.N, pb.K, method.knot_weight, method.mid_weight, pb.method_options.path_cost == "sum")
 
     def _knot_piece(self) -> Piece:
         pb = self.pb
         gat = self._knot_gather()
         z, v = gat.symbols()
         p, d = ca.SX.sym("p", pb.n_p), ca.SX.sym("d", 3)
-        g, wt = self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        g, wt = self._gamma(v, p), weights_in(p)
         c_lo, c_hi = pb.path.bounds()
         if self.implicit:
             res, L, c = pb.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
@@ -139,9 +122,9 @@ class _Transcription:
             _, L, c = pb.path.explicit(v["S"], v["V"], v["W"], g, wt)
             rows = []
         rows.append(Rows("C", c, c_lo, c_hi))  # eqs. (44), (45) at the knot
-        share = d[0] if self.summed else d[0] * v["h_prev"] + d[1] * v["h_next"]
-        f = share * L + wt[1] * d[2] * v["h_next"]  # eqs. (23)-(25), (39), (40)
-        return _piece("knot", gat, z, p, d, self._knot_data(), f, rows)
+        shares = self.shares
+        f = shares.knot(L, named(wt), d, v["h_prev"], v["h_next"])  # eqs. (23)-(25), (39), (40)
+        return _piece("knot", gat, z, p, d, shares.knot_data(), f, rows)
 
     def _segment_symbols(self) -> tuple:
         """A segment's gather, its variables (z, by name v), the NLP parameters p, the design g and
@@ -149,7 +132,7 @@ class _Transcription:
         gat = self._segment_gather()
         z, v = gat.symbols()
         p = ca.SX.sym("p", self.pb.n_p)
-        return gat, z, v, p, self._gamma(v, p), p[1:1 + len(WEIGHTS)]
+        return gat, z, v, p, self._gamma(v, p), weights_in(p)
 
     def _segment_gather(self) -> Gather:
         pb, K = self.pb, self.pb.K
@@ -191,10 +174,6 @@ class _Transcription:
         n = rows.shape[0] // len(SLACK_HULL)
         return [Rows(f"slack{j}", rows[j * n:(j + 1) * n], lo, np.inf) for j in range(len(SLACK_HULL))]
 
-    def _mid_share(self, v: dict) -> ca.SX:
-        """The midpoint's share of eq. (24): Simpson's 4h/6, or one point of the sum."""
-        return self.point_weight if self.summed else self.pb.method.mid_weight * v["h"]
-
     def pieces(self) -> list[Piece]:
         return [self._knot_piece(), self._segment_piece()]
 
@@ -222,7 +201,7 @@ class Separated(_Transcription):
             rows += [Rows("SCdef", (v["SC"] - sc) / sc_.s, 0.0, 0.0),  # the interpolant's midpoint
                      Rows("VCdef", (v["VC"] - vc) / sc_.v, 0.0, 0.0),
                      Rows("Rc", res, 0.0, 0.0)]  # eqs. (1), (4) at the midpoint
-            f, ac = self._mid_share(v) * Lc, v["AC"]
+            f, ac = self.shares.midpoint(Lc, v["h"]), v["AC"]
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         if method.has_midpoint:
@@ -248,7 +227,7 @@ class Compressed(_Transcription):
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
             ac, Lc, cc = pb.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
-            f = self._mid_share(v) * Lc
+            f = self.shares.midpoint(Lc, v["h"])
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         rows += self._slack_rows(v, g, a0, a1, ac, split=False)

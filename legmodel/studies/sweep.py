@@ -18,6 +18,7 @@ import xarray as xr
 from ..model.params import Weights
 from ..model.spec import RunSpec, digest
 from ..ocp import ipopt
+from ..ocp.cost import shaping
 from ..ocp.problem import StageProblem
 from ..ocp.verify import energies
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
@@ -49,7 +50,7 @@ def cached_problem(spec: RunSpec, stage: str, segments: int, slack_between: bool
     """A built problem of this process for the structure of ``spec`` (weights are NLP parameters,
     so one build serves every sweep point and slider move of a configuration)."""
     w = spec.weights
-    structure = spec.replace(weights=Weights(beta_zmp=w.beta_zmp, eps_power=w.eps_power))
+    structure = spec.replace(weights=shaping(w))
     key = (structure.key(), stage, segments, slack_between)
     if key not in _PROBLEMS:
         if len(_PROBLEMS) >= 8:
