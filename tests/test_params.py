@@ -58,3 +58,15 @@ def test_radii_override():
     assert p.radius("GAS") == (-0.05, -0.02, 0.0)
     with pytest.raises(ParameterError, match="not all zero"):
         ActuatorParams(radii={"GAS": (0.0, 0.0, 0.0)})
+
+
+def test_method_fields_are_typed_by_their_choices():
+    import dataclasses
+    import typing
+
+    from legmodel.model.params import METHOD_CHOICES, Method
+
+    hints = typing.get_type_hints(Method)
+    assert {f.name: typing.get_args(hints[f.name]) for f in dataclasses.fields(Method)} == METHOD_CHOICES
+    with pytest.raises(ParameterError, match="Method.zmp = 'exact': choose one of cart-table, multibody"):
+        Method(zmp="exact")

@@ -9,17 +9,15 @@ origin at the ankle, relative joint angles counter-clockwise positive, all zero 
 from __future__ import annotations
 
 import functools
-from typing import Literal
 
 import casadi as ca
 import numpy as np
 
-from .params import LegParams
+from .params import LegParams, Model
 
 __all__ = ["Leg", "get_leg", "mass_matrix", "gravity_torque", "com", "JOINTS", "Model"]
 
 JOINTS = ("ankle", "knee", "hip")
-Model = Literal["paper", "complete"]
 
 
 def _direction(phi: ca.SX) -> ca.SX:

@@ -12,13 +12,20 @@ import dataclasses
 import functools
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal, get_args
 
 __all__ = [
     "ActuatorParams",
     "LegParams",
     "Method",
     "METHOD_CHOICES",
+    "Scheme",
+    "Formulation",
+    "Model",
+    "MidpointControl",
+    "ZmpForm",
+    "PathCostForm",
+    "Pretension",
     "MotorParams",
     "ParameterError",
     "ProblemSettings",
@@ -282,16 +289,14 @@ class ProblemSettings:
                 raise ParameterError(f"ProblemSettings.{name} = {(lo, hi)!r}: lower must be below upper")
 
 
-#: The valid choices of each field of ``Method``.
-METHOD_CHOICES = {
-    "scheme": ("hermite-simpson", "trapezoidal"),
-    "formulation": ("separated", "compressed"),
-    "model": ("paper", "complete"),
-    "midpoint_control": ("mean", "mixed", "free"),
-    "zmp": ("cart-table", "multibody"),
-    "path_cost": ("integral", "sum"),
-    "pretension": ("zero", "periodic"),
-}
+#: The choices of each field of ``Method`` (see its docstring for what each means).
+Scheme = Literal["hermite-simpson", "trapezoidal"]
+Formulation = Literal["separated", "compressed"]
+Model = Literal["paper", "complete"]
+MidpointControl = Literal["mean", "mixed", "free"]
+ZmpForm = Literal["cart-table", "multibody"]
+PathCostForm = Literal["integral", "sum"]
+Pretension = Literal["zero", "periodic"]
 
 
 @_strict
@@ -311,16 +316,28 @@ class Method:
     pretension the paper tried, Section V-C).
     """
 
-    scheme: str = "hermite-simpson"
-    formulation: str = "separated"
-    model: str = "paper"
-    midpoint_control: str = "mean"
-    zmp: str = "cart-table"
-    path_cost: str = "integral"
-    pretension: str = "zero"
+    scheme: Scheme = "hermite-simpson"
+    formulation: Formulation = "separated"
+    model: Model = "paper"
+    midpoint_control: MidpointControl = "mean"
+    zmp: ZmpForm = "cart-table"
+    path_cost: PathCostForm = "integral"
+    pretension: Pretension = "zero"
 
     def __post_init__(self) -> None:
         for name, choices in METHOD_CHOICES.items():
             value = getattr(self, name)
             if value not in choices:
                 raise ParameterError(f"Method.{name} = {value!r}: choose one of {', '.join(choices)}")
+
+
+#: The valid choices of each field of ``Method``, from its annotations.
+METHOD_CHOICES: dict[str, tuple[str, ...]] = {
+    "scheme": get_args(Scheme),
+    "formulation": get_args(Formulation),
+    "model": get_args(Model),
+    "midpoint_control": get_args(MidpointControl),
+    "zmp": get_args(ZmpForm),
+    "path_cost": get_args(PathCostForm),
+    "pretension": get_args(Pretension),
+}
