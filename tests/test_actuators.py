@@ -107,3 +107,14 @@ def test_force_residual_vanishes_at_the_explicit_acceleration(n):
     pdd = actuator_acceleration(*args)
     assert abs(actuator_force_residual(pdd, *args)) < 1e-9 * max(1.0, n * 0.3, 5000.0 * 0.01)
     assert actuator_force_residual(pdd + 1.0, *args) == pytest.approx(n**2 * 4.09e-7)  # slope n^2 I_m
+
+
+def test_is_sea_tells_the_seas_by_name():
+    import numpy as np
+
+    from legmodel.model.actuators import is_sea
+    from legmodel.model.configurations import configuration
+
+    names = configuration(3).names
+    assert [n for n in names if not is_sea(n)] == list(configuration(3).muscles)
+    assert is_sea(np.array(["SEA2"])[0]) and not is_sea("GAS")  # a result file's names are numpy strings

@@ -17,6 +17,7 @@ from .params import ActuatorParams, MotorParams
 __all__ = [
     "Actuator",
     "MUSCLES",
+    "is_sea",
     "sea",
     "muscle",
     "elongation",
@@ -83,6 +84,12 @@ def sea(joint: int, params: ActuatorParams | None = None) -> Actuator:
     names = ("ankle", "knee", "hip")
     return Actuator(f"SEA{joint + 1}", "SEA", tuple(r), params.sea_motor, params.sea_k,
                     params.sea_n, SEA_COLOUR, f"drives the {names[joint]} directly")
+
+
+def is_sea(name: str) -> bool:
+    """Whether the actuator named ``name`` (as in a configuration or a result file) is an SEA (``sea``'s
+    SEA1-3); every other one is muscle-like."""
+    return str(name).startswith("SEA")
 
 
 def muscle(name: str, params: ActuatorParams | None = None) -> Actuator:

@@ -16,6 +16,7 @@ import xarray as xr
 from plotly.colors import sample_colorscale
 from plotly.subplots import make_subplots
 
+from ..model.actuators import is_sea
 from ..model.leg import get_leg
 from ..results import spec_of
 from .plots import muscle_path
@@ -34,7 +35,7 @@ def muscle_forces(ds: xr.Dataset) -> dict[str, np.ndarray]:
     out = {}
     for a in ds.actuator.values:
         name = str(a)
-        if name.startswith("SEA"):
+        if is_sea(name):
             continue
         r = ds.r.sel(actuator=a).values
         out[name] = np.abs(ds.tau.sel(actuator=a).values @ r) / float(r @ r)

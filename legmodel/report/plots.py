@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.ticker import NullFormatter
 
-from ..model.actuators import MUSCLES, SEA_COLOUR
+from ..model.actuators import MUSCLES, SEA_COLOUR, is_sea
 from ..model.configurations import Configuration, configuration
 from ..model.leg import JOINTS, get_leg
 from ..model.params import LegParams
@@ -42,7 +42,7 @@ TOTAL_STYLE = {"color": "black", "linestyle": ":", "linewidth": 1.5}
 
 def colour(name: str) -> str:
     """The paper's colour for an actuator name (brown for a muscle of the user's own)."""
-    return SEA_COLOUR if name.startswith("SEA") else MUSCLES.get(name, {}).get("colour", "#8c564b")
+    return SEA_COLOUR if is_sea(name) else MUSCLES.get(name, {}).get("colour", "#8c564b")
 
 
 #: Line styles that tell apart actuators of one colour: the three SEAs (grey), and SOL, VAS and
@@ -202,8 +202,8 @@ def plot_power(results: Mapping[int, xr.Dataset]) -> plt.Figure:
     for i, c in enumerate(rows):
         ds, (left, right) = results[c], axes[i]
         t = ds.time.values
-        sea = [a for a in ds.actuator.values if str(a).startswith("SEA")]
-        ma = [a for a in ds.actuator.values if not str(a).startswith("SEA")]
+        sea = [a for a in ds.actuator.values if is_sea(a)]
+        ma = [a for a in ds.actuator.values if not is_sea(a)]
         for a in sea:
             left.plot(t, ds.power.sel(actuator=a), **style(str(a)), lw=0.9, label=str(a))
         left.plot(t, ds.power.sel(actuator=sea).sum("actuator"), **TOTAL_STYLE, label="SEA total")

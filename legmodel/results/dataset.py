@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.actuators import is_sea
 from ..model.design import Design
 from ..model.leg import JOINTS
 from ..model.spec import digest
@@ -156,7 +157,7 @@ def spec_of(ds: xr.Dataset):
 
 def muscles(ds: xr.Dataset) -> list[str]:
     """The muscle-like actuators of a result (every actuator that is not an SEA)."""
-    return [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+    return [str(a) for a in ds.actuator.values if not is_sea(a)]
 
 def elongation(ds: xr.Dataset, names: list[str]) -> np.ndarray:
     """Each named muscle's spring stretch Delta = p + r . q [m] over a result (eq. 5), shape (time, muscle)."""

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.actuators import is_sea
 from ..model.configurations import Configuration, configuration
 from ..model.spec import RunSpec
 from ..ocp import ipopt
@@ -223,10 +224,10 @@ def transfer_dataset(ds, target: Configuration) -> Guess:
     """A result file's solution as a point of configuration ``target`` (whose radii must be the file's,
     or co-designed)."""
     names = [str(a) for a in ds.actuator.values]
-    radii = {n: ds.r.values[i].tolist() for i, n in enumerate(names) if not n.startswith("SEA")}
+    radii = {n: ds.r.values[i].tolist() for i, n in enumerate(names) if not is_sea(n)}
     acts = {n: (ds.p.values[:, i], ds.pd.values[:, i], ds.pdd.values[:, i], ds.u.values[:, i])
             for i, n in enumerate(names)}
-    design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not n.startswith("SEA")}
+    design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not is_sea(n)}
     return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target, radii)
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.actuators import is_sea
 from ..model.spec import digest
 from ..model.tasks import TaskSequence
 from ..ocp import ipopt
@@ -94,7 +95,7 @@ def jobs(results: list[xr.Dataset], segments: int, hold_s: float = HOLD_S) -> li
         out.append({"config": str(ds.attrs["configuration"]), "spec": spec,
                     "held_spec": spec.replace(tasks=held_tasks(spec.tasks, hold_s)),
                     "start": guess_from_dataset(ds, segments), "segments": segments,
-                    "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]})
+                    "names": [str(a) for a in ds.actuator.values if not is_sea(a)]})
     return out
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ..model.actuators import is_sea
 from ..model.paper import TABLE_IV
 from ..ocp.verify import simpson
 
@@ -41,7 +42,7 @@ def candidates(ds: xr.Dataset, kind: str = "total") -> dict[str, float]:
     if kind not in ("SEA", "MA", "total"):
         raise ValueError(f"kind {kind!r}: choose SEA, MA or total")
     names = [str(a) for a in ds.actuator.values]
-    pick = [i for i, n in enumerate(names) if kind == "total" or (kind == "SEA") == n.startswith("SEA")]
+    pick = [i for i, n in enumerate(names) if kind == "total" or (kind == "SEA") == is_sea(n)]
     t = ds.time.values
     P = ds.power.values[:, pick].T  # (actuators, points)
     plus = np.maximum(P, 0.0).sum(axis=0)

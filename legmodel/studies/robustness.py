@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.actuators import is_sea
 from ..model.spec import digest
 from ..ocp import ipopt
 from ..ocp.layout import Guess
@@ -52,7 +53,7 @@ def jobs(base: xr.Dataset, alternative: xr.Dataset | None, segments: int,
     starts = {"own": base, "alternative": alternative}
     guesses = {t: guess_from_dataset(ds, segments) for t, ds in starts.items() if ds is not None}  # each read once
     specs = {t: spec_of(ds) for t, ds in starts.items() if ds is not None}
-    names = [str(a) for a in base.actuator.values if not str(a).startswith("SEA")]
+    names = [str(a) for a in base.actuator.values if not is_sea(a)]
     out = []
     for cond in conditions(loads, alternative is not None):
         guess = guesses[cond["tasks"]].copy()

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ..model.actuators import is_sea
 from ..model.params import Weights
 from ..model.spec import RunSpec, digest
 from ..ocp import ipopt
@@ -70,7 +71,7 @@ def point_job(ds: xr.Dataset, weight: str | None, value: float | None, factor: f
 def _base_data(ds: xr.Dataset, segments: int | None) -> dict:
     return {"spec": spec_of(ds), "stage": ds.attrs["stages"][-1]["stage"], "guess": guess_from_dataset(ds, segments),
             "config": str(ds.attrs["configuration"]), "segments": segments,
-            "names": [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]}
+            "names": [str(a) for a in ds.actuator.values if not is_sea(a)]}
 
 
 def solve_point(job: dict) -> dict:
@@ -109,7 +110,7 @@ def _base_point(ds: xr.Dataset, weight: str, value: float) -> dict:
 
 def _design(ds: xr.Dataset) -> dict:
     """A result's muscle design as sweep points record it ({} for the baseline)."""
-    names = [str(a) for a in ds.actuator.values if not str(a).startswith("SEA")]
+    names = [str(a) for a in ds.actuator.values if not is_sea(a)]
     if not names:
         return {}
     return {"k": {m: float(ds.k.sel(actuator=m)) for m in names}, "n": {m: float(ds.n.sel(actuator=m)) for m in names}}
