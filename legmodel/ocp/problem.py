@@ -36,7 +36,7 @@ from .cost import n_parameters, parameters, shaping
 from .layout import Guess, Layout
 from .nlp import SeparableNLP
 from .path import PathFunctions
-from .transcription import linear_rows, transcription
+from .transcription import TranscriptionInput, linear_rows, transcription
 
 __all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
 
@@ -208,7 +208,10 @@ class StageProblem:
         self.layout = lay
 
     def _assemble(self) -> SeparableNLP:
-        method = transcription(self.method_options.formulation)(self)
+        given = TranscriptionInput(self.layout, self.path, self.method, self.N, self.K, self.n_p, self.system.n_u,
+                                   self.stage == "codesign", tuple(self.free_midpoint_rows), self.slack_between,
+                                   self.method_options.path_cost == "sum", self.q_bounds)
+        method = transcription(self.method_options.formulation)(given)
         A, lo, hi = linear_rows(self.layout, self.N, self.tasks.moves, self.settings.T_max, self.periodic_rows)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 

@@ -19,12 +19,14 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
+from .collocation import HermiteSimpson, Trapezoidal
 from .cost import Shares, fixed_design, named, weights_in
 from .layout import Layout
 from .nlp import Piece
-from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M
+from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, PathFunctions
 
-__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "transcription", "Gather", "Rows", "linear_rows"]
+__all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "TranscriptionInput", "transcription", "Gather", "Rows",
+           "linear_rows"]
 
 
 @dataclasses.dataclass
@@ -73,6 +75,32 @@ class Gather:
         return ca.vertcat(*zs), views
 
 
+@dataclasses.dataclass(frozen=True)
+class TranscriptionInput:
+    """What a transcription needs of one stage's problem (``problem.StageProblem`` builds it).
+
+    layout: the decision variables; path: the per-point Functions; scheme: the collocation scheme;
+    N: segments per task; K: segments in all; n_p: size of the NLP's parameters (``cost.n_parameters``);
+    n_u: inputs per point; codesign: the design is a decision (``log_gamma``), else an NLP parameter;
+    free_midpoint_rows: inputs whose midpoint value is a variable (``StageProblem.free_midpoint_rows``);
+    slack_between: eq. (44) between the points too; summed: the path cost summed over the points
+    (``Method.path_cost``); q_bounds: joint limits of eq. (43) on the trajectory [rad].
+    """
+
+    layout: Layout
+    path: PathFunctions
+    scheme: HermiteSimpson | Trapezoidal
+    N: int
+    K: int
+    n_p: int
+    n_u: int
+    codesign: bool
+    free_midpoint_rows: tuple[int, ...]
+    slack_between: bool
+    summed: bool
+    q_bounds: tuple[np.ndarray, np.ndarray]
+
+
 class _Transcription:
     """What both transcriptions share: the design per instance, the knot piece's cost shares."""
 
@@ -80,46 +108,45 @@ class _Transcription:
     implicit = False
     order: tuple[str, ...] = ()  # row groups in the order the NLP stacks them
 
-    def __init__(self, problem) -> None:
-        self.pb = problem  # a StageProblem: layout, path, method, system, N, K, stage, ...
+    def __init__(self, inp: TranscriptionInput) -> None:
+        self.inp = inp
 
     def _gamma(self, v: dict, p: ca.SX) -> ca.SX:
-        pb = self.pb
-        if pb.stage == "codesign":
+        inp = self.inp
+        if inp.codesign:
             return 10 ** v["log_gamma"]
         return fixed_design(p)  # the fixed stage's design is an NLP parameter (empty if none)
 
     def _knot_gather(self) -> Gather:
-        pb, K = self.pb, self.pb.K
+        inp, K = self.inp, self.inp.K
         k = np.arange(K + 1)
-        gat = Gather(pb.layout, K + 1)
+        gat = Gather(inp.layout, K + 1)
         gat.add("h_prev", "h", np.maximum(k - 1, 0))
         gat.add("h_next", "h", np.minimum(k, K - 1))
         for name in ("S", "V", "A", "W") if self.implicit else ("S", "V", "W"):
             gat.add(name, name, k)
-        if pb.stage == "codesign":
+        if inp.codesign:
             gat.add("log_gamma", "log_gamma", k)
         return gat
 
     @property
     def shares(self) -> Shares:
         """Each point's share of the cost's integrals (``cost.Shares``)."""
-        pb = self.pb
-        method = pb.method
-        return Shares(pb.N, pb.K, method.knot_weight, method.mid_weight, pb.method_options.path_cost == "sum")
+        inp = self.inp
+        return Shares(inp.N, inp.K, inp.scheme.knot_weight, inp.scheme.mid_weight, inp.summed)
 
     def _knot_piece(self) -> Piece:
-        pb = self.pb
+        inp = self.inp
         gat = self._knot_gather()
         z, v = gat.symbols()
-        p, d = ca.SX.sym("p", pb.n_p), ca.SX.sym("d", 3)
+        p, d = ca.SX.sym("p", inp.n_p), ca.SX.sym("d", 3)
         g, wt = self._gamma(v, p), weights_in(p)
-        c_lo, c_hi = pb.path.bounds()
+        c_lo, c_hi = inp.path.bounds()
         if self.implicit:
-            res, L, c = pb.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
+            res, L, c = inp.path.implicit(v["S"], v["V"], v["A"], v["W"], g, wt)
             rows = [Rows("R", res, 0.0, 0.0)]  # eqs. (1), (4) at the knot, implicit
         else:
-            _, L, c = pb.path.explicit(v["S"], v["V"], v["W"], g, wt)
+            _, L, c = inp.path.explicit(v["S"], v["V"], v["W"], g, wt)
             rows = []
         rows.append(Rows("C", c, c_lo, c_hi))  # eqs. (44), (45) at the knot
         shares = self.shares
@@ -131,13 +158,13 @@ class _Transcription:
         the weights: what both transcriptions' segment pieces start from."""
         gat = self._segment_gather()
         z, v = gat.symbols()
-        p = ca.SX.sym("p", self.pb.n_p)
+        p = ca.SX.sym("p", self.inp.n_p)
         return gat, z, v, p, self._gamma(v, p), weights_in(p)
 
     def _segment_gather(self) -> Gather:
-        pb, K = self.pb, self.pb.K
+        inp, K = self.inp, self.inp.K
         k = np.arange(K)
-        gat = Gather(pb.layout, K)
+        gat = Gather(inp.layout, K)
         gat.add("h", "h", k)
         names = ("S", "V", "A") if self.implicit else ("S", "V")
         for name in names:
@@ -146,25 +173,25 @@ class _Transcription:
             gat.add(name + "1", name, k + 1)
         gat.add("W0", "W", k)
         gat.add("W1", "W", k + 1)
-        if "WC" in pb.layout:
+        if "WC" in inp.layout:
             gat.add("WC", "WC", k)
-        if self.implicit and pb.method.has_midpoint:
+        if self.implicit and inp.scheme.has_midpoint:
             for name in ("SC", "VC", "AC"):
                 gat.add(name, name, k)
-        if pb.stage == "codesign":
+        if inp.codesign:
             gat.add("log_gamma", "log_gamma", k)  # segment k uses the knot's copy k
         return gat
 
     def _midpoint_input(self, v: dict) -> ca.SX:
         """Midpoint efforts: free rows from WC, the others the mean of the knots (piecewise linear)."""
         mean = 0.5 * (v["W0"] + v["W1"])
-        free = {r: i for i, r in enumerate(self.pb.free_midpoint_rows)}
-        return ca.vertcat(*[v["WC"][free[r]] if r in free else mean[r] for r in range(self.pb.system.n_u)])
+        free = {r: i for i, r in enumerate(self.inp.free_midpoint_rows)}
+        return ca.vertcat(*[v["WC"][free[r]] if r in free else mean[r] for r in range(self.inp.n_u)])
 
     def _slack_rows(self, v: dict, g: ca.SX, a0, a1, ac, split: bool) -> list[Rows]:
         """Eq. (44) between the points (``path.SLACK_HULL``): one group, or one per hull row (``split``)."""
-        pb = self.pb
-        fn = pb.path.slack_between(pb.method) if pb.slack_between else None
+        inp = self.inp
+        fn = inp.path.slack_between(inp.scheme) if inp.slack_between else None
         if fn is None:
             return []
         rows = fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac, g)
@@ -191,13 +218,13 @@ class Separated(_Transcription):
     order = ("R", "SCdef", "VCdef", "Rc", "ds", "dv", "C", "Cc", "slack0", "slack1", "slack2")
 
     def _segment_piece(self) -> Piece:
-        pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
+        inp, method, sc_ = self.inp, self.inp.scheme, self.inp.path.scales
         gat, z, v, p, g, wt = self._segment_symbols()
         knots = (v["h"], v["S0"], v["V0"], v["A0"], v["S1"], v["V1"], v["A1"])
         rows, f, ac = [], ca.SX(0), v["A0"]  # trapezoidal: no midpoint acceleration
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
-            res, Lc, cc = pb.path.implicit(v["SC"], v["VC"], v["AC"], self._midpoint_input(v), g, wt)
+            res, Lc, cc = inp.path.implicit(v["SC"], v["VC"], v["AC"], self._midpoint_input(v), g, wt)
             rows += [Rows("SCdef", (v["SC"] - sc) / sc_.s, 0.0, 0.0),  # the interpolant's midpoint
                      Rows("VCdef", (v["VC"] - vc) / sc_.v, 0.0, 0.0),
                      Rows("Rc", res, 0.0, 0.0)]  # eqs. (1), (4) at the midpoint
@@ -205,9 +232,9 @@ class Separated(_Transcription):
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         if method.has_midpoint:
-            rows.append(Rows("Cc", cc, *pb.path.bounds()))  # eqs. (44), (45) at the midpoint
+            rows.append(Rows("Cc", cc, *inp.path.bounds()))  # eqs. (44), (45) at the midpoint
         rows += self._slack_rows(v, g, v["A0"], v["A1"], ac, split=True)
-        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)
+        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, inp.K)), f, rows)
 
 
 class Compressed(_Transcription):
@@ -218,22 +245,22 @@ class Compressed(_Transcription):
     order = ("ds", "dv", "slack", "C", "Cc", "Qc")
 
     def _segment_piece(self) -> Piece:
-        pb, method, sc_ = self.pb, self.pb.method, self.pb.path.scales
+        inp, method, sc_ = self.inp, self.inp.scheme, self.inp.path.scales
         gat, z, v, p, g, wt = self._segment_symbols()
-        a0 = pb.path.explicit(v["S0"], v["V0"], v["W0"], g, wt)[0]
-        a1 = pb.path.explicit(v["S1"], v["V1"], v["W1"], g, wt)[0]
+        a0 = inp.path.explicit(v["S0"], v["V0"], v["W0"], g, wt)[0]
+        a1 = inp.path.explicit(v["S1"], v["V1"], v["W1"], g, wt)[0]
         knots = (v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1)
         rows, f, ac = [], ca.SX(0), a0
         if method.has_midpoint:
             sc, vc = method.midpoint_state(*knots)
-            ac, Lc, cc = pb.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
+            ac, Lc, cc = inp.path.explicit(sc, vc, self._midpoint_input(v), g, wt)
             f = self.shares.midpoint(Lc, v["h"])
         ds, dv = method.defects(*knots, ac if method.has_midpoint else None)
         rows += [Rows("ds", ds / sc_.s, 0.0, 0.0), Rows("dv", dv / sc_.v, 0.0, 0.0)]  # eq. (20), collocated
         rows += self._slack_rows(v, g, a0, a1, ac, split=False)
         if method.has_midpoint:  # eqs. (44), (45) and (43) at the midpoint
-            rows += [Rows("Cc", cc, *pb.path.bounds()), Rows("Qc", sc[:3], *pb.q_bounds)]
-        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, pb.K)), f, rows)
+            rows += [Rows("Cc", cc, *inp.path.bounds()), Rows("Qc", sc[:3], *inp.q_bounds)]
+        return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, inp.K)), f, rows)
 
 
 TRANSCRIPTIONS = {"separated": Separated, "compressed": Compressed}
