@@ -25,6 +25,31 @@ def _direction(phi: ca.SX) -> ca.SX:
     return ca.vertcat(-ca.sin(phi), ca.cos(phi))
 
 
+def _kinematics(p: LegParams, q: ca.SX) -> tuple:
+    """Absolute link angles, the knee, hip and top of link 3 [m], and the four bodies' centres [m]."""
+    phi = ca.vertcat(q[0], q[0] + q[1], q[0] + q[1] + q[2])  # absolute link angles
+    knee = p.l1 * _direction(phi[0])
+    hip = knee + p.l2 * _direction(phi[1])
+    top = hip + p.l3 * _direction(phi[2])
+    centres = [
+        0.5 * p.l1 * _direction(phi[0]),
+        knee + 0.5 * p.l2 * _direction(phi[1]),
+        hip + 0.5 * p.l3 * _direction(phi[2]),
+        top,  # the load m4 sits at the top of link 3
+    ]
+    return phi, knee, hip, top, centres
+
+
+def _zmp_multibody(p: LegParams, q: ca.SX, qd: ca.SX, qdd: ca.SX, masses: list, centres: list, foot: ca.DM) -> ca.SX:
+    """The exact ZMP of the bodies and the foot [m] (the cart-table form's reference, design.md section 4)."""
+    acc_bodies = [ca.jacobian(c, q) @ qdd + ca.jtimes(ca.jacobian(c, q) @ qd, q, qd) for c in centres]
+    num = sum(m * (c[0] * (a[1] + p.g) - c[1] * a[0]) for m, c, a in zip(masses, centres, acc_bodies, strict=True))
+    den = sum(m * (a[1] + p.g) for m, a in zip(masses, acc_bodies, strict=True))
+    num += p.m0 * foot[0] * p.g
+    den += p.m0 * p.g
+    return num / den
+
+
 class Leg:
     """Kinematics and dynamics of the leg as CasADi Functions.
 
@@ -38,16 +63,7 @@ class Leg:
         qdd = ca.SX.sym("qdd", 3)
         tau = ca.SX.sym("tau", 3)
 
-        phi = ca.vertcat(q[0], q[0] + q[1], q[0] + q[1] + q[2])  # absolute link angles
-        knee = p.l1 * _direction(phi[0])
-        hip = knee + p.l2 * _direction(phi[1])
-        top = hip + p.l3 * _direction(phi[2])
-        centres = [
-            0.5 * p.l1 * _direction(phi[0]),
-            knee + 0.5 * p.l2 * _direction(phi[1]),
-            hip + 0.5 * p.l3 * _direction(phi[2]),
-            top,  # the load m4 sits at the top of link 3
-        ]
+        phi, knee, hip, top, centres = _kinematics(p, q)
         masses = [p.m1, p.m2, p.m3, p.m4]
         inertias = [p.J1, p.J2, p.J3, p.J4]
         body_phi = [phi[0], phi[1], phi[2], phi[2]]
@@ -77,12 +93,7 @@ class Leg:
         # ZMP of the cart-table model with vertical acceleration (eq. 37 as corrected in
         # design.md section 4) and the exact multibody form for comparison
         zmp_cart = com_[0] - com_[1] * com_acc[0] / (com_acc[1] + p.g)
-        acc_bodies = [ca.jacobian(c, q) @ qdd + ca.jtimes(ca.jacobian(c, q) @ qd, q, qd) for c in centres]
-        num = sum(m * (c[0] * (a[1] + p.g) - c[1] * a[0]) for m, c, a in zip(masses, centres, acc_bodies, strict=True))
-        den = sum(m * (a[1] + p.g) for m, a in zip(masses, acc_bodies, strict=True))
-        num += p.m0 * foot[0] * p.g
-        den += p.m0 * p.g
-        zmp_multibody = num / den
+        zmp_multibody = _zmp_multibody(p, q, qd, qdd, masses, centres, foot)
 
         damping = p.d_joint * qd
         self.mass_matrix = ca.Function("mass_matrix", [q], [mass], ["q"], ["M"])

@@ -38,7 +38,8 @@ from .nlp import SeparableNLP
 from .path import PathFunctions
 from .transcription import TranscriptionInput, linear_rows, transcription
 
-__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
+__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_bounds", "held_gradient",
+           "periodic_rows"]
 
 Stage = Literal["rigid", "fixed", "codesign"]
 
@@ -231,18 +232,8 @@ class StageProblem:
                              f"its muscles are {', '.join(self.config.muscles)}")
 
     def _hold(self, held: dict[str, tuple[float, float]]) -> None:
-        """Bounds with the ``held`` muscles' log k and log n fixed (lb = ub: IPOPT treats them as parameters)."""
-        self.lbx, self.ubx = self.layout.bounds()
         self.held = dict(held)
-        if not held:
-            return
-        lb, ub = self.layout.unpack(self.lbx), self.layout.unpack(self.ubx)
-        for name, (k_held, n_held) in held.items():
-            row_k, row_n = Design.positions(self.config.muscles, name)
-            for row, value in ((row_k, k_held), (row_n, n_held)):
-                lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
-                                                                      ub["log_gamma"][row, 0])
-        self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
+        self.lbx, self.ubx = held_bounds(self.layout, self.config.muscles, self.held)
 
     def _variant(self) -> StageProblem:
         """A shallow copy sharing the built NLP; a build not yet billed to a solve goes with it (billed once)."""
@@ -343,6 +334,22 @@ def periodic_rows(system: RigidSystem | ActuatedSystem, method: Method) -> list[
     if method.pretension != "periodic" or not isinstance(system, ActuatedSystem):
         return []
     return [3 + i for i, a in enumerate(system.actuators) if a.kind == "MA"]
+
+
+def held_bounds(layout: Layout, muscles: tuple[str, ...],
+                held: dict[str, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """The layout's bounds with the ``held`` muscles' log k and log n fixed at the given (k [N/m], n [rad/m]),
+    within eq. (46) (lb = ub: IPOPT treats them as parameters)."""
+    lbx, ubx = layout.bounds()
+    if not held:
+        return lbx, ubx
+    lb, ub = layout.unpack(lbx), layout.unpack(ubx)
+    for name, (k_held, n_held) in held.items():
+        row_k, row_n = Design.positions(muscles, name)
+        for row, value in ((row_k, k_held), (row_n, n_held)):
+            lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
+                                                                  ub["log_gamma"][row, 0])
+    return layout.pack(lb), layout.pack(ub)
 
 
 def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:
