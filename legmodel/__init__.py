@@ -3,6 +3,10 @@
 Data flows one way: parameters -> model -> problem -> solve -> result -> tables and figures.
 """
 
+from .runtime import threads as _threads  # noqa: F401  (first: before casadi loads its linear algebra)
+
+# isort: split
+
 from .model.configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
 from .model.leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
 from .model.params import (
@@ -14,7 +18,6 @@ from .model.params import (
     Weights,
 )
 from .model.system import ActuatedSystem, RigidSystem, get_system
-from .runtime import threads as _threads  # noqa: F401  (before casadi loads its linear algebra)
 
 __version__ = "0.9.3"
 

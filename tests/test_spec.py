@@ -146,3 +146,16 @@ def test_one_mesh_keeps_everything_but_the_mesh_and_the_starts():
     assert one.settings.segments == 4 and one.mesh == (4,) and one.strategy.starts == 1 and one.strategy.seed == 3
     assert one.settings.T_max == spec.settings.T_max and one.config == spec.config
     assert spec.on_one_mesh(4).strategy.starts == 6
+
+
+def test_the_subpackages_export_their_public_names():
+    import importlib
+    import pkgutil
+    import types
+
+    for name in ("model", "ocp", "results", "solve"):
+        pkg = importlib.import_module(f"legmodel.{name}")
+        assert pkg.__doc__ and all(hasattr(pkg, n) for n in pkg.__all__)
+        for info in pkgutil.iter_modules(pkg.__path__):  # a name never hides a module of the same name
+            assert isinstance(getattr(pkg, info.name, importlib.import_module(f"{pkg.__name__}.{info.name}")),
+                              types.ModuleType), f"legmodel.{name}.{info.name}"

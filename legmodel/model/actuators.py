@@ -17,6 +17,7 @@ from .params import ActuatorParams, MotorParams
 __all__ = [
     "Actuator",
     "MUSCLES",
+    "SEA_COLOUR",
     "is_sea",
     "sea",
     "muscle",
