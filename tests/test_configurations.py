@@ -50,7 +50,8 @@ def test_design_reads_and_writes_gamma_by_name():
     assert d.by_muscle() == {"VAS": (5600.0, 6.3e5), "GAS": (1.7, 1.1)} and d.lists() == ([5600.0, 1.7], [6.3e5, 1.1])
     assert d.vector().tobytes() == gamma.tobytes()
     assert Design.from_muscles(free, d.by_muscle(), {"GAS": [-0.05, -0.02, 0.0]}).vector().tobytes() == gamma.tobytes()
-    assert Design.tail(free) == (0.075, 0.035) and Design.positions(free.muscles, "GAS") == (1, 3)
+    assert Design.tail(free) == (0.075, 0.035) and Design.size(free) == 6
+    assert Design.positions(free.muscles, "GAS") == (1, 3)
     assert d.radius_vectors(free) == {"VAS": [0.0, 0.075, 0.0], "GAS": [-0.05, -0.02, 0.0]}
     assert d.with_muscle("VAS", 1.0, 2.0).vector().tolist() == [1.0, 1.7, 2.0, 1.1, 0.05, 0.02]
     assert Design.of(lm.configuration(0), None).by_muscle() == {} == Design.of(free, np.zeros(0)).by_muscle()

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from legmodel.model.configurations import configuration
+from legmodel.model.design import Design
 from legmodel.model.params import ActuatorParams, ProblemSettings
 from legmodel.model.spec import RunSpec
 from legmodel.model.tasks import short_tasks
@@ -77,5 +78,4 @@ def test_a_transferred_result_is_a_feasible_point_with_the_same_objective(baseli
     f = float(p.nlp.objective(x, p.parameters()))
     # above by the smoothed positive power of the idle entering motors (eps_power / 2 each), within the slack
     assert r0.objective <= f <= r0.objective * (1 + NESTING_RTOL)
-    m = len(spec.config.muscles)
-    assert np.all(guess.gamma[:m] == spec.config.params.k_min)
+    assert all(k == spec.config.params.k_min for k in Design.of(spec.config, guess.gamma).k)

@@ -71,6 +71,11 @@ class Design:
                      for m, j in ((config.muscles[i - 3], j) for i, j in config.radius_slots))
 
     @staticmethod
+    def size(config: Configuration) -> int:
+        """The length of ``config``'s gamma: k and n of each muscle, then the co-designed radii."""
+        return 2 * len(config.muscles) + len(config.radius_slots)
+
+    @staticmethod
     def positions(muscles: Sequence[str], name: str) -> tuple[int, int]:
         """Where muscle ``name``'s k and n sit in gamma (rows of any array laid out as gamma)."""
         i = list(muscles).index(name)

@@ -72,9 +72,8 @@ class ActuatedSystem:
         self.n_act = na
         self.n_s, self.n_u = 3 + na, na
         self.codesigned = [i for i, a in enumerate(acts) if a.codesigned]
-        m = len(self.codesigned)
         self.radius_slots = config.radius_slots
-        self.n_gamma = 2 * m + len(self.radius_slots)
+        self.n_gamma = Design.size(config)
 
         s, v = ca.SX.sym("s", 3 + na), ca.SX.sym("v", 3 + na)
         u, gamma = ca.SX.sym("u", na), ca.SX.sym("gamma", self.n_gamma)

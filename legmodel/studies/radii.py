@@ -127,7 +127,7 @@ def solve(job: dict) -> dict:
     spec, free, seg, names = job["spec"], job["free_spec"], job["segments"], job["names"]
     (_, start), (p_table, r_table) = held_then_free(spec, job["start"], seg)
     as_given = r_table.solution.copy()
-    as_given.gamma = np.concatenate([as_given.gamma, free.config.radius_tail()])
+    as_given.gamma = Design.from_muscles(free.config, Design.of(spec.config, as_given.gamma).by_muscle()).vector()
     problem = cached_problem(free, "codesign", seg, True)
     ends = [problem.solve(g, options=ipopt.nearby(free.settings))
             for g in (as_given, equivalent_start(free.config, r_table.solution))]
