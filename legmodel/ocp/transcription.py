@@ -112,8 +112,7 @@ class _Transcription:
         self.inp = inp
 
     def _gamma(self, v: dict, p: ca.SX) -> ca.SX:
-        inp = self.inp
-        if inp.codesign:
+        if self.inp.codesign:
             return 10 ** v["log_gamma"]
         return fixed_design(p)  # the fixed stage's design is an NLP parameter (empty if none)
 
