@@ -59,7 +59,8 @@ class ActuatedSystem:
 
     gamma = [k_1..k_m, n_1..n_m, rho_1..rho_f] of the m co-designed actuators, in physical units
     (k [N / m], n [rad / m]), then the magnitudes rho [m] of the f co-designed pulley radii
-    (``Configuration.radius_slots``, signs kept; f = 0 in the paper); the problem decides how to scale them.
+    (``Configuration.radius_slots``, signs kept; f = 0 in the paper), read by ``design.Design``; the problem
+    decides how to scale them.
     """
 
     kind = "actuated"
