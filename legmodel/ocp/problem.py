@@ -6,9 +6,9 @@ All tasks are transcribed at once on one time grid: the last knot of task i is t
 of task i+1, so the continuity of x and u between tasks (eqs. 26-30) holds by construction.
 
 This module declares the decision variables and their bounds, and solves; what holds at a point
-is ``path.py``, how it is mapped over the mesh ``transcription.py``, IPOPT's settings ``ipopt.py``.
-Decision variables are scaled to O(1) (physical = scale * decision); the co-design values are
-optimised as log10 k and log10 n, since both span five decades. The weights (``path.WEIGHTS``)
+is ``path.py``, the cost's terms ``cost.py``, how they are mapped over the mesh ``transcription.py``,
+IPOPT's settings ``ipopt.py``. Decision variables are scaled to O(1) (physical = scale * decision);
+the co-design values are optimised as log10 k and log10 n, since both span five decades. The weights (``cost.WEIGHTS``)
 and the fixed stage's design are NLP parameters: one build serves every value.
 """
 
@@ -25,18 +25,21 @@ import casadi as ca
 import numpy as np
 
 from ..model.configurations import Configuration, configuration
+from ..model.design import Design
 from ..model.params import LegParams, Method, ProblemSettings, Weights
 from ..model.system import ActuatedSystem, RigidSystem, get_system
 from ..model.tasks import TaskSequence
 from ..model.tasks import validate as validate_tasks
 from . import guesses, ipopt
 from .collocation import scheme as get_scheme
+from .cost import n_parameters, parameters, shaping
 from .layout import Guess, Layout
 from .nlp import SeparableNLP
-from .path import WEIGHTS, PathFunctions, weight_vector
-from .transcription import linear_rows, transcription
+from .path import PathFunctions
+from .transcription import TranscriptionInput, linear_rows, transcription
 
-__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_gradient", "periodic_rows"]
+__all__ = ["Stage", "Guess", "StageProblem", "StageResult", "SolveError", "held_bounds", "held_gradient",
+           "periodic_rows"]
 
 Stage = Literal["rigid", "fixed", "codesign"]
 
@@ -120,7 +123,7 @@ class StageProblem:
         if stage == "fixed" and m2 and (gamma_fixed is None or len(gamma_fixed) != m2):
             raise SolveError(f"the fixed stage needs {m2} design values")
         self.gamma_fixed = None if gamma_fixed is None or not m2 else np.asarray(gamma_fixed, float)
-        self.n_p = 1 + len(WEIGHTS) + (m2 if stage == "fixed" else 0)
+        self.n_p = n_parameters(m2 if stage == "fixed" else 0)
         self.held: dict[str, tuple[float, float]] = {}
         self._check_held(held or {})
         self.N, self.K = st.segments, tasks.n_tasks * st.segments
@@ -206,15 +209,18 @@ class StageProblem:
         self.layout = lay
 
     def _assemble(self) -> SeparableNLP:
-        method = transcription(self.method_options.formulation)(self)
+        given = TranscriptionInput(self.layout, self.path, self.method, self.N, self.K, self.n_p, self.system.n_u,
+                                   self.stage == "codesign", tuple(self.free_midpoint_rows), self.slack_between,
+                                   self.method_options.path_cost == "sum", self.q_bounds)
+        method = transcription(self.method_options.formulation)(given)
         A, lo, hi = linear_rows(self.layout, self.N, self.tasks.moves, self.settings.T_max, self.periodic_rows)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)
 
     def parameters(self, objective_scale: float = 1.0) -> np.ndarray:
-        """The NLP parameters: the objective scale [-], the weights of eqs. (39)-(40) (``path.WEIGHTS``) and the
+        """The NLP parameters (``cost.parameters``): the objective scale [-], the weights of eqs. (39)-(40) and the
         fixed stage's design (k [N/m]..., n [rad/m]...; eq. (46) is then not a decision)."""
         tail = [] if self.stage != "fixed" or self.gamma_fixed is None else list(self.gamma_fixed)
-        return np.concatenate([[objective_scale], weight_vector(self.weights), tail])
+        return parameters(objective_scale, self.weights, tail)
 
     # ---- variants that share the built NLP ------------------------------------------------
     def _check_held(self, held: dict[str, tuple[float, float]]) -> None:
@@ -226,19 +232,8 @@ class StageProblem:
                              f"its muscles are {', '.join(self.config.muscles)}")
 
     def _hold(self, held: dict[str, tuple[float, float]]) -> None:
-        """Bounds with the ``held`` muscles' log k and log n fixed (lb = ub: IPOPT treats them as parameters)."""
-        self.lbx, self.ubx = self.layout.bounds()
         self.held = dict(held)
-        if not held:
-            return
-        lb, ub = self.layout.unpack(self.lbx), self.layout.unpack(self.ubx)
-        m = len(self.config.muscles)
-        for name, (k_held, n_held) in held.items():
-            i = self.config.muscles.index(name)
-            for row, value in ((i, k_held), (m + i, n_held)):
-                lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
-                                                                      ub["log_gamma"][row, 0])
-        self.lbx, self.ubx = self.layout.pack(lb), self.layout.pack(ub)
+        self.lbx, self.ubx = held_bounds(self.layout, self.config.muscles, self.held)
 
     def _variant(self) -> StageProblem:
         """A shallow copy sharing the built NLP; a build not yet billed to a solve goes with it (billed once)."""
@@ -258,7 +253,7 @@ class StageProblem:
         only NLP parameters differ, so the build is shared."""
         other = self._variant()
         if weights is not None:
-            if (weights.beta_zmp, weights.eps_power) != (self.weights.beta_zmp, self.weights.eps_power):
+            if shaping(weights) != shaping(self.weights):
                 raise SolveError("beta_zmp and eps_power shape the NLP: build a new problem for them")
             other.weights = weights
         if gamma_fixed is not None:
@@ -341,6 +336,22 @@ def periodic_rows(system: RigidSystem | ActuatedSystem, method: Method) -> list[
     return [3 + i for i, a in enumerate(system.actuators) if a.kind == "MA"]
 
 
+def held_bounds(layout: Layout, muscles: tuple[str, ...],
+                held: dict[str, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """The layout's bounds with the ``held`` muscles' log k and log n fixed at the given (k [N/m], n [rad/m]),
+    within eq. (46) (lb = ub: IPOPT treats them as parameters)."""
+    lbx, ubx = layout.bounds()
+    if not held:
+        return lbx, ubx
+    lb, ub = layout.unpack(lbx), layout.unpack(ubx)
+    for name, (k_held, n_held) in held.items():
+        row_k, row_n = Design.positions(muscles, name)
+        for row, value in ((row_k, k_held), (row_n, n_held)):
+            lb["log_gamma"][row] = ub["log_gamma"][row] = np.clip(np.log10(value), lb["log_gamma"][row, 0],
+                                                                  ub["log_gamma"][row, 0])
+    return layout.pack(lb), layout.pack(ub)
+
+
 def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objective_scale: float) -> float:
     """Dual infeasibility of the problem with every design value free, at a solution with some held.
 
@@ -357,10 +368,9 @@ def held_gradient(problem: StageProblem, x: np.ndarray, lam_g: np.ndarray, objec
     g = problem.layout.unpack(grad)["log_gamma"].sum(axis=1)  # scale 1: the decision variable itself
     lo, hi = (problem.layout.unpack(b)["log_gamma"][:, 0] for b in problem.layout.bounds())  # eq. (46)
     value = problem.layout.unpack(x)["log_gamma"][:, 0]
-    m, worst = len(problem.config.muscles), 0.0
+    worst = 0.0
     for name in problem.held:
-        i = problem.config.muscles.index(name)
-        for row in (i, m + i):
+        for row in Design.positions(problem.config.muscles, name):
             r = g[row]
             if value[row] <= lo[row] + 1e-12:
                 r = min(r, 0.0)  # at the lower bound a positive gradient is the bound's multiplier
