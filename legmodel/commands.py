@@ -103,21 +103,14 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
 def _landscape(args: argparse.Namespace) -> int:
     from .results import ResultsFolder
-    from .runtime.pool import process_pool
-    from .search.driver import default_jobs
+    from .runtime.parallel import executor
     from .studies.landscape import landscape
 
     folder = ResultsFolder(args.results)
     ds = folder.read(args.config)
     out = folder.path / f"landscape-{ds.attrs['configuration']}-{args.muscle}.json"
-    if args.scheduler:
-        from distributed import Client
-
-        with Client(args.scheduler) as client:
-            data = landscape(ds, args.muscle, out, args.size, args.segments, client)
-    else:
-        with process_pool(args.jobs or default_jobs()) as pool:
-            data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
+    with executor(args.jobs or None, args.scheduler) as pool:
+        data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
     bad = sum(not p["converged"] for p in data["points"])
     print(f"{out}: {len(data['points'])} points, {bad} not converged, {data['wall_s']:.0f} s")
     return 1 if bad else 0

@@ -7,7 +7,8 @@ import pytest
 
 from legmodel.model.params import ParameterError, ProblemSettings
 from legmodel.results import ResultsFolder
-from legmodel.search.driver import default_jobs, reproduce, specs_for
+from legmodel.runtime.parallel import default_jobs
+from legmodel.search.driver import reproduce, specs_for
 
 pytestmark = pytest.mark.slow
 

@@ -145,8 +145,8 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     """
     from concurrent.futures import ThreadPoolExecutor
 
+    from ..runtime.parallel import default_jobs
     from ..runtime.pool import process_pool
-    from ..search.driver import default_jobs
 
     jobs = jobs or default_jobs()
     searched = _Searched()  # the robustness study starts from the search's results
@@ -625,8 +625,8 @@ def _notebooks(quick: bool, jobs: int | None) -> None:
     by now, and each kernel spends most of its time drawing."""
     from concurrent.futures import as_completed
 
+    from ..runtime.parallel import default_jobs
     from ..runtime.pool import process_pool
-    from ..search.driver import default_jobs
 
     tick = ticker(len(NOTEBOOKS))
     with process_pool(min(2, jobs or default_jobs())) as pool:

@@ -1,37 +1,94 @@
 """One parallel map for every computation: in this process, on local processes or on a Dask cluster.
 
 A job is data (a specification and a starting point, no file paths and no built problems), so
-the same job runs on any of them.
+the same job runs on any of them. This module is the one place that decides where a map runs
+(``executor``), what a job may carry there (``in_process``, ``on_cluster``) and in what order a
+pool receives the jobs (``run_map``: the heaviest first, by the job's ``weight``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import os
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, as_completed
+from typing import Any, TypeVar
 
-__all__ = ["run_map"]
+from .pool import process_pool
+
+__all__ = ["run_map", "weight_of", "executor", "default_jobs", "in_process", "on_cluster"]
+
+J = TypeVar("J")
 
 
-def run_map(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | object | None,
-            done: Callable[[object], None] | None = None) -> list:
+def default_jobs() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def in_process(pool: Executor | object | None) -> bool:
+    """Whether a map on ``pool`` runs its jobs in this process (they may then carry callables,
+    such as a progress function)."""
+    return pool is None
+
+
+def on_cluster(pool: Executor | object | None) -> bool:
+    """Whether ``pool`` is a Dask client: its workers need not share this machine's files (a job
+    then carries no log folder)."""
+    return hasattr(pool, "gather")
+
+
+def weight_of(job: object) -> float:
+    """How long a job is expected to take, in no unit (only the order counts): its ``weight``
+    attribute (a search job's muscles), else 0."""
+    return float(getattr(job, "weight", 0.0))
+
+
+@contextlib.contextmanager
+def executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Executor | object | None]:
+    """Where a map runs: the Dask cluster at ``scheduler``, else ``workers`` local processes
+    (default: the cores this process may use), else (one worker) this process (None)."""
+    if scheduler:
+        from distributed import Client
+
+        with Client(scheduler) as client:
+            yield client
+        return
+    workers = default_jobs() if workers is None else workers
+    if workers > 1:
+        with process_pool(workers) as pool:
+            yield pool
+        return
+    yield None
+
+
+def run_map(fn: Callable[[J], Any], jobs: Sequence[J], pool: Executor | object | None,
+            done: Callable[[Any], None] | None = None, weight: Callable[[J], float] = weight_of) -> list:
     """``fn`` over ``jobs``, results in the jobs' order: in this process (``pool`` None), on a
-    process pool, or on a Dask ``Client``; ``done`` sees each result as it arrives. A pool gets the
-    jobs with the most muscles first (the longest solves), so that no core idles at the end."""
+    process pool, or on a Dask ``Client``; ``done`` sees each result as it arrives (on Dask, once
+    all have). A pool or cluster gets the heaviest jobs first (``weight``; a search job's is its
+    muscles: the longest solves), jobs of equal weight in their order, so that no core idles at the end."""
     if not jobs:
         return []
-    if pool is None:
+    if in_process(pool):
         out = []
         for j in jobs:
             out.append(fn(j))
             if done:
                 done(out[-1])
         return out
-    if hasattr(pool, "gather"):  # a Dask client
-        results = pool.gather(pool.map(fn, jobs, pure=False))
+    order = sorted(range(len(jobs)), key=lambda i: -weight(jobs[i]))
+    if on_cluster(pool):
+        gathered = pool.gather(pool.map(fn, [jobs[i] for i in order], pure=False))
+        results = [None] * len(jobs)
+        for i, r in zip(order, gathered, strict=True):
+            results[i] = r
         for r in results if done else ():
             done(r)
         return results
-    order = sorted(range(len(jobs)), key=lambda i: -len(jobs[i]["spec"].config.muscles) if "spec" in jobs[i] else 0)
     submitted = {i: pool.submit(fn, jobs[i]) for i in order}
     futures = [submitted[i] for i in range(len(jobs))]
     for f in as_completed(futures):

@@ -20,8 +20,13 @@ def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | o
     count and the time to go; returns the results and the wall time [s]."""
     say, tick, t0 = progress or (lambda _: None), ticker(len(jobs)), time.perf_counter()
     say(header)
-    rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"))
+    rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"), weight=_muscles)
     return rows, time.perf_counter() - t0
+
+
+def _muscles(job: dict) -> int:
+    """A study job's weight for ``run_map``: its configuration's muscles (the longest solves first)."""
+    return len(job["spec"].config.muscles) if "spec" in job else 0
 
 
 def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")) -> float:

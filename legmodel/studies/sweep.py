@@ -7,6 +7,7 @@ given its scheduler address (for sweeps larger than one machine).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -21,7 +22,7 @@ from ..ocp import ipopt
 from ..ocp.problem import StageProblem
 from ..ocp.verify import energies
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
-from ..runtime.pool import process_pool
+from ..runtime.parallel import executor, in_process, on_cluster, run_map
 from ..runtime.progress import ticker
 from ..solve.stages import stage_problem
 
@@ -159,26 +160,15 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     if progress:
         where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"
         progress(f"sweep: {len(jobs)} warm-started solves on {where}")
-    if scheduler:
-        from distributed import Client
-
-        with Client(scheduler) as client:
-            points = client.gather(client.map(solve_point, jobs, pure=False))
-    elif workers > 1 or pool is not None:
-        own = pool is None
-        pool = pool or process_pool(workers)
-        try:
-            points, tick = [], ticker(len(jobs))
-            for p in pool.map(solve_point, jobs):  # each worker builds a configuration once (cached_problem)
-                points.append(p)
-                if progress:
-                    progress(f"  {tick()}config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: "
-                             f"{p['status']}, E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)")
-        finally:
-            if own:
-                pool.shutdown()
-    else:
-        points = [solve_point(j) for j in jobs]
+    place = executor(workers, scheduler) if scheduler or pool is None else contextlib.nullcontext(pool)
+    with place as on:  # each worker builds a configuration once (cached_problem)
+        say = None
+        if not (in_process(on) or on_cluster(on)):  # a line per point as it arrives from a local pool
+            tick = ticker(len(jobs))
+            say = progress and (lambda p: progress(
+                f"  {tick()}config {p['config']} {p['weight'] or 'base'} = {p['value'] or 1:g}: "
+                f"{p['status']}, E_total = {p['E_total']:.4g} J ({p['wall_s']:.1f} s)"))
+        points = run_map(solve_point, jobs, on, say)
     base = Weights()
     resolved = {p["config"]: p for p in points if p["weight"] is None}
     points = [p for p in points if p["weight"] is not None]
