@@ -73,10 +73,10 @@ def test_holds_need_the_separated_formulation_and_sit_outside_t_max():
 
 
 def test_the_search_does_not_retime_a_hold():
-    from legmodel.search.jobs import _fit_time
+    from legmodel.search import fit_time
 
     spec = RunSpec(0, load_tasks({"waypoints": WAY, "hold": 2.0}), settings=ProblemSettings(T_max=3.0))
-    f = _fit_time(spec, np.array([1.0, 2.0, 1.0, 2.0, 1.0]), [2.0, 3.0, 2.0, 0.5, 2.0])
+    f = fit_time(spec, np.array([1.0, 2.0, 1.0, 2.0, 1.0]), [2.0, 3.0, 2.0, 0.5, 2.0])
     assert f[[1, 3]].tolist() == [1.0, 1.0] and f[0] * 1.0 * 3 <= 0.95 * 3.0 + 1e-9  # the moves fit T_max alone
 
 

@@ -8,7 +8,7 @@ from legmodel.model.params import ActuatorParams, ProblemSettings
 from legmodel.model.spec import RunSpec
 from legmodel.model.tasks import short_tasks
 from legmodel.ocp.nesting import NESTING_RTOL, certificate, maps_into, used_muscles, violations
-from legmodel.search.jobs import transfer_solution
+from legmodel.search import transfer_solution
 from legmodel.solve.stages import stage_problem
 
 
@@ -54,9 +54,9 @@ def test_certificate_fails_when_a_result_is_made_worse():
 @pytest.fixture(scope="module")
 def baseline():
     spec = RunSpec(0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0))
-    from legmodel.search.jobs import fixed_job, rigid_job
+    from legmodel.search import FixedJob, JobContext, fixed_job, rigid_job
 
-    r = fixed_job({"spec": spec, "rigid": rigid_job(spec), "log_dir": None})["stages"][-1]
+    r = fixed_job(FixedJob(JobContext(spec), rigid_job(spec))).last
     assert r.success
     return spec, r
 

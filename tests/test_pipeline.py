@@ -6,7 +6,7 @@ from legmodel.model.params import ActuatorParams, ProblemSettings
 from legmodel.model.spec import RunSpec, Strategy
 from legmodel.model.tasks import short_tasks
 from legmodel.ocp import ipopt
-from legmodel.search.jobs import run_pipeline, starting_designs
+from legmodel.search import run_pipeline, starting_designs
 from legmodel.solve.stages import estimated_design
 
 

@@ -236,7 +236,7 @@ def test_periodic_pretension_frees_the_muscles_ends_but_keeps_them_equal():
     from legmodel.model.spec import RunSpec, Strategy
     from legmodel.ocp import ipopt
     from legmodel.ocp.verify import verify
-    from legmodel.search.jobs import run_pipeline
+    from legmodel.search import run_pipeline
 
     settings = ProblemSettings(segments=6, T_max=9.0)
     base = run_pipeline(RunSpec(2, short_tasks(), settings=settings, strategy=Strategy(mesh=(6,), starts=1)),

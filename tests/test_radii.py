@@ -202,7 +202,7 @@ def test_the_study_starts_from_the_optimum_with_table_ii_radii_and_is_cached(con
 
 
 def test_a_source_with_other_radii_is_not_a_point_of_the_configuration(config2_short):
-    from legmodel.search.jobs import transfer_dataset
+    from legmodel.search import transfer_dataset
 
     other = Configuration("other", ("VAS", "GAS"), ActuatorParams(radii=(("VAS", (0, 0.05, 0)),
                                                                          ("GAS", (-0.075, -0.035, 0)))))
@@ -239,7 +239,7 @@ def test_a_result_with_free_radii_maps_only_into_a_configuration_that_frees_them
 
 
 def test_transfer_carries_the_results_radii_into_a_configuration_that_frees_them(config2_short):
-    from legmodel.search.jobs import transfer_dataset
+    from legmodel.search import transfer_dataset
 
     ds = config2_short.copy(deep=True)
     ds["r"].loc[{"actuator": "GAS"}] = [-0.1, -0.03, 0.0]  # as if co-designed

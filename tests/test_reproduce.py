@@ -167,7 +167,7 @@ def worse_on_purpose(folder, spec):
     (the baseline's machine): feasible, verified, and worse than config 1's result."""
     from legmodel.ocp.verify import verify
     from legmodel.results import PipelineResult, ResultsFolder, to_dataset
-    from legmodel.search.jobs import transfer_dataset
+    from legmodel.search import transfer_dataset
     from legmodel.solve.stages import stage_problem
 
     f = ResultsFolder(folder)
@@ -183,7 +183,7 @@ def worse_on_purpose(folder, spec):
 def test_a_worse_result_fails_the_certificate_and_reproduce_repairs_it(small_run, tmp_path, monkeypatch, capsys):
     import shutil
 
-    import legmodel.search.driver as rep
+    import legmodel.search.repair as rep
     from legmodel.results import ResultsFolder
 
     out, summary, _ = small_run

@@ -72,5 +72,5 @@ def test_the_held_design_costs_nothing_at_its_own_load_and_co_design_never_ends_
     def no_solves(*args, **kwargs):
         raise AssertionError("a cached study solved again")
 
-    monkeypatch.setattr("legmodel.search.jobs.run_map", no_solves)
+    monkeypatch.setattr("legmodel.studies.common.run_map", no_solves)
     assert robustness.study(base, None, tmp_path / "robustness.json", 6, loads=(10.0, 13.0), progress=None) == data

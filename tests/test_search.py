@@ -11,7 +11,20 @@ from legmodel.model.spec import RunSpec, Strategy
 from legmodel.model.tasks import short_tasks
 from legmodel.ocp.problem import Guess, StageResult
 from legmodel.runtime.parallel import run_map
-from legmodel.search.jobs import REFINE_MAX, candidates, motion_apart, start_plan
+from legmodel.search import (
+    REFINE_MAX,
+    Coarse,
+    Group,
+    JobContext,
+    RefineJob,
+    Slot,
+    StartPlan,
+    candidates,
+    motion_apart,
+    refine_job,
+    refine_step,
+    start_plan,
+)
 from legmodel.solve.stages import RELEASE_ITER, retimed
 
 
@@ -23,11 +36,11 @@ def spec(config, starts=8, seed=0):
 def test_start_plan_explores_designs_and_motions_reproducibly():
     plan = start_plan(spec(2))
     assert len(plan) == 8
-    assert [p["kind"] for p in plan[:3]] == ["paper", "design", "design"]
-    assert all(p["kind"] == "motion" and len(p["retime"]) == 3 for p in plan[3:])
+    assert [p.kind for p in plan[:3]] == ["paper", "design", "design"]
+    assert all(p.kind == "motion" and len(p.retime) == 3 for p in plan[3:])
     b = ActuatorParams()
     for p in plan:
-        for k, n in p["design0"].values():
+        for k, n in p.design0.values():
             assert b.k_min <= k <= b.k_max and b.n_min <= n <= b.n_max
     assert start_plan(spec(2)) == plan  # the same seed, the same starts
     other = start_plan(spec(2, seed=1))
@@ -37,8 +50,8 @@ def test_start_plan_explores_designs_and_motions_reproducibly():
 
 def test_the_baseline_searches_the_motion_only():
     plan = start_plan(spec(0))
-    assert [p["kind"] for p in plan] == ["paper", "motion", "motion"]
-    assert all(p["design0"] == {} for p in plan)
+    assert [p.kind for p in plan] == ["paper", "motion", "motion"]
+    assert all(p.design0 == {} for p in plan)
 
 
 def test_strategy_refuses_a_bad_seed():
@@ -61,20 +74,20 @@ def test_retimed_scales_rates_and_accelerations_per_task():
 def start(index, objective, success=True, T=(1.0, 2.0)):
     r = StageResult("codesign", "Solve_Succeeded" if success else "Maximum_Iterations_Exceeded", success, 10, 1.0,
                     objective, 0.0, 0.0, SimpleNamespace(T=np.array(T)))
-    return {"index": index, "stages": [r]}
+    return Coarse("2", index, StartPlan("motion"), [r])
 
 
 def test_candidates_are_the_best_few_distinct_converged_optima():
     starts = [start(0, 10.0), start(1, 10.0000001), start(2, 10.2), start(3, 9.0, success=False), start(4, 10.25),
               start(5, 11.0)]
     chosen = candidates(starts)
-    assert [c["index"] for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; then the best three
+    assert [c.index for c in chosen] == [0, 2, 4][:REFINE_MAX]  # 10.0 twice is one optimum; then the best three
     # always three, also beyond 3 % of the best (which may be the coarse mesh's own), one optimum counted once
     artefact = [start(0, 7.0), start(1, 8.5), start(2, 8.5000001), start(3, 8.6), start(4, 8.7)]
-    assert [c["index"] for c in candidates(artefact)] == [0, 1, 3]
+    assert [c.index for c in candidates(artefact)] == [0, 1, 3]
     straddling = [start(0, 10.0), start(1, 10.2999), start(2, 10.3001), start(3, 10.5)]  # 1 and 2 are one optimum
-    assert [c["index"] for c in candidates(straddling)] == [0, 1, 3]
-    assert [c["index"] for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
+    assert [c.index for c in candidates(straddling)] == [0, 1, 3]
+    assert [c.index for c in candidates([start(0, 5.0, False), start(1, 4.0, False)])] == [1]
 
 
 def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones():
@@ -83,14 +96,14 @@ def test_the_candidates_add_the_start_whose_motion_is_most_unlike_the_best_ones(
     near = start(7, 10.22, T=(1.2, 5.5))  # within a factor 1.25 of start 0
     apart = start(8, 10.24, T=(1.0, 2.3))  # 2.6 from starts 0 and 2, but only 1.30 from start 1
     farthest = start(9, 10.28, T=(1.6, 4.0))  # 1.6, 1.6 and 1.5 from them: the farthest from all three
-    assert [c["index"] for c in candidates([*best, near, apart, farthest])] == [0, 1, 2, 9]
+    assert [c.index for c in candidates([*best, near, apart, farthest])] == [0, 1, 2, 9]
     assert motion_apart(near, best[0]) == pytest.approx(1.2)
     assert motion_apart(apart, best[1]) == pytest.approx(3.0 / 2.3)
     # apart from each of the best ones by no more than REFINE_APART, or beyond REFINE_WITHIN: not refined
-    assert [c["index"] for c in candidates([*best, near])] == [0, 1, 2]
-    assert [c["index"] for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == [0, 1, 2]
+    assert [c.index for c in candidates([*best, near])] == [0, 1, 2]
+    assert [c.index for c in candidates([*best, start(9, 11.0, T=(5.0, 2.0))])] == [0, 1, 2]
     # the motion-distinct one is drawn from within 3 % of the best only, even where the best three reach beyond
-    assert [c["index"] for c in candidates([start(0, 7.0), start(1, 7.1), start(2, 8.5), start(3, 8.6, T=(5.0, 2.0))])
+    assert [c.index for c in candidates([start(0, 7.0), start(1, 7.1), start(2, 8.5), start(3, 8.6, T=(5.0, 2.0))])
             ] == [0, 1, 2]
 
 
@@ -119,25 +132,25 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
     the runner-up is refined and written instead (never the unconverged one). With a runner-up that
     converged on the middle mesh, the best's release gets its polish only (budget 0); where the
     runner-up then fails too, the best is refined again in full."""
+    import dataclasses
     import json
 
     import xarray as xr
 
-    import legmodel.search.driver as rep
-    from legmodel.search import jobs as search
+    from legmodel.search import refinement
 
     s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=12, T_max=9.0), strategy=Strategy(mesh=(4, 8, 12)))
-    slot = rep._Slot(rep.Group([s], tmp_path), s, [start(0, 10.0), start(1, 10.1), start(2, 10.2)])
+    slot = Slot(Group([s], tmp_path), s, [start(0, 10.0), start(1, 10.1), start(2, 10.2)])
     refined, budgets = [], []
 
     def middle(job):  # candidate 1 is the best on the middle mesh, then 0, then 2
-        c = job["candidate"]
-        ok = not (case == "the runner-up failed on the middle mesh" and c["index"] != 1)  # (0 and 2)
-        objective = {0: 9.6, 1: 9.5, 2: 9.7}[c["index"]]
-        return {**c, "label": "2", "stages": [start(c["index"], objective, ok)["stages"][0]]}
+        c = job.candidate
+        ok = not (case == "the runner-up failed on the middle mesh" and c.index != 1)  # (0 and 2)
+        objective = {0: 9.6, 1: 9.5, 2: 9.7}[c.index]
+        return dataclasses.replace(c, stages=[start(c.index, objective, ok).last])
 
     def final(job):
-        i, budget = job["candidate"]["index"], job["release_budget"]
+        i, budget = job.candidate.index, job.release_budget
         refined.append(i)
         budgets.append(budget)
         # the middle mesh's best fails on the final one; in the second case only the best refined in full converges
@@ -149,10 +162,10 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
                                  "stages": json.dumps(stages), "verification": json.dumps({"passed": ok}),
                                  "starts": json.dumps([{"index": j} for j in range(3)])})
 
-    monkeypatch.setattr(search, "middle_job", middle)
-    monkeypatch.setattr(search, "refine_job", final)
-    monkeypatch.setattr(search, "start_records", lambda starts, refined, chosen, muscles: [])
-    rep._refine([slot], None, lambda spec: {"spec": spec}, lambda line: None)
+    monkeypatch.setattr(refinement, "middle_job", middle)
+    monkeypatch.setattr(refinement, "refine_job", final)
+    monkeypatch.setattr(refinement, "start_records", lambda starts, refined, chosen, muscles: [])
+    refine_step([slot], None, JobContext, lambda line: None)
     assert refined == refined_then  # the best of the middle mesh, then the runner-up (then the best in full)
     assert budgets == budgets_then
     result = xr.open_dataset(tmp_path / "config-2.nc", engine="h5netcdf")
@@ -160,9 +173,9 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
 
 
 def test_a_refinement_job_passes_its_release_budget_down_to_the_release(monkeypatch):
-    """The budget of ``_refine`` reaches ``release`` through ``refine_job`` and ``continue_mesh``."""
+    """The budget of ``refine_step`` reaches ``release`` through ``refine_job`` and ``continue_mesh``."""
     import legmodel.solve.stages as pipeline
-    from legmodel.search import jobs as search
+    from legmodel.search import jobs
 
     seen = {}
 
@@ -171,10 +184,10 @@ def test_a_refinement_job_passes_its_release_budget_down_to_the_release(monkeypa
         raise StopIteration
 
     s = RunSpec(2, short_tasks(), settings=ProblemSettings(segments=8, T_max=9.0), strategy=Strategy(mesh=(4, 8)))
-    monkeypatch.setattr(search, "continue_mesh", continue_mesh)
-    monkeypatch.setattr(search, "_problem_at", lambda spec, last: None)
+    monkeypatch.setattr(jobs, "continue_mesh", continue_mesh)
+    monkeypatch.setattr(jobs, "problem_at", lambda spec, last: None)
     with pytest.raises(StopIteration):
-        search.refine_job({"spec": s, "candidate": start(0, 1.0), "release_budget": 0})
+        refine_job(RefineJob(JobContext(s), start(0, 1.0), [], release_budget=0))
     assert seen["refine_job"] == 0
 
     class Problem:  # on the last mesh already, with VAS held and not converged: only the release is left
@@ -188,6 +201,67 @@ def test_a_refinement_job_passes_its_release_budget_down_to_the_release(monkeypa
         return held
 
     monkeypatch.setattr(pipeline, "release", release)
-    last = start(0, 1.0, success=False)["stages"][0]
+    last = start(0, 1.0, success=False).last
     pipeline.continue_mesh(s, Problem(), last, lambda name: None, None, held={"VAS": (1.0, 1.0)}, release_budget=0)
     assert seen["release"] == 0
+
+
+class Recorder:
+    """A pool that runs each job when it is submitted and records the order it received them."""
+
+    def __init__(self):
+        self.received = []
+
+    def submit(self, fn, job):
+        from concurrent.futures import Future
+
+        self.received.append(job)
+        f = Future()
+        f.set_result(fn(job))
+        return f
+
+
+def test_run_map_gives_a_pool_the_heaviest_jobs_first_and_keeps_the_order_of_results():
+    jobs = [SimpleNamespace(x=x, weight=w) for x, w in enumerate([0, 2, 1, 2, 0])]
+    pool = Recorder()
+    assert run_map(lambda j: j.x, jobs, pool) == [0, 1, 2, 3, 4]
+    assert [j.x for j in pool.received] == [1, 3, 2, 0, 4]  # by weight, ties in their order
+    pool = Recorder()
+    run_map(lambda j: j["x"], [{"x": 0, "w": 1}, {"x": 1, "w": 3}], pool, weight=lambda j: j["w"])
+    assert [j["x"] for j in pool.received] == [1, 0]  # a caller's weight for its own jobs
+
+
+def test_search_jobs_pickle_and_weigh_their_muscles():
+    import pickle
+
+    s = spec(4)
+    job = RefineJob(JobContext(s, "logs", True), start(0, 1.0), [{"index": 0}], release_budget=0)
+    again = pickle.loads(pickle.dumps(job))
+    assert again.spec == s and again.context.log_dir == "logs" and again.release_budget == 0
+    assert job.weight == len(s.config.muscles) == 3  # GAS, RF, HAM
+
+
+def test_start_records_say_a_seed_as_the_file_always_has():
+    from legmodel.search import start_records
+
+    r = StageResult("codesign", "Solve_Succeeded", True, 10, 1.0, 4.0, 0.0, 0.0,
+                    SimpleNamespace(T=np.array([1.0, 3.0]), gamma=None))
+    seed = Coarse("2", 8, StartPlan("seed", source="1"), [r], 12.5)
+    [rec] = start_records([seed], {}, 8, 2)
+    assert rec["kind"] == "from config 1" and rec["design0"] == {} and rec["retime"] is None
+    assert rec["chosen"] and rec["E_total"] == 12.5 and rec["T_task"] == [1.0, 3.0] and rec["T_total"] == 4.0
+    assert list(rec) == ["index", "kind", "design0", "retime", "objective", "status", "converged", "T_total",
+                         "T_task", "E_total", "wall_s", "chosen", "k", "n"]
+
+
+def label_and_weight(job):
+    return job.spec.config.label, job.weight
+
+
+def test_run_map_on_dask_returns_the_jobs_order():
+    distributed = pytest.importorskip("distributed")
+    jobs = [RefineJob(JobContext(spec(c)), start(i, 1.0), []) for i, c in enumerate([0, 4, 2])]
+    with (distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c,
+          distributed.Client(c) as client):
+        seen = []
+        assert run_map(label_and_weight, jobs, client, seen.append) == [("0", 0), ("4", 3), ("2", 2)] == seen

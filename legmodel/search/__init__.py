@@ -1,3 +1,78 @@
-"""The global search over basins: starts, jobs, candidates, the multi-configuration driver
-(seeds and the nesting certificate's repair) and the basins found.
+"""The global search over basins: the starts (``starts``), the jobs (``jobs``), which coarse optima
+go on (``candidates``), the multi-configuration driver (``driver``: the coarse starts and the
+seeds; ``refinement``; ``repair``: the nesting certificate's repair), one configuration on its own
+(``single``), results moved between configurations (``transfer``) and the basins found (``basins``).
 """
+
+from .candidates import (
+    MIDDLE_ITER,
+    REFINE_APART,
+    REFINE_MAX,
+    REFINE_WITHIN,
+    Coarse,
+    best_candidate,
+    candidates,
+    motion_apart,
+    start_records,
+)
+from .driver import (
+    INFEASIBLE,
+    coarse_step,
+    planned_jobs,
+    reproduce,
+    reproduce_groups,
+    search_once,
+    seed_step,
+    specs_for,
+)
+from .groups import Group, Slot, cached
+from .jobs import (
+    FixedJob,
+    JobContext,
+    MiddleJob,
+    RefineJob,
+    RepairJob,
+    SeedJob,
+    StartJob,
+    fixed_job,
+    middle_job,
+    refine_job,
+    repair_job,
+    rigid_job,
+    seed_job,
+    start_job,
+)
+from .refinement import middle_step, refine_round, refine_step
+from .repair import REPAIR_ROUNDS, repair_step
+from .single import run_pipeline
+from .starts import (
+    DESIGN_RANGE,
+    PAPER_START,
+    RETIME_RANGE,
+    START_FACTORS,
+    StartKind,
+    StartPlan,
+    fit_time,
+    gamma_of,
+    start_plan,
+    starting_designs,
+)
+from .transfer import transfer_dataset, transfer_solution
+
+__all__ = [
+    # starts
+    "START_FACTORS", "RETIME_RANGE", "DESIGN_RANGE", "PAPER_START", "StartKind", "StartPlan", "starting_designs",
+    "start_plan", "gamma_of", "fit_time",
+    # candidates
+    "REFINE_WITHIN", "REFINE_MAX", "REFINE_APART", "MIDDLE_ITER", "Coarse", "candidates", "motion_apart",
+    "best_candidate", "start_records",
+    # jobs
+    "JobContext", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob", "rigid_job", "fixed_job",
+    "start_job", "seed_job", "middle_job", "refine_job", "repair_job",
+    # one configuration; results moved between configurations
+    "run_pipeline", "transfer_solution", "transfer_dataset",
+    # the multi-configuration driver
+    "Group", "Slot", "cached", "specs_for", "planned_jobs", "reproduce", "reproduce_groups", "search_once",
+    "coarse_step", "seed_step", "middle_step", "refine_step", "refine_round", "repair_step", "REPAIR_ROUNDS",
+    "INFEASIBLE",
+]

@@ -6,7 +6,7 @@ muscle is held at (k, n) and everything else (the trajectory, the other muscles'
 re-optimised: a co-design solve with part of the design held (eq. 46 with
 lb = ub), on the coarse mesh. Each row of the grid (one k) is a job: its points are solved
 outwards from the result's n, each warm-started from its neighbour, the first from the result.
-Rows run as a map over local processes or a Dask cluster (``search.run_map``). A landscape
+Rows run as a map over local processes or a Dask cluster (``runtime.run_map``). A landscape
 answers whether another basin of the design exists (the paper's stiff GAS) and what separates it.
 """
 

@@ -23,6 +23,7 @@ import xarray as xr
 
 from ..model.spec import RunSpec
 from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
+from ..search import JobContext, RepairJob
 
 __all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power"]
 
@@ -34,7 +35,7 @@ def periodic_spec(spec: RunSpec) -> RunSpec:
     return spec.override(list(OVERRIDE))
 
 
-def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[dict]:
+def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[RepairJob]:
     """One job per configuration with muscles whose periodic result is not in ``out`` yet (decided
     from the files' attributes; a result is loaded only for a job)."""
     todo = []
@@ -50,9 +51,8 @@ def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[di
             if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == attrs["cache_key"]:
                 continue
         ds = base.read(c)
-        todo.append({"spec": spec, "source": ds, "objective_from": summary_entry(ds)["objective"],
-                     "key_from": attrs["cache_key"], "from": f"{spec.config.label} without pretension", "starts": [],
-                     "log_dir": str(out.logs), "verbose": False})
+        todo.append(RepairJob(JobContext(spec, str(out.logs)), ds, f"{spec.config.label} without pretension",
+                              summary_entry(ds)["objective"], []))
     return todo
 
 
@@ -64,11 +64,11 @@ def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object
     the result without pretension as the start, its switched-off muscles held first, then released."""
     from ..runtime.parallel import run_map
     from ..runtime.progress import ticker
-    from ..search.jobs import repair_job
+    from ..search import repair_job
 
     folder = ResultsFolder(out)
     todo = jobs(base, folder, configs)
-    by_label = {job["spec"].config.label: job for job in todo}
+    by_label = {job.spec.config.label: job for job in todo}
     say = progress or (lambda _: None)
     tick = ticker(len(todo))
 
@@ -77,14 +77,14 @@ def study(base: ResultsFolder, out: str | Path, configs: list[str], pool: object
             return
         e = summary_entry(ds)
         job = by_label[str(e["configuration"])]
-        ds.attrs["pretension_from"] = job["key_from"]
+        ds.attrs["pretension_from"] = job.source.attrs["cache_key"]
         folder.write(ds)
         say(f"  {tick()}pretension: config {e['configuration']}: objective {e['objective']:.6g} (without: "
-            f"{job['objective_from']:.6g}), {ds.attrs['status']}")
+            f"{job.objective_from:.6g}), {ds.attrs['status']}")
 
     for job, ds in zip(todo, run_map(repair_job, todo, pool, done), strict=True):
         if ds is None:
-            say(f"  {tick()}pretension: config {job['spec'].config.label}: the solve failed; no result")
+            say(f"  {tick()}pretension: config {job.spec.config.label}: the solve failed; no result")
     return folder
 
 

@@ -32,7 +32,7 @@ from ..ocp.verify import energies, verify
 from ..results import cached_json, write_json
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
-from ..search.jobs import run_pipeline
+from ..search import run_pipeline
 
 __all__ = ["Unknown", "UNKNOWNS", "unknown", "apply", "point_job", "sensitivity_map", "strongest", "MAP_SIZE",
            "planned_points", "PAPER_BASELINE", "baseline_spec", "axis", "grid_values", "reach", "findings", "good",
