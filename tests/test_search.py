@@ -265,3 +265,14 @@ def test_run_map_on_dask_returns_the_jobs_order():
           distributed.Client(c) as client):
         seen = []
         assert run_map(label_and_weight, jobs, client, seen.append) == [("0", 0), ("4", 3), ("2", 2)] == seen
+
+
+def test_the_executor_runs_one_worker_here_and_more_on_local_processes():
+    from concurrent.futures import ProcessPoolExecutor
+
+    from legmodel.runtime import executor, in_process, on_cluster
+
+    with executor(1) as pool:
+        assert pool is None and in_process(pool) and not on_cluster(pool)
+    with executor(2) as pool:
+        assert isinstance(pool, ProcessPoolExecutor) and not in_process(pool) and not on_cluster(pool)

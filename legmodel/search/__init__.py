@@ -4,6 +4,7 @@ seeds; ``refinement``; ``repair``: the nesting certificate's repair), one config
 (``single``), results moved between configurations (``transfer``) and the basins found (``basins``).
 """
 
+from .basins import FINDINGS, ROBUST, basin_summary, findings, starts_table
 from .candidates import (
     MIDDLE_ITER,
     REFINE_APART,
@@ -75,4 +76,6 @@ __all__ = [
     "Group", "Slot", "cached", "specs_for", "planned_jobs", "reproduce", "reproduce_groups", "search_once",
     "coarse_step", "seed_step", "middle_step", "refine_step", "refine_round", "repair_step", "REPAIR_ROUNDS",
     "INFEASIBLE",
+    # the basins found
+    "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST",
 ]
