@@ -72,8 +72,8 @@ def _notebooks(quick: bool, jobs: int | None) -> None:
     by now, and each kernel spends most of its time drawing."""
     from concurrent.futures import as_completed
 
+    from ..runtime.parallel import default_jobs
     from ..runtime.pool import process_pool
-    from ..search.driver import default_jobs
 
     tick = ticker(len(NOTEBOOKS))
     with process_pool(min(2, jobs or default_jobs())) as pool:

@@ -26,8 +26,8 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
     """Solve what is not cached for a parameter set: every step of the registry (the search, with
     ``with_variants`` the reproduction-notes variants too, and every study), on one pool of
     ``jobs`` processes (default: the cores). Returns the results folder."""
+    from ..runtime.parallel import default_jobs
     from ..runtime.pool import process_pool
-    from ..search.driver import default_jobs
 
     setting = setting_for(params, with_variants)
     with process_pool(jobs or default_jobs()) as pool:

@@ -26,7 +26,7 @@ def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | o
     count and the time to go; returns the results and the wall time [s]."""
     say, tick, t0 = progress or (lambda _: None), ticker(len(jobs)), time.perf_counter()
     say(header)
-    rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"))
+    rows = run_map(fn, jobs, pool, lambda row: say(f"  {tick()}{line(row)}"), weight=_muscles)
     return rows, time.perf_counter() - t0
 
 
@@ -38,6 +38,11 @@ def pair_line(label: Callable[[dict], str], solves: tuple[str, str], words: tupl
         return (f"{label(row)}: E_total {a['E_total']:.4g} J {words[0]}, {b['E_total']:.4g} J {words[1]} "
                 f"({a['status']}, {b['status']})")
     return line
+
+
+def _muscles(job: dict) -> int:
+    """A study job's weight for ``run_map``: its configuration's muscles (the longest solves first)."""
+    return len(job["spec"].config.muscles) if "spec" in job else 0
 
 
 def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")) -> float:

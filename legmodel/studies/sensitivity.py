@@ -30,7 +30,7 @@ from ..ocp.verify import energies, verify
 from ..results import cached_json, write_json
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
-from ..search.jobs import run_pipeline
+from ..search import run_pipeline
 from .protocol import Setting, Study
 from .unknowns import UNKNOWNS, Unknown, apply, unknown
 
