@@ -9,14 +9,7 @@ from .runtime import threads as _threads  # noqa: F401  (first: before casadi lo
 
 from .model.configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
 from .model.leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
-from .model.params import (
-    ActuatorParams,
-    LegParams,
-    MotorParams,
-    ParameterError,
-    ProblemSettings,
-    Weights,
-)
+from .model.params import ActuatorParams, LegParams, MotorParams, ParameterError, ProblemSettings, Weights
 from .model.system import ActuatedSystem, RigidSystem, get_system
 
 __version__ = "0.9.3"

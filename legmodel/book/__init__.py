@@ -8,16 +8,8 @@ that name is ``legmodel.book.build`` in ``sys.modules`` only.
 from .assets import VENDOR, source_archive, vendor
 from .build import build  # the function: it shadows its module's name here
 from .compute import compute, planned_jobs, run_steps, study
-from .notebooks import (
-    EXTRA,
-    GENERATED,
-    NOTEBOOKS,
-    STANDALONE,
-    chapter_parameters,
-    check_parameters,
-    execute,
-    inputs_key,
-)
+from .notebooks import (EXTRA, GENERATED, NOTEBOOKS, STANDALONE, chapter_parameters, check_parameters, execute,
+                        inputs_key)
 from .params import ROOT, VARIANT_CONFIGS, defaults, results_dir, setting_for, specs, sweep_mesh, variants
 from .registry import REGISTRY, SEARCH_STEP, search_groups, step
 

@@ -18,25 +18,28 @@ import numpy as np
 __all__ = ["Pendulum", "solve", "resonant_k"]
 
 
+def _with_unit(default: float, unit: str) -> float:
+    """A field's default with its unit kept beside it (``dataclasses.fields(p)[i].metadata["unit"]``)."""
+    return dataclasses.field(default=default, metadata={"unit": unit})
+
+
 @dataclasses.dataclass(frozen=True)
 class Pendulum:
-    """m [kg] at the end of a massless rod of l [m]; swing amplitude A [rad] in T [s]; the
-    spring's stiffness bound k_max [N m / rad]; N collocation segments."""
+    """A point mass m at the end of a massless rod of length l, swung from +A to -A in T by a motor
+    in parallel with a torsion spring whose stiffness (at most k_max) is co-designed; N segments."""
 
-    m: float = 1.0
-    l: float = 0.5
-    g: float = 9.81
-    A: float = 0.3
-    T: float = 0.5
-    k_max: float = 50.0
-    N: int = 30
+    m: float = _with_unit(1.0, "kg")
+    l: float = _with_unit(0.5, "m")
+    g: float = _with_unit(9.81, "m/s^2")
+    A: float = _with_unit(0.3, "rad")
+    T: float = _with_unit(0.5, "s")
+    k_max: float = _with_unit(50.0, "N m/rad")
+    N: int = _with_unit(30, "segments")
 
     def __post_init__(self) -> None:
-        from ..model.params import ParameterError
+        from ..model.params import ParameterError, positive
 
-        for name in ("m", "l", "g", "A", "T", "k_max"):
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"Pendulum.{name} = {getattr(self, name)!r}: must be positive")
+        positive(self, "m", "l", "g", "A", "T", "k_max")
         if not (isinstance(self.N, int) and self.N >= 2):
             raise ParameterError(f"Pendulum.N = {self.N!r}: must be a whole number >= 2")
 

@@ -4,45 +4,16 @@ the run specification. Imports nothing above it. ``simulate`` (scipy's integrato
 demand, as ``legmodel.model.simulate``.
 """
 
-from .actuators import (
-    MUSCLES,
-    SEA_COLOUR,
-    Actuator,
-    actuator_acceleration,
-    actuator_force_residual,
-    actuator_torque,
-    copper_loss,
-    electrical_power,
-    elongation,
-    is_sea,
-    mechanical_power,
-    muscle,
-    sea,
-)
+from .actuators import (MUSCLES, SEA_COLOUR, Actuator, actuator_acceleration, actuator_force_residual, actuator_torque,
+                        copper_loss, electrical_power, elongation, is_sea, mechanical_power, muscle, sea)
 from .configurations import CONFIGURATIONS, Configuration, ConfigurationError, configuration
 from .design import Design
 from .jsonfile import read_json
 from .leg import JOINTS, Leg, com, get_leg, gravity_torque, mass_matrix
 from .paper import GAS_POWER_SHARE, TABLE_III, TABLE_IV
-from .params import (
-    MA_MOTOR,
-    METHOD_CHOICES,
-    SEA_MOTOR,
-    ActuatorParams,
-    Formulation,
-    LegParams,
-    Method,
-    MidpointControl,
-    Model,
-    MotorParams,
-    ParameterError,
-    PathCostForm,
-    Pretension,
-    ProblemSettings,
-    Scheme,
-    Weights,
-    ZmpForm,
-)
+from .params import (MA_MOTOR, METHOD_CHOICES, SEA_MOTOR, ActuatorParams, Formulation, LegParams, Method,
+                     MidpointControl, Model, MotorParams, ParameterError, PathCostForm, Pretension, ProblemSettings,
+                     Scheme, Weights, ZmpForm)
 from .spec import SECTIONS, RunSpec, Strategy, digest, parse_overrides
 from .system import ActuatedSystem, RigidSystem, get_system
 from .tasks import TaskError, TaskSequence, holding_hip_angle, load_tasks, short_tasks, validate

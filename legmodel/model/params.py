@@ -19,6 +19,7 @@ __all__ = [
     "LegParams",
     "Method",
     "METHOD_CHOICES",
+    "positive",
     "Scheme",
     "Formulation",
     "Model",
@@ -58,7 +59,8 @@ def _strict(cls):
     return cls
 
 
-def _positive(obj: Any, *names: str) -> None:
+def positive(obj: Any, *names: str) -> None:
+    """Refuse, naming the field, any of ``names`` on ``obj`` that is not a finite number above zero."""
     for name in names:
         value = getattr(obj, name)
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -100,7 +102,7 @@ class MotorParams:
     resistance: float
 
     def __post_init__(self) -> None:
-        _positive(self, "inertia", "torque_constant", "resistance")
+        positive(self, "inertia", "torque_constant", "resistance")
 
     @property
     def loss_coefficient(self) -> float:
@@ -144,7 +146,7 @@ class LegParams:
     g: float = 9.81
 
     def __post_init__(self) -> None:
-        _positive(self, "l1", "l2", "l3", "m1", "m2", "m3", "m4", "g")
+        positive(self, "l1", "l2", "l3", "m1", "m2", "m3", "m4", "g")
         _non_negative(self, "m0", "J4", "d_joint")
         for i, (m, l) in enumerate(((self.m1, self.l1), (self.m2, self.l2), (self.m3, self.l3))):
             name = f"J{i + 1}"
@@ -209,7 +211,7 @@ class ActuatorParams:
     radius_max: float = 0.12
 
     def __post_init__(self) -> None:
-        _positive(self, "sea_n", "sea_k", "k_min", "k_max", "n_min", "n_max", "radius_min", "radius_max")
+        positive(self, "sea_n", "sea_k", "k_min", "k_max", "n_min", "n_max", "radius_min", "radius_max")
         _non_negative(self, "d_m")
         _ordered(self, "k_min", "k_max")
         _ordered(self, "n_min", "n_max")
@@ -249,7 +251,7 @@ class Weights:
 
     def __post_init__(self) -> None:
         _non_negative(self, "w_power", "w_time", "w_delta_sea", "w_delta_ma", "w_zmp")
-        _positive(self, "beta_zmp", "eps_power")
+        positive(self, "beta_zmp", "eps_power")
 
 
 @_strict
@@ -280,9 +282,9 @@ class ProblemSettings:
             raise ParameterError(f"ProblemSettings.segments = {self.segments!r}: must be a whole number >= 1")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError(f"ProblemSettings.max_iter = {self.max_iter!r}: must be a whole number >= 1")
-        _positive(self, "T_max", "T_task_min", "tol")
+        positive(self, "T_max", "T_task_min", "tol")
         if self.max_wall_s is not None:
-            _positive(self, "max_wall_s")
+            positive(self, "max_wall_s")
         for name in ("zmp_bounds", "zmp_bounds_rigid"):
             lo, hi = getattr(self, name)
             if not lo < hi:

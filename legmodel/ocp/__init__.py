@@ -10,17 +10,8 @@ from .collocation import HermiteSimpson, Trapezoidal, convergence_study, integra
 from .cost import WEIGHTS, PathCost, Shares, weight_vector
 from .layout import Block, Guess, Layout
 from .mesh import resample
-from .nesting import (
-    ENTRY_SLACK_M,
-    NESTING_RTOL,
-    OFF_K_FACTOR,
-    certificate,
-    fits,
-    maps_into,
-    transfer,
-    used_muscles,
-    violations,
-)
+from .nesting import (ENTRY_SLACK_M, NESTING_RTOL, OFF_K_FACTOR, certificate, fits, maps_into, transfer, used_muscles,
+                      violations)
 from .nlp import Piece, SeparableNLP
 from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SAMPLES, SLACK_SCALE_M, PathFunctions, Scales, slack_hull
 from .problem import SolveError, Stage, StageProblem, StageResult, held_bounds, held_gradient, periodic_rows

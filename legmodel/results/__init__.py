@@ -2,18 +2,8 @@
 summary (``folder``) and the file primitives every writer shares (``store``). The I/O layer: it
 knows the model and the transcription's points, never the solver or the search."""
 
-from .dataset import (
-    PipelineResult,
-    elongation,
-    guess_from_dataset,
-    muscles,
-    read_result,
-    result_attrs,
-    spec_of,
-    summary_entry,
-    to_dataset,
-    write_dataset,
-)
+from .dataset import (PipelineResult, elongation, guess_from_dataset, muscles, read_result, result_attrs, spec_of,
+                      summary_entry, to_dataset, write_dataset)
 from .folder import ResultsFolder
 from .store import atomic, cached_json, git_commit, jsonable, write_json
 

@@ -5,59 +5,18 @@ seeds; ``refinement``; ``repair``: the nesting certificate's repair), one config
 """
 
 from .basins import FINDINGS, ROBUST, basin_summary, findings, starts_table
-from .candidates import (
-    MIDDLE_ITER,
-    REFINE_APART,
-    REFINE_MAX,
-    REFINE_WITHIN,
-    Coarse,
-    best_candidate,
-    candidates,
-    motion_apart,
-    start_records,
-)
-from .driver import (
-    INFEASIBLE,
-    coarse_step,
-    planned_jobs,
-    reproduce,
-    reproduce_groups,
-    search_once,
-    seed_step,
-    specs_for,
-)
+from .candidates import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coarse, best_candidate, candidates,
+                         motion_apart, start_records)
+from .driver import (INFEASIBLE, coarse_step, planned_jobs, reproduce, reproduce_groups, search_once, seed_step,
+                     specs_for)
 from .groups import Group, Slot, cached
-from .jobs import (
-    FixedJob,
-    JobContext,
-    MiddleJob,
-    RefineJob,
-    RepairJob,
-    SeedJob,
-    StartJob,
-    fixed_job,
-    middle_job,
-    refine_job,
-    repair_job,
-    rigid_job,
-    seed_job,
-    start_job,
-)
+from .jobs import (FixedJob, JobContext, MiddleJob, RefineJob, RepairJob, SeedJob, StartJob, fixed_job, middle_job,
+                   refine_job, repair_job, rigid_job, seed_job, start_job)
 from .refinement import middle_step, refine_round, refine_step
 from .repair import REPAIR_ROUNDS, repair_step
 from .single import run_pipeline
-from .starts import (
-    DESIGN_RANGE,
-    PAPER_START,
-    RETIME_RANGE,
-    START_FACTORS,
-    StartKind,
-    StartPlan,
-    fit_time,
-    gamma_of,
-    start_plan,
-    starting_designs,
-)
+from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, StartKind, StartPlan, fit_time, gamma_of,
+                     start_plan, starting_designs)
 from .transfer import transfer_dataset, transfer_solution
 
 __all__ = [

@@ -6,22 +6,8 @@ The modules are exported, not their functions: they share names (``jobs``, ``stu
 ``answer``, ``from_setting``).
 """
 
-from . import (
-    calibration,
-    common,
-    holds,
-    landscape,
-    mechanism,
-    power_mean,
-    prediction,
-    pretension,
-    protocol,
-    radii,
-    robustness,
-    sensitivity,
-    sweep,
-    unknowns,
-)
+from . import (calibration, common, holds, landscape, mechanism, power_mean, prediction, pretension, protocol, radii,
+               robustness, sensitivity, sweep, unknowns)
 from .protocol import SEARCH, Setting, Study, needed, ordered
 
 __all__ = ["calibration", "common", "holds", "landscape", "mechanism", "power_mean", "prediction", "pretension",

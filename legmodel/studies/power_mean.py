@@ -25,15 +25,15 @@ from ..ocp.verify import simpson
 __all__ = ["CANDIDATES", "candidates", "paper_ratios", "ratio_table", "verdict"]
 
 #: The candidates, in the order of the table, each with what it assumes of the paper's averaging.
-CANDIDATES = {
-    "E / T": "energy over total time (our Table IV)",
-    "mean of the tasks' means": "each task's E_j / T_j, averaged over the tasks (each task counts once)",
-    "mean over the points": "P+ averaged over the collocation points, each counted once (short tasks weigh more)",
-    "mean over the knots": "as above, the knots only",
-    "mean while drawing": "E over the time in which some actuator draws power (P+ > 0.1 W)",
-    "the cost's smoothed P+": "the cost's tanh-smoothed P+ (width ε of the result's weights), averaged over time",
-    "P+ of the summed power": "max(sum of the actuators' P, 0) over time: one shared supply that recovers",
-}
+CANDIDATES = dict([
+    ("E / T", "energy over total time (our Table IV)"),
+    ("mean of the tasks' means", "each task's E_j / T_j, averaged over the tasks (each task counts once)"),
+    ("mean over the points", "P+ averaged over the collocation points, each counted once (short tasks weigh more)"),
+    ("mean over the knots", "as above, the knots only"),
+    ("mean while drawing", "E over the time in which some actuator draws power (P+ > 0.1 W)"),
+    ("the cost's smoothed P+", "the cost's tanh-smoothed P+ (width ε of the result's weights), averaged over time"),
+    ("P+ of the summed power", "max(sum of the actuators' P, 0) over time: one shared supply that recovers"),
+])
 
 
 def candidates(ds: xr.Dataset, kind: str = "total") -> dict[str, float]:
