@@ -32,7 +32,7 @@ FORMULATIONS = {"chosen": {"formulation": "separated", "midpoint_control": "mean
                 "textbook": {"formulation": "compressed", "midpoint_control": "free"}}
 FORMULATIONS["uncompiled"] = FORMULATIONS["chosen"]
 #: the environment of each variant's process: "uncompiled" evaluates the derivatives in CasADi's
-#: virtual machine instead of gcc's code (legmodel/compiled.py), the same iterates bit for bit
+#: virtual machine instead of gcc's code (legmodel/ocp/compiled.py), the same iterates bit for bit
 ENVIRONMENT = {"uncompiled": {"LEGMODEL_COMPILED": "off"}}
 
 
@@ -41,7 +41,7 @@ def one(config: int, tasks: str, segments: int, variant: str, cap_s: float) -> d
     from legmodel.model.params import Method, ProblemSettings
     from legmodel.model.spec import RunSpec, Strategy
     from legmodel.model.tasks import load_tasks
-    from legmodel.search.jobs import run_pipeline
+    from legmodel.search import run_pipeline
 
     seq = load_tasks(tasks)
     # the reproduction's mesh continuation (direct below 26 segments), one starting design; the
@@ -69,7 +69,7 @@ def sweep_row(config: int, tasks: str, segments: int, points: int) -> dict:
     from legmodel.model.params import ProblemSettings, Weights
     from legmodel.model.spec import RunSpec, Strategy
     from legmodel.ocp import ipopt
-    from legmodel.search.jobs import run_pipeline
+    from legmodel.search import run_pipeline
     from legmodel.solve.stages import stage_problem
 
     spec = RunSpec(config, tasks, settings=ProblemSettings(segments=segments, T_max=30.0), strategy=Strategy(starts=1))
