@@ -1,4 +1,4 @@
-"""Which configuration contains which: the transfer of a result and the nesting certificate."""
+"""Which configuration contains which: a result embedded in another and the nesting certificate."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,7 @@ from legmodel.model.params import ActuatorParams, ProblemSettings
 from legmodel.model.spec import RunSpec
 from legmodel.model.tasks import short_tasks
 from legmodel.ocp.nesting import NESTING_RTOL, certificate, maps_into, used_muscles, violations
-from legmodel.search import transfer_solution
+from legmodel.search import embed_solution
 from legmodel.solve.stages import stage_problem
 
 
@@ -69,7 +69,7 @@ def test_a_transferred_result_is_a_feasible_point_with_the_same_objective(baseli
     p0 = stage_problem(spec0, "fixed", 4, gamma_fixed=np.zeros(0))
     spec = spec0.replace(config=configuration(target))
     p = stage_problem(spec, "codesign", 4)
-    guess = transfer_solution(p0, r0.solution, spec.config)
+    guess = embed_solution(p0, r0.solution, spec.config)
     x = p.pack(guess)
     g, _ = p.nlp.jac_g(x, p.parameters())
     g = np.array(g).ravel()

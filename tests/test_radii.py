@@ -202,13 +202,13 @@ def test_the_study_starts_from_the_optimum_with_table_ii_radii_and_is_cached(con
 
 
 def test_a_source_with_other_radii_is_not_a_point_of_the_configuration(config2_short):
-    from legmodel.search import transfer_dataset
+    from legmodel.search import embed_result
 
     other = Configuration("other", ("VAS", "GAS"), ActuatorParams(radii=(("VAS", (0, 0.05, 0)),
                                                                          ("GAS", (-0.075, -0.035, 0)))))
     with pytest.raises(ValueError, match="VAS's pulley radii differ"):
-        transfer_dataset(config2_short, other)
-    assert transfer_dataset(config2_short, FREE).gamma.size == 7
+        embed_result(config2_short, other)
+    assert embed_result(config2_short, FREE).gamma.size == 7
 
 
 def test_the_equivalent_start_is_the_same_machine_away_from_the_bounds(config2_short):
@@ -239,15 +239,15 @@ def test_a_result_with_free_radii_maps_only_into_a_configuration_that_frees_them
 
 
 def test_transfer_carries_the_results_radii_into_a_configuration_that_frees_them(config2_short):
-    from legmodel.search import transfer_dataset
+    from legmodel.search import embed_result
 
     ds = config2_short.copy(deep=True)
     ds["r"].loc[{"actuator": "GAS"}] = [-0.1, -0.03, 0.0]  # as if co-designed
     ds["k"].loc[{"actuator": "GAS"}] = 2e4  # and used: a switched-off muscle would enter anew
     with pytest.raises(ValueError, match="GAS's pulley radii differ"):
-        transfer_dataset(ds, configuration(2))
-    g = transfer_dataset(ds, FREE).gamma
+        embed_result(ds, configuration(2))
+    g = embed_result(ds, FREE).gamma
     assert g[-3:].tolist() == pytest.approx([0.075, 0.1, 0.03])  # VAS as it was, GAS's as the file's
     ds["k"].loc[{"actuator": "GAS"}] = 1.0  # switched off: it enters anew with configuration 2's radii
-    g = transfer_dataset(ds, configuration(2)).gamma
+    g = embed_result(ds, configuration(2)).gamma
     assert g[1] == 1.0 and g[3] == 1.0  # GAS at k_min and n_min

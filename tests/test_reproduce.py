@@ -167,13 +167,13 @@ def worse_on_purpose(folder, spec):
     (the baseline's machine): feasible, verified, and worse than config 1's result."""
     from legmodel.ocp.verify import verify
     from legmodel.results import PipelineResult, ResultsFolder, to_dataset
-    from legmodel.search import transfer_dataset
+    from legmodel.search import embed_result
     from legmodel.solve.stages import stage_problem
 
     f = ResultsFolder(folder)
     ap = spec.config.params
     problem = stage_problem(spec, "codesign", 10).holding({m: (ap.k_min, ap.n_min) for m in spec.config.muscles})
-    r = problem.solve(transfer_dataset(f.read(0), spec.config))
+    r = problem.solve(embed_result(f.read(0), spec.config))
     assert r.success
     ds = to_dataset(PipelineResult("2", [r], problem, None, r.wall_s, []), verify(problem, r.solution), spec)
     f.write(ds)

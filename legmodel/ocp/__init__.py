@@ -10,7 +10,7 @@ from .collocation import HermiteSimpson, Trapezoidal, convergence_study, integra
 from .cost import WEIGHTS, PathCost, Shares, weight_vector
 from .layout import Block, Guess, Layout
 from .mesh import resample
-from .nesting import (ENTRY_SLACK_M, NESTING_RTOL, OFF_K_FACTOR, certificate, fits, maps_into, transfer, used_muscles,
+from .nesting import (ENTRY_SLACK_M, NESTING_RTOL, OFF_K_FACTOR, certificate, fits, maps_into, embed, used_muscles,
                       violations)
 from .nlp import Piece, SeparableNLP
 from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SAMPLES, SLACK_SCALE_M, PathFunctions, Scales, slack_hull
@@ -25,6 +25,6 @@ __all__ = [
     "StageProblem", "StageResult", "TranscriptionInput", "Trapezoidal", "certificate", "compiled",
     "convergence_study", "cost", "energies", "failures", "fine_grid", "fits", "guesses", "held_bounds",
     "held_gradient", "integrate", "ipopt", "linear_rows", "maps_into", "periodic_rows", "quadratic_inputs",
-    "resample", "resimulate", "scheme", "simpson", "slack_hull", "step", "summary", "transfer", "used_muscles",
+    "resample", "resimulate", "scheme", "simpson", "slack_hull", "step", "summary", "embed", "used_muscles",
     "violations", "weight_vector",
 ]

@@ -20,7 +20,7 @@ from ..model.configurations import Configuration, configuration
 from ..model.design import Design
 from .layout import Guess
 
-__all__ = ["OFF_K_FACTOR", "ENTRY_SLACK_M", "NESTING_RTOL", "used_muscles", "maps_into", "transfer", "fits",
+__all__ = ["OFF_K_FACTOR", "ENTRY_SLACK_M", "NESTING_RTOL", "used_muscles", "maps_into", "embed", "fits",
            "certificate", "violations"]
 
 #: A muscle whose stiffness is within this factor of k_min is switched off (unused): at most
@@ -101,7 +101,7 @@ def _entry_elongation(T: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndar
     return c * w0 * w1, c * (d0 * w1 - w0 * d1), c * (dd0 * w1 - 2 * d0 * d1 + w0 * dd1)
 
 
-def transfer(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
+def embed(T: np.ndarray, joints: tuple[np.ndarray, np.ndarray, np.ndarray],
              actuators: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
              design: Mapping[str, tuple[float, float]], target: Configuration,
              radii: Mapping[str, Sequence[float]] | None = None) -> Guess:

@@ -1,7 +1,7 @@
 """The global search over basins: the starts (``starts``), the jobs (``jobs``), which coarse optima
 go on (``candidates``), the multi-configuration driver (``driver``: the coarse starts and the
 seeds; ``refinement``; ``repair``: the nesting certificate's repair), one configuration on its own
-(``single``), results moved between configurations (``transfer``) and the basins found (``basins``).
+(``single``), results embedded in other configurations (``embedding``) and the basins found (``basins``).
 """
 
 from .basins import FINDINGS, ROBUST, basin_summary, findings, starts_table
@@ -17,7 +17,7 @@ from .repair import REPAIR_ROUNDS, repair_step
 from .single import run_pipeline
 from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, StartKind, StartPlan, fit_time, gamma_of,
                      start_plan, starting_designs)
-from .transfer import transfer_dataset, transfer_solution
+from .embedding import embed_result, embed_solution
 
 __all__ = [
     # starts
@@ -30,7 +30,7 @@ __all__ = [
     "JobContext", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob", "rigid_job", "fixed_job",
     "start_job", "seed_job", "middle_job", "refine_job", "repair_job",
     # one configuration; results moved between configurations
-    "run_pipeline", "transfer_solution", "transfer_dataset",
+    "run_pipeline", "embed_solution", "embed_result",
     # the multi-configuration driver
     "Group", "Slot", "cached", "specs_for", "planned_jobs", "reproduce", "reproduce_groups", "search_once",
     "coarse_step", "seed_step", "middle_step", "refine_step", "refine_round", "repair_step", "REPAIR_ROUNDS",

@@ -44,8 +44,8 @@ from ..solve.stages import (
     switched_off,
 )
 from .candidates import Coarse
+from .embedding import embed_result, embed_solution
 from .starts import PAPER_START, StartPlan, fit_time, gamma_of
-from .transfer import transfer_dataset, transfer_solution
 
 __all__ = ["JobContext", "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob",
            "rigid_job", "fixed_job", "start_job", "seed_job", "middle_job", "refine_job", "repair_job",
@@ -171,7 +171,7 @@ def seed_job(job: SeedJob) -> Coarse:
     """Stage (d) on the first mesh from another configuration's coarse optimum (a point of this one)."""
     spec, source = job.spec, job.source
     cfg, st = spec.config, spec.settings
-    guess = transfer_solution(problem_at(job.source_spec, source), source.solution, cfg)
+    guess = embed_solution(problem_at(job.source_spec, source), source.solution, cfg)
     problem = stage_problem(spec, "codesign", spec.mesh[0], slack_between=len(spec.mesh) == 1)
     r = problem.solve(guess, job.context.log(f"codesign-{spec.mesh[0]}-from-{job.source_label}"),
                       progress=job.context.say(), objective_scale=scale_from(source),
@@ -273,7 +273,7 @@ def repair_job(job: RepairJob) -> xr.Dataset:
     t0 = time.perf_counter()
     spec = job.spec
     cfg, n = spec.config, spec.settings.segments
-    start = transfer_dataset(job.source, cfg)
+    start = embed_result(job.source, cfg)
     stage = "codesign" if cfg.codesigned else "fixed"
     base = stage_problem(spec, stage, n, gamma_fixed=None if cfg.codesigned else np.zeros(0))
     held = switched_off(base, start.gamma)

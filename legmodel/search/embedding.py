@@ -1,6 +1,6 @@
-"""A result moved to another configuration: the seeds of the search and the certificate's repair.
+"""A result embedded in another configuration: the seeds of the search and the certificate's repair.
 
-Both rest on ``nesting.transfer``: a solution of one configuration is a point of another that
+Both rest on ``nesting.embed``: a solution of one configuration is a point of another that
 contains its used muscles (Section IV's nesting), so it can start that configuration's solve.
 """
 
@@ -10,14 +10,14 @@ import numpy as np
 
 from ..model.actuators import is_sea
 from ..model.configurations import Configuration
-from ..ocp.nesting import transfer
+from ..ocp.nesting import embed
 from ..ocp.problem import Guess, StageProblem
 
-__all__ = ["transfer_solution", "transfer_dataset"]
+__all__ = ["embed_solution", "embed_result"]
 
 
-def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) -> Guess:
-    """A solution of ``problem`` as a point of configuration ``target`` (``nesting.transfer``)."""
+def embed_solution(problem: StageProblem, sol: Guess, target: Configuration) -> Guess:
+    """A solution of ``problem`` as a point of configuration ``target`` (``nesting.embed``)."""
     pts = problem.points(sol)
     names = [a.name for a in problem.system.actuators]
     acts = {n: (pts["s"][3 + i], pts["v"][3 + i], pts["a"][3 + i], pts["u"][i]) for i, n in enumerate(names)}
@@ -27,10 +27,10 @@ def transfer_solution(problem: StageProblem, sol: Guess, target: Configuration) 
     if m:  # the solution's own radii (co-designed ones included)
         r = np.array(problem.system.radius(sol.gamma))
         radii = {name: r[3 + i].tolist() for i, name in enumerate(m)}
-    return transfer(sol.T, (pts["s"][:3], pts["v"][:3], pts["a"][:3]), acts, design, target, radii)
+    return embed(sol.T, (pts["s"][:3], pts["v"][:3], pts["a"][:3]), acts, design, target, radii)
 
 
-def transfer_dataset(ds, target: Configuration) -> Guess:
+def embed_result(ds, target: Configuration) -> Guess:
     """A result file's solution as a point of configuration ``target`` (whose radii must be the file's,
     or co-designed)."""
     names = [str(a) for a in ds.actuator.values]
@@ -38,4 +38,4 @@ def transfer_dataset(ds, target: Configuration) -> Guess:
     acts = {n: (ds.p.values[:, i], ds.pd.values[:, i], ds.pdd.values[:, i], ds.u.values[:, i])
             for i, n in enumerate(names)}
     design = {n: (float(ds.k.values[i]), float(ds.n.values[i])) for i, n in enumerate(names) if not is_sea(n)}
-    return transfer(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target, radii)
+    return embed(ds.T_task.values, (ds.q.values.T, ds.qd.values.T, ds.qdd.values.T), acts, design, target, radii)
