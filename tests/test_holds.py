@@ -7,7 +7,7 @@ from legmodel.model.params import Method, ProblemSettings
 from legmodel.model.spec import ParameterError, RunSpec
 from legmodel.model.tasks import TaskError, TaskSequence, load_tasks, short_tasks
 from legmodel.ocp.problem import SolveError, StageProblem
-from legmodel.ocp.verify import fine_grid, verify
+from legmodel.ocp.verify import VerifiedSolve, fine_grid, verify
 from legmodel.results import guess_from_dataset
 from legmodel.solve.stages import rigid_guess
 from legmodel.studies import holds
@@ -101,32 +101,33 @@ def test_a_hold_is_held_at_rest_on_the_fine_grid():
     assert "hold" not in ver["constraints"] and "hold" not in ver["tolerances"]  # no holds: the checks as before
 
 
-def _rec(energy: float, n: float = 6.3e5, passed: bool = True) -> dict:
-    return {"status": "Solve_Succeeded", "converged": True, "passed": passed,
-            "failed_checks": [] if passed else ["zmp_m"], "E_total": energy, "T_total": 5.0, "wall_s": 2.0,
-            "build_s": 0.5, "k": {"VAS": 5000.0}, "n": {"VAS": n}}
+def _rec(energy: float, n: float = 6.3e5, passed: bool = True, **extra) -> dict:
+    """A study file's record of one solve (``VerifiedSolve.to_dict``)."""
+    failed = () if passed else ("zmp_m",)
+    return VerifiedSolve("Solve_Succeeded", True, passed, failed, dict.fromkeys(failed), energy, energy, energy, 0.0,
+                         5.0, 30, 2.0, 0.5, {"VAS": 5000.0}, {"VAS": n}, **extra).to_dict()
 
 
 def test_the_table_prices_the_holds_and_the_answer_names_passive_muscles():
     data = {"hold_s": 2.0, "holds": 9, "n_max": {"1": 6.3e5, "2": 6.3e5},
-            "rows": [{"config": "1", "without": {**_rec(40.0), "start_s": 1.0},
-                      "with": {**_rec(160.0), "E_holds": 100.0}},
-                     {"config": "2", "without": {**_rec(35.0), "start_s": 1.0},
-                      "with": {**_rec(150.0, n=300.0), "E_holds": 90.0}}]}
+            "rows": [{"config": "1", "without": _rec(40.0, start_s=1.0), "with": _rec(160.0, E_holds=100.0)},
+                     {"config": "2", "without": _rec(35.0, start_s=1.0), "with": _rec(150.0, n=300.0, E_holds=90.0)}]}
     one, two = holds.table(data)
-    assert one["cost_J"] == pytest.approx(120.0) and one["cost_pct"] == pytest.approx(300.0)
-    assert one["passive"] == {"VAS": True} and two["passive"] == {"VAS": False}
+    assert isinstance(one, holds.HoldsRow) and one.config == "1" and one.start_status is None
+    assert one.cost_J == pytest.approx(120.0) and one.cost_pct == pytest.approx(300.0) and one.E_holds == 100.0
+    assert one.passive == {"VAS": True} and two.passive == {"VAS": False} and one.failed == ()
+    assert list(one.to_dict())[:6] == ["config", "E_without", "E_with", "cost_J", "cost_pct", "E_holds"]
+    assert one.to_dict()["failed"] == [] and one.to_dict()["passive_without"] == {"VAS": True}
     text = holds.answer([one, two], data)
     assert "Holding the bottom of each of the 9 squats 2 s costs config 1 +120 J (+300 %), config 2 +115 J" in text
     assert "config 2 needs the least energy (150 J)" in text
     assert "VAS stays passive (n at its bound) in config 1." in text and "leaves its bound" in text
     assert "(indicative)" not in text
     assert holds.cost_s(data) == pytest.approx(4 * 2.5 + 2 * 1.0)
-    data["rows"][1]["with"] = {**_rec(150.0, passed=False), "E_holds": 90.0}
+    data["rows"][1]["with"] = _rec(150.0, passed=False, E_holds=90.0)
     text = holds.answer(holds.table(data), data)
     assert "config 2 +115 J (+329 %) (indicative: with zmp_m)." in text and "configs 1, 2 (indicative)." in text
-    data["rows"][1]["with"] = {**_rec(150.0), "converged": False, "status": "Maximum_Iterations_Exceeded",
-                               "E_holds": 90.0}
+    data["rows"][1]["with"] = {**_rec(150.0, E_holds=90.0), "converged": False, "status": "Maximum_Iterations_Exceeded"}
     text = holds.answer(holds.table(data), data)
     assert "config 2 +" not in text and text.endswith("Not converged, left out: config 2.")
     assert holds.answer([], data).endswith("has a converged pair of solves in this build.")
@@ -160,8 +161,10 @@ def test_with_holds_puts_each_hold_in_at_rest(base):
 def test_the_study_holds_every_hold_and_is_cached(base, tmp_path, monkeypatch):
     data = holds.study([base], tmp_path / "holds.json", 6, hold_s=1.0, progress=None)
     (row,) = holds.table(data)
-    assert row["passed"] and row["E_with"] > row["E_without"] and row["E_holds"] > 0
-    assert 0 < row["E_holds"] < row["E_with"] and data["holds"] == 1 and data["held_waypoints"] == [1]
+    assert row.passed and row.E_with > row.E_without and row.E_holds > 0
+    assert 0 < row.E_holds < row.E_with and data["holds"] == 1 and data["held_waypoints"] == [1]
+    for solve in data["rows"][0]["without"], data["rows"][0]["with"]:  # the records of the file, key for key
+        assert VerifiedSolve.from_dict(solve).to_dict() == solve
     assert holds.answer([row], data).startswith("**Answer.** Holding the bottom of the squat 1 s costs config 2 +")
     assert holds.squat_bottoms(load_tasks({"waypoints": [[-0.2, 0.3], [-0.2, 0.3], [0.0, 0.0]]})) == []
 
@@ -195,4 +198,6 @@ def test_the_holds_start_from_the_optimum_without_them(base, monkeypatch):
     (job,) = holds.jobs([base], 6, hold_s=1.0)
     row = holds.solve(job)
     assert seen["start"] is seen["without"][1][1].solution  # the co-designed optimum without the holds
-    assert row["with"]["status"] == "Solve_Succeeded" and row["with"]["E_total"] > row["without"]["E_total"]
+    without, held = VerifiedSolve.from_dict(row["without"]), VerifiedSolve.from_dict(row["with"])
+    assert held.status == "Solve_Succeeded" and held.E_total > without.E_total
+    assert held.E_holds is not None and without.E_holds is None and without.start_s is not None

@@ -143,7 +143,8 @@ def test_a_result_with_free_radii_stores_them_and_restarts_from_them(tmp_path):
 def _row(config, e0, e1, r0, r1, k=(5000.0, 1.5), converged=True):
     names = ("VAS", "GAS")
     base = {"status": "Solve_Succeeded", "converged": converged, "passed": converged, "failed_checks": [],
-            "wall_s": 1.0, "build_s": 0.5, "T_total": 9.0}
+            "violations": {}, "E_SEA": 0.0, "E_MA": 0.0, "iterations": 20, "wall_s": 1.0, "build_s": 0.5,
+            "T_total": 9.0}
     return {"config": config, "start_status": "Solve_Succeeded",
             "without": {**base, "objective": e0, "E_total": e0, "start_s": 1.0, "converged": True, "passed": True,
                         "k": dict(zip(names, k, strict=True)), "n": {"VAS": 6.3e5, "GAS": 1e4}, "radii": r0},
@@ -158,13 +159,19 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
     data = {"bounds": {"2": bounds, "3": bounds},
             "rows": [_row("2", 40.0, 38.0, r0, r1), _row("3", 50.0, 49.0, r0, r1, converged=False)]}
     rows = radii.table(data)
-    assert rows[0]["saved_J"] == pytest.approx(2.0) and rows[0]["saved_pct"] == pytest.approx(5.0)
-    assert rows[0]["muscles"]["VAS"]["r_bound"] == ["min"] and rows[0]["muscles"]["VAS"]["n_bound"] == "max"
-    assert rows[0]["muscles"]["GAS"]["r_bound"] == [None, None] and not rows[0]["higher"]
-    assert rows[0]["muscles"]["GAS"]["off"] and rows[0]["muscles"]["GAS"]["off0"]  # k = 1.5 N/m
+    assert isinstance(rows[0], radii.RadiiRow) and rows[0].config == "2" and rows[0].failed == ()
+    assert rows[0].saved_J == pytest.approx(2.0) and rows[0].saved_pct == pytest.approx(5.0)
+    vas, gas = rows[0].muscles["VAS"], rows[0].muscles["GAS"]
+    assert vas.r_bound == ("min",) and vas.n_bound == "max" and vas.k_bound is None
+    assert gas.r_bound == (None, None) and not rows[0].higher
+    assert gas.off and gas.off0  # k = 1.5 N/m
+    assert rows[1].failed == ("free radii not converged (Solve_Succeeded)",)
+    as_dict = rows[0].to_dict()  # the table's columns as plain data
+    assert list(as_dict)[:2] == ["config", "E_without"] and as_dict["failed"] == []
+    assert as_dict["muscles"]["VAS"]["r_bound"] == ["min"]
     small = radii.table({**data, "rows": [_row("2", 40.0, 38.0, r0, {**r1, "GAS": [-0.0075, -0.0035, 0]},
                                                k=(5000.0, 500.0))]})
-    assert small[0]["muscles"]["GAS"]["off"]  # k r^2 as at 5 N/m with Table II's radii: judged by the machine
+    assert small[0].muscles["GAS"].off  # k r^2 as at 5 N/m with Table II's radii: judged by the machine
     text = radii.answer(rows)
     assert text.startswith("**Answer.** With the radii co-designed, E_total changes by -5.0 % in config 2 against")
     assert "ran to a bound, of muscles that carry force (not switched off): VAS (config 2)." in text
@@ -190,7 +197,8 @@ def test_the_table_prices_the_radii_and_the_answer_names_bounds_and_ratios():
 def test_the_study_starts_from_the_optimum_with_table_ii_radii_and_is_cached(config2_short, tmp_path, monkeypatch):
     data = radii.study([config2_short], tmp_path / "radii.json", 6, progress=None)
     (row,) = radii.table(data)
-    assert row["passed"] and row["objective_with"] <= row["objective_without"] * (1 + 1e-6)
+    assert row.passed and row.objective_with <= row.objective_without * (1 + 1e-6)
+    assert row.muscles["VAS"].r0 == [0.0, 0.075, 0.0]  # Table II's, as the file holds them
 
     def no_solves(*args, **kwargs):
         raise AssertionError("a cached study solved again")

@@ -2,6 +2,7 @@
 
 import pytest
 
+from legmodel.ocp.verify import VerifiedSolve
 from legmodel.studies import robustness
 
 
@@ -13,17 +14,21 @@ def test_conditions_are_loads_and_the_alternative_waypoints():
 
 
 def _record(objective: float, energy: float, checks: tuple = (), converged: bool = True) -> dict:
-    return {"status": "Solve_Succeeded" if converged else "Maximum_Iterations_Exceeded", "converged": converged,
-            "passed": converged and not checks, "failed_checks": list(checks),
-            "violations": {c: 0.02 for c in checks}, "objective": objective, "E_total": energy, "T_total": 5.0,
-            "wall_s": 2.0, "build_s": 0.5, "k": {"VAS": 5000.0}, "n": {"VAS": 2.0}}
+    """A study file's record of one solve (``VerifiedSolve.to_dict``)."""
+    return VerifiedSolve("Solve_Succeeded" if converged else "Maximum_Iterations_Exceeded", converged,
+                         converged and not checks, checks, {c: 0.02 for c in checks}, objective, energy, energy, 0.0,
+                         5.0, 25, 2.0, 0.5, {"VAS": 5000.0}, {"VAS": 2.0}).to_dict()
 
 
 def _row(load, held, free, passed=True, k=5000.0):
-    return {"condition": f"{load:g} kg" if load else "alternative waypoints", "load_kg": load, "passed": passed,
-            "held_passed": passed, "codesigned_passed": True, "codesign_higher": free[0] > held[0],
-            "penalty_E_pct": 100 * (held[1] / free[1] - 1), "penalty_objective_pct": 100 * (held[0] / free[0] - 1),
-            "k": {"VAS": k}}
+    """A row of ``penalties`` from the (objective, E_total) of the held and the co-designed solve."""
+    return robustness.RobustnessRow(
+        condition=f"{load:g} kg" if load else "alternative waypoints", load_kg=load, E_held=held[1],
+        E_codesigned=free[1], penalty_E_pct=100 * (held[1] / free[1] - 1), objective_held=held[0],
+        objective_codesigned=free[0], penalty_objective_pct=100 * (held[0] / free[0] - 1), T_held=5.0,
+        T_codesigned=5.0, passed=passed, held_passed=passed, codesigned_passed=True,
+        failed=() if passed else ("held zmp_m 0.02",), codesign_higher=free[0] > held[0], k={"VAS": k},
+        n={"VAS": 2.0})
 
 
 def test_the_answer_names_good_prices_the_indicative_ones_and_the_trend():
@@ -47,9 +52,13 @@ def test_penalties_price_the_held_design_and_name_what_failed():
                      {"name": "5 kg", "load_kg": 5.0, "tasks": "own", "fixed": _record(10.0, 8.0),
                       "codesign": _record(11.0, 9.0, converged=False)}]}
     heavy, light = robustness.penalties(data)
-    assert heavy["penalty_E_pct"] == pytest.approx(100.0) and heavy["penalty_objective_pct"] == pytest.approx(50.0)
-    assert not heavy["passed"] and heavy["failed"] == ["held joint_limits_rad 0.02"] and not heavy["codesign_higher"]
-    assert light["codesign_higher"] and light["failed"] == ["co-designed not converged (Maximum_Iterations_Exceeded)"]
+    assert heavy.penalty_E_pct == pytest.approx(100.0) and heavy.penalty_objective_pct == pytest.approx(50.0)
+    assert not heavy.passed and heavy.failed == ("held joint_limits_rad 0.02",) and not heavy.codesign_higher
+    assert light.codesign_higher and light.failed == ("co-designed not converged (Maximum_Iterations_Exceeded)",)
+    assert heavy.condition == "15 kg" and heavy.load_kg == 15.0 and heavy.k == {"VAS": 5000.0}
+    as_dict = heavy.to_dict()  # the table's columns as plain data
+    assert as_dict["failed"] == ["held joint_limits_rad 0.02"]
+    assert list(as_dict)[:3] == ["condition", "load_kg", "E_held"]
     assert robustness.cost_s(data) == pytest.approx(10.0)
 
 
@@ -63,10 +72,10 @@ def test_the_held_design_costs_nothing_at_its_own_load_and_co_design_never_ends_
     lines = []
     data = robustness.study(base, None, tmp_path / "robustness.json", 6, loads=(10.0, 13.0), progress=lines.append)
     own, heavy = robustness.penalties(data)
-    assert own["passed"] and abs(own["penalty_objective_pct"]) < 1e-3  # its own load, its own mesh: the same optimum
-    assert heavy["passed"] and heavy["objective_codesigned"] < heavy["objective_held"]  # co-design improves on it
-    assert heavy["k"] != pytest.approx(data["design"]["k"], rel=1e-3)  # by moving the design
-    assert heavy["E_held"] > own["E_held"]  # a heavier load, the same springs: more work for the motors
+    assert own.passed and abs(own.penalty_objective_pct) < 1e-3  # its own load, its own mesh: the same optimum
+    assert heavy.passed and heavy.objective_codesigned < heavy.objective_held  # co-design improves on it
+    assert heavy.k != pytest.approx(data["design"]["k"], rel=1e-3)  # by moving the design
+    assert heavy.E_held > own.E_held  # a heavier load, the same springs: more work for the motors
     assert len(lines) == 3 and "13 kg" in lines[-1]
 
     def no_solves(*args, **kwargs):

@@ -16,15 +16,15 @@ from .nlp import Piece, SeparableNLP
 from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SAMPLES, SLACK_SCALE_M, PathFunctions, Scales, slack_hull
 from .problem import SolveError, Stage, StageProblem, StageResult, held_bounds, held_gradient, periodic_rows
 from .transcription import TRANSCRIPTIONS, Compressed, Gather, Rows, Separated, TranscriptionInput, linear_rows
-from .verify import energies, failures, fine_grid, resimulate, simpson, summary
+from .verify import VerifiedSolve, energies, failures, fine_grid, resimulate, simpson, verified_solve
 
 __all__ = [
     "ENTRY_SLACK_M", "NESTING_RTOL", "OFF_K_FACTOR", "SLACK_HULL", "SLACK_HULL_M", "SLACK_SAMPLES", "SLACK_SCALE_M",
     "TRANSCRIPTIONS", "WEIGHTS", "Block", "Compressed", "Gather", "Guess", "HermiteSimpson", "Layout", "PathCost",
     "PathFunctions", "Piece", "Rows", "Scales", "Separated", "SeparableNLP", "Shares", "SolveError", "Stage",
-    "StageProblem", "StageResult", "TranscriptionInput", "Trapezoidal", "certificate", "compiled",
+    "StageProblem", "StageResult", "TranscriptionInput", "Trapezoidal", "VerifiedSolve", "certificate", "compiled",
     "convergence_study", "cost", "energies", "failures", "fine_grid", "fits", "guesses", "held_bounds",
     "held_gradient", "integrate", "ipopt", "linear_rows", "maps_into", "periodic_rows", "quadratic_inputs",
-    "resample", "resimulate", "scheme", "simpson", "slack_hull", "step", "summary", "transfer", "used_muscles",
-    "violations", "weight_vector",
+    "resample", "resimulate", "scheme", "simpson", "slack_hull", "step", "transfer", "used_muscles",
+    "verified_solve", "violations", "weight_vector",
 ]

@@ -8,6 +8,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
 import casadi as ca
 import numpy as np
 
@@ -16,7 +19,8 @@ from ..model.system import ActuatedSystem, get_system
 from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem, StageResult
 
-__all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson", "summary", "failures"]
+__all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson", "VerifiedSolve", "verified_solve",
+           "failures"]
 
 SUB = 8  # fine-grid intervals per segment
 
@@ -271,27 +275,74 @@ def verify(problem: StageProblem, sol: Guess) -> dict[str, object]:
     return out
 
 
-def summary(problem: StageProblem, r: StageResult, names: list[str]) -> dict:
-    """One solve, verified, as a row of a study: its status, the checks it failed and by how much,
-    its energies (Table IV) [J], T_total [s], its cost [s] and the design of the muscles ``names``
-    (k [N/m], n [rad/m])."""
+#: The fields of a ``VerifiedSolve`` that only some solves carry: in its record only where set.
+_OPTIONAL = ("E_holds", "start_s", "radii")
+
+
+@dataclass(frozen=True)
+class VerifiedSolve:
+    """One solve, verified, as a study stores it: its status, the checks it failed and by how much
+    (``violations``: each failed check's size, in the check's unit), its objective (eqs. 23-24), its
+    energies of Table IV [J], T_total [s], its cost [s] and the design of its muscles (k [N/m],
+    n [rad/m]). The optional fields are what some solves carry: E_holds [J] (with holds), start_s
+    [core-s] (the solves that started it) and radii [m] (per muscle, where a study frees them).
+
+    ``to_dict`` is the record of the study files, key for key; ``from_dict`` reads one back."""
+
+    status: str
+    converged: bool
+    passed: bool
+    failed_checks: tuple[str, ...]
+    violations: dict[str, float | None]
+    objective: float
+    E_total: float
+    E_SEA: float
+    E_MA: float
+    T_total: float
+    iterations: int
+    wall_s: float
+    build_s: float
+    k: dict[str, float]
+    n: dict[str, float]
+    E_holds: float | None = None
+    start_s: float | None = None
+    radii: dict[str, list[float]] | None = None
+
+    def to_dict(self) -> dict:
+        """The study file's record: every field in order, the optional ones only where set."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["failed_checks"] = list(self.failed_checks)
+        return {key: v for key, v in out.items() if v is not None or key not in _OPTIONAL}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> VerifiedSolve:
+        """A record of ``to_dict`` (a study file's) back; a key it does not know is refused."""
+        unknown = set(d) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ValueError(f"VerifiedSolve.from_dict: unknown keys {sorted(unknown)}")
+        return cls(**{**d, "failed_checks": tuple(d["failed_checks"])})
+
+
+def verified_solve(problem: StageProblem, r: StageResult, names: list[str]) -> VerifiedSolve:
+    """One solve ``r`` of ``problem``, verified (``verify``), with the design of the muscles ``names``."""
     ver = verify(problem, r.solution)
     e, failed = ver["energies"], ver["failed_checks"]
     design = Design.of(problem.config, r.solution.gamma).by_muscle()
-    return {"status": r.status, "converged": r.success, "passed": r.success and not failed, "failed_checks": failed,
-            "violations": {c: ver["energy_balance"]["relative_residual"] if c == "energy_balance"
-                           else ver["constraints"].get(c) for c in failed}, "objective": r.objective,
-            "E_total": e["E_total"], "E_SEA": e["E_SEA"], "E_MA": e["E_MA"], "T_total": e["T_total"],
-            "iterations": r.iterations, "wall_s": r.wall_s, "build_s": r.build_s,
-            "k": {name: design[name][0] for name in names}, "n": {name: design[name][1] for name in names},
-            **({"E_holds": e["E_holds"]} if "E_holds" in e else {})}
+    return VerifiedSolve(
+        status=r.status, converged=r.success, passed=r.success and not failed, failed_checks=tuple(failed),
+        violations={c: ver["energy_balance"]["relative_residual"] if c == "energy_balance"
+                    else ver["constraints"].get(c) for c in failed}, objective=r.objective,
+        E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
+        iterations=r.iterations, wall_s=r.wall_s, build_s=r.build_s,
+        k={name: design[name][0] for name in names}, n={name: design[name][1] for name in names},
+        E_holds=e.get("E_holds"))
 
 
-def failures(rec: dict, which: str) -> list[str]:
-    """What is wrong with one solve of ``summary``, in words: not converged, and each failed check
-    with its size (``which`` names the solve)."""
-    out = [] if rec["converged"] else [f"{which} not converged ({rec['status']})"]
-    for check in rec["failed_checks"]:
-        size = rec.get("violations", {}).get(check)
+def failures(rec: VerifiedSolve, which: str) -> list[str]:
+    """What is wrong with one verified solve, in words: not converged, and each failed check with
+    its size (``which`` names the solve)."""
+    out = [] if rec.converged else [f"{which} not converged ({rec.status})"]
+    for check in rec.failed_checks:
+        size = rec.violations.get(check)
         out.append(f"{which} {check}" + ("" if size is None else f" {size:.2g}"))
     return out

@@ -9,7 +9,10 @@ import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 
+from ..studies.holds import HoldsRow
 from ..studies.pretension import muscle_power
+from ..studies.radii import RadiiRow
+from ..studies.robustness import RobustnessRow
 
 __all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii"]
 
@@ -37,27 +40,27 @@ def plot_startup(zero: Mapping[str, xr.Dataset], periodic: Mapping[str, xr.Datas
     return fig
 
 
-def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, float]],
+def plot_robustness(table: Sequence[RobustnessRow], design: Mapping[str, Mapping[str, float]],
                     base_load_kg: float) -> plt.Figure:
     """Left: E_total over the load with the design held and co-designed for each load (the price of
     holding it is the gap). Right: the co-designed springs' stiffness over the load, the held one
     dashed: what an iterative design would follow. Conditions without a load are left out."""
-    rows = sorted((r for r in table if r["load_kg"] is not None), key=lambda r: r["load_kg"])
-    m = [r["load_kg"] for r in rows]
+    rows = sorted((r for r in table if r.load_kg is not None), key=lambda r: r.load_kg)
+    m = [r.load_kg for r in rows]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.3), layout="constrained")
-    ax.plot(m, [r["E_held"] for r in rows], "o-", color="C3", label="design held")
-    ax.plot(m, [r["E_codesigned"] for r in rows], "s--", color="0.35", label="co-designed for the load")
+    ax.plot(m, [r.E_held for r in rows], "o-", color="C3", label="design held")
+    ax.plot(m, [r.E_codesigned for r in rows], "s--", color="0.35", label="co-designed for the load")
     for r in rows:  # ringed: a solve that did not converge or failed a check, or a co-design above the held one
-        bad = (("E_held", not r["held_passed"]), ("E_codesigned", not r["codesigned_passed"] or r["codesign_higher"]))
-        for key, ringed in bad:
+        bad = ((r.E_held, not r.held_passed), (r.E_codesigned, not r.codesigned_passed or r.codesign_higher))
+        for energy, ringed in bad:
             if ringed:
-                ax.plot(r["load_kg"], r[key], "o", ms=11, mfc="none", mec="k")
+                ax.plot(r.load_kg, energy, "o", ms=11, mfc="none", mec="k")
     ax.axvline(base_load_kg, color="0.6", lw=0.8, ls=":", zorder=0)
     ax.set_xlabel(f"load m4 [kg] (dotted: the design's own, {base_load_kg:g} kg)")
     ax.set_ylabel("E_total [J]")
     ax.legend(fontsize=9, frameon=False)
     for i, muscle in enumerate(design["k"]):
-        k = [r["k"][muscle] for r in rows]
+        k = [r.k[muscle] for r in rows]
         bx.plot(m, k, "s-", color=f"C{i}", label=f"{muscle} co-designed")
         bx.axhline(design["k"][muscle], color=f"C{i}", lw=0.9, ls="--", label=f"{muscle} held")
     bx.set_yscale("log")
@@ -67,15 +70,15 @@ def plot_robustness(table: Sequence[dict], design: Mapping[str, Mapping[str, flo
     return fig
 
 
-def _energy_bars(ax: plt.Axes, table: Sequence[dict], bars: tuple, width: float,
-                 mark: Callable[[dict], list[tuple[float, float]]] | None = None) -> None:
+def _energy_bars(ax: plt.Axes, table: Sequence[HoldsRow | RadiiRow], bars: tuple, width: float,
+                 mark: Callable[[HoldsRow | RadiiRow], list[tuple[float, float]]] | None = None) -> None:
     """Each configuration's energies side by side on a log scale, one bar per (offset, key, style) of
     ``bars``; a solve that is not good (not converged, or a failed check) is labelled above its bar
     (``mark``: row -> (offset, height) of each such bar; by default the row's "with" bar)."""
     x = np.arange(len(table))
     for dx, key, style in bars:
-        ax.bar(x + dx, [r[key] for r in table], width, **style)
-    mark = mark or (lambda r: [] if r["passed"] else [(0.0, r["E_with"])])
+        ax.bar(x + dx, [getattr(r, key) for r in table], width, **style)
+    mark = mark or (lambda r: [] if r.passed else [(0.0, r.E_with)])
     top = 0.0
     for i, r in enumerate(table):
         for dx, height in mark(r):
@@ -84,12 +87,12 @@ def _energy_bars(ax: plt.Axes, table: Sequence[dict], bars: tuple, width: float,
     ax.set_yscale("log")
     if top * 1.6 > ax.get_ylim()[1]:  # room for the label inside the frame
         ax.set_ylim(top=top * 1.6)
-    ax.set_xticks(x, [f"config {r['config']}" for r in table], fontsize=8)
+    ax.set_xticks(x, [f"config {r.config}" for r in table], fontsize=8)
     ax.set_ylabel("E_total [J]")
     ax.legend(fontsize=8, frameon=False)
 
 
-def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
+def plot_holds(table: Sequence[HoldsRow], n_max: Mapping[str, float]) -> plt.Figure:
     """Left: each configuration's E_total without and with the holds, and the part of the latter
     spent while holding, side by side on a log scale (the baseline's energies are an order of
     magnitude above the others'). Right: every muscle's transmission n with and without the holds
@@ -102,13 +105,13 @@ def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
     labels, i = [], 0
     for r in table:
         first = i
-        for m in r["n"]:
-            bx.plot(i, r["n_without"][m], "s", color="0.55", mfc="none", label="without holds" if not i else None)
-            bx.plot(i, r["n"][m], "o", color="C3", label="with holds" if not i else None)
-            labels.append(f"{r['config']}: {m}")
+        for m in r.n:
+            bx.plot(i, r.n_without[m], "s", color="0.55", mfc="none", label="without holds" if not i else None)
+            bx.plot(i, r.n[m], "o", color="C3", label="with holds" if not i else None)
+            labels.append(f"{r.config}: {m}")
             i += 1
         if i > first:  # this configuration's bound over its muscles
-            bx.hlines(n_max[r["config"]], first - 0.4, i - 0.6, color="k", lw=0.8, ls="--",
+            bx.hlines(n_max[r.config], first - 0.4, i - 0.6, color="k", lw=0.8, ls="--",
                       label="n_max (passive)" if not first else None)
     bx.set_yscale("log")
     bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
@@ -117,7 +120,7 @@ def plot_holds(table: Sequence[dict], n_max: Mapping[str, float]) -> plt.Figure:
     return fig
 
 
-def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]]) -> plt.Figure:
+def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, float]]) -> plt.Figure:
     """Left: each configuration's E_total with Table II's radii and with its radii co-designed, on a
     log scale. Right: every co-designed radius's magnitude, Table II's against the one found, between
     the bounds (``radii.table``; ``bounds`` per configuration)."""
@@ -126,21 +129,21 @@ def plot_radii(table: Sequence[dict], bounds: Mapping[str, Mapping[str, float]])
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.5))
     _energy_bars(ax, table, ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
                              (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})), 0.4,
-                 mark=lambda r: [(dx, r[f"E_{w}"]) for dx, w in ((-0.2, "without"), (0.2, "with"))
-                                 if not r[f"{w}_passed"]])
+                 mark=lambda r: [(dx, e) for dx, e, ok in ((-0.2, r.E_without, r.without_passed),
+                                                            (0.2, r.E_with, r.with_passed)) if not ok])
     labels, i = [], 0
     for r in table:
         first = i
-        for m, mu in r["muscles"].items():
-            for j, (a, b) in enumerate(zip(mu["r0"], mu["r"], strict=True)):
+        for m, mu in r.muscles.items():
+            for j, (a, b) in enumerate(zip(mu.r0, mu.r, strict=True)):
                 if not a:
                     continue
                 bx.plot(i, 100 * abs(a), "s", color="0.55", mfc="none", label="Table II" if not i else None)
                 bx.plot(i, 100 * abs(b), "o", color="C3", label="co-designed" if not i else None)
-                labels.append(f"{r['config']}: {m} {JOINTS[j]}")
+                labels.append(f"{r.config}: {m} {JOINTS[j]}")
                 i += 1
         if i > first:
-            bd = bounds[r["config"]]
+            bd = bounds[r.config]
             bx.hlines([100 * bd["radius_min"], 100 * bd["radius_max"]], first - 0.4, i - 0.6, color="k", lw=0.8,
                       ls="--", label="bounds" if not first else None)
     bx.set_yscale("log")

@@ -6,13 +6,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
+from typing import Protocol
 
 import numpy as np
 
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 
-__all__ = ["run_study", "study_cost_s", "pair_line", "AT_BOUND", "mark", "converged", "left_out", "NO_PAIR"]
+__all__ = ["run_study", "study_cost_s", "pair_line", "AT_BOUND", "PairRow", "mark", "converged", "left_out", "NO_PAIR"]
 
 #: A design value counts as at its bound when within this factor of it (eq. 46).
 AT_BOUND = 1.01
@@ -31,7 +32,7 @@ def run_study(fn: Callable[[dict], object], jobs: list[dict], pool: Executor | o
 
 
 def pair_line(label: Callable[[dict], str], solves: tuple[str, str], words: tuple[str, str]) -> Callable[[dict], str]:
-    """The progress line of a row of two solves (``solves``, each a ``verify.summary``): its
+    """The progress line of a row of two solves (``solves``, each a ``VerifiedSolve.to_dict``): its
     ``label``, each solve's E_total with its ``words``, and both statuses."""
     def line(row: dict) -> str:
         a, b = row[solves[0]], row[solves[1]]
@@ -47,22 +48,30 @@ def _muscles(job: dict) -> int:
 
 def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")) -> float:
     """A study's solver time [core-s]: IPOPT, the builds and any starts (``start_s``), summed over the
-    ``solves`` of every row (each a ``verify.summary``)."""
+    ``solves`` of every row (each a ``VerifiedSolve.to_dict``)."""
     return float(np.sum([row[s]["wall_s"] + row[s]["build_s"] + row[s].get("start_s", 0.0) for row in rows
                          for s in solves]))
 
 
-def mark(row: dict) -> str:
+class PairRow(Protocol):
+    """A study's table row of a pair of solves (``holds.HoldsRow``, ``radii.RadiiRow``)."""
+
+    config: str
+    passed: bool
+    failed: tuple[str, ...]
+
+
+def mark(row: PairRow) -> str:
     """' (indicative: ...)' for a table row whose solves converged but failed a check."""
-    return "" if row["passed"] else f" (indicative: {', '.join(row['failed'])})"
+    return "" if row.passed else f" (indicative: {', '.join(row.failed)})"
 
 
-def converged(rows: list[dict]) -> list[dict]:
+def converged(rows: list[PairRow]) -> list[PairRow]:
     """The table rows whose solves converged (those that failed a check only stay, marked)."""
-    return [r for r in rows if not any("not converged" in f for f in r["failed"])]
+    return [r for r in rows if not any("not converged" in f for f in r.failed)]
 
 
-def left_out(rows: list[dict], done: list[dict]) -> str:
+def left_out(rows: list[PairRow], done: list[PairRow]) -> str:
     """The answer's last sentence: the configurations of ``rows`` not in ``done`` (empty if none)."""
     lost = [r for r in rows if r not in done]
-    return (" Not converged, left out: " + ", ".join(f"config {r['config']}" for r in lost) + ".") if lost else ""
+    return (" Not converged, left out: " + ", ".join(f"config {r.config}" for r in lost) + ".") if lost else ""

@@ -19,7 +19,9 @@ leaves it adjusts its tension with its motor.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,13 +32,13 @@ from ..model.spec import digest
 from ..model.tasks import TaskSequence
 from ..ocp import ipopt
 from ..ocp.layout import Guess
-from ..ocp.verify import failures, summary
+from ..ocp.verify import VerifiedSolve, failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
 from .protocol import SEARCH, Setting, Study
 
-__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "table", "answer", "cost_s",
-           "from_setting", "STUDY"]
+__all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "HoldsRow", "table",
+           "answer", "cost_s", "from_setting", "STUDY"]
 
 #: Seconds the bottom of each squat is held (the paper names no duration: "some seconds").
 HOLD_S = 2.0
@@ -116,11 +118,11 @@ def solve(job: dict) -> dict:
     else:
         problem, stage, start_s = cached_problem(spec, "fixed", seg, True), "fixed", 0.0
         without = problem, problem.solve(job["start"], options=ipopt.nearby(spec.settings))
-    out["without"] = {**summary(*without, names), "start_s": start_s}
+    out["without"] = dataclasses.replace(verified_solve(*without, names), start_s=start_s).to_dict()
     start = with_holds(without[1].solution, held.tasks, seg)
     problem = cached_problem(held, stage, seg, True, start.gamma)
     # nearby: from the optimum without, config 1 took 165 iterations and ended at 40.4 J; cold, 304 and 43.7 J
-    out["with"] = summary(problem, problem.solve(start, options=ipopt.nearby(held.settings)), names)
+    out["with"] = verified_solve(problem, problem.solve(start, options=ipopt.nearby(held.settings)), names).to_dict()
     return out
 
 
@@ -158,42 +160,72 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
     return data
 
 
-def table(data: dict) -> list[dict]:
-    """Per configuration: E_total [J] (Table IV's measure) without and with the holds, what the
-    holds cost [J, %], the energy spent during them [J], T_total [s], whether both solves passed
-    (converged, every check), and per muscle k [N/m], n [rad/m] with the holds and whether n
-    stayed at its bound (passive)."""
+@dataclass(frozen=True)
+class HoldsRow:
+    """One configuration of ``table``: E_total [J] (Table IV's measure) without and with the holds,
+    what the holds cost [J, %], the energy spent during them [J], T_total [s], whether each solve and
+    both passed (converged, every check) and what failed, and per muscle k [N/m], n [rad/m] with the
+    holds (``n_without`` without) and whether n stayed at its bound (passive), with and without.
+    ``start_status``: the held solve's that started the one without (None for the baseline)."""
+
+    config: str
+    E_without: float
+    E_with: float
+    cost_J: float
+    cost_pct: float
+    E_holds: float
+    T_without: float
+    T_with: float
+    passed: bool
+    without_passed: bool
+    with_passed: bool
+    failed: tuple[str, ...]
+    k: dict[str, float]
+    n: dict[str, float]
+    n_without: dict[str, float]
+    passive: dict[str, bool]
+    passive_without: dict[str, bool]
+    start_status: str | None
+
+    def to_dict(self) -> dict:
+        """The row as a plain dict, field for field (``failed`` a list)."""
+        return {**dataclasses.asdict(self), "failed": list(self.failed)}
+
+
+def table(data: dict) -> list[HoldsRow]:
+    """Per configuration of the study's ``data`` (``study``), its ``HoldsRow``."""
     out = []
     for row in data["rows"]:
-        a, b, n_max = row["without"], row["with"], data["n_max"][row["config"]]
-        out.append({"config": row["config"], "E_without": a["E_total"], "E_with": b["E_total"],
-                    "cost_J": b["E_total"] - a["E_total"], "cost_pct": 100 * (b["E_total"] / a["E_total"] - 1),
-                    "E_holds": b["E_holds"], "T_without": a["T_total"], "T_with": b["T_total"],
-                    "passed": a["passed"] and b["passed"], "without_passed": a["passed"], "with_passed": b["passed"],
-                    "failed": failures(a, "without") + failures(b, "with"), "k": b["k"], "n": b["n"],
-                    "n_without": a["n"], "passive": {m: v * AT_BOUND >= n_max for m, v in b["n"].items()},
-                    "passive_without": {m: v * AT_BOUND >= n_max for m, v in a["n"].items()},
-                    "start_status": row.get("start_status")})
+        a, b = VerifiedSolve.from_dict(row["without"]), VerifiedSolve.from_dict(row["with"])
+        n_max = data["n_max"][row["config"]]
+        out.append(HoldsRow(
+            config=row["config"], E_without=a.E_total, E_with=b.E_total, cost_J=b.E_total - a.E_total,
+            cost_pct=100 * (b.E_total / a.E_total - 1), E_holds=b.E_holds, T_without=a.T_total, T_with=b.T_total,
+            passed=a.passed and b.passed, without_passed=a.passed, with_passed=b.passed,
+            failed=tuple(failures(a, "without") + failures(b, "with")), k=b.k, n=b.n, n_without=a.n,
+            passive={m: v * AT_BOUND >= n_max for m, v in b.n.items()},
+            passive_without={m: v * AT_BOUND >= n_max for m, v in a.n.items()},
+            start_status=row.get("start_status")))
     return out
 
 
-def _passive(m: str, done: list[dict]) -> str:
+def _passive(m: str, done: list[HoldsRow]) -> str:
     """Whether muscle ``m`` stays at its bound, becomes passive or leaves it with the holds."""
-    have = [r for r in done if m in r["passive"]]
+    have = [r for r in done if m in r.passive]
     if not have:
         return f" {m} is in none of these configurations."
     groups = {"stays passive (n at its bound)": [], "becomes passive (n at its bound only with the holds)": [],
               "leaves its bound (an active tension)": [], "stays off its bound": []}
     for r in have:
-        now, before = r["passive"][m], r["passive_without"][m]
+        now, before = r.passive[m], r.passive_without[m]
         key = ("stays passive (n at its bound)" if now and before else
                "becomes passive (n at its bound only with the holds)" if now else
                "leaves its bound (an active tension)" if before else "stays off its bound")
-        groups[key].append(r["config"] + ("" if r["passed"] else " (indicative)"))
+        groups[key].append(r.config + ("" if r.passed else " (indicative)"))
     return "".join(f" {m} {key} in config{'s' * (len(cs) > 1)} {', '.join(cs)}." for key, cs in groups.items() if cs)
 
 
-def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMAX")) -> str:
+def answer(rows: list[HoldsRow], data: dict, muscles: tuple[str, ...] = ("VAS", "GMAX")) -> str:
     """The section's answer in one paragraph, from ``table``: what the holds cost each configuration
     whose solves converged (marked indicative where one failed a verification check), which is
     cheapest with them, and whether ``muscles`` stay passive; unconverged rows are named."""
@@ -202,13 +234,13 @@ def answer(rows: list[dict], data: dict, muscles: tuple[str, ...] = ("VAS", "GMA
         return NO_PAIR
     squats = "the squat" if data["holds"] == 1 else f"each of the {data['holds']} squats"
     text = (f"Holding the bottom of {squats} {data['hold_s']:g} s costs "
-            + ", ".join(f"config {r['config']} {r['cost_J']:+.3g} J ({r['cost_pct']:+.0f} %){mark(r)}" for r in done)
+            + ", ".join(f"config {r.config} {r.cost_J:+.3g} J ({r.cost_pct:+.0f} %){mark(r)}" for r in done)
             + ".")
-    if any(r["cost_J"] < 0 for r in done):
+    if any(r.cost_J < 0 for r in done):
         text += (" A negative cost is two local optima apart: the solve with the holds found a better motion "
                  "for the moves than the one without.")
-    best = min(done, key=lambda r: r["E_with"])
-    text += f" With the holds config {best['config']} needs the least energy ({best['E_with']:.3g} J){mark(best)}."
+    best = min(done, key=lambda r: r.E_with)
+    text += f" With the holds config {best.config} needs the least energy ({best.E_with:.3g} J){mark(best)}."
     text += "".join(_passive(m, done) for m in muscles) + left_out(rows, done)
     return "**Answer.** " + text
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +27,8 @@ from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_
 from ..search import JobContext, RepairJob
 from .protocol import SEARCH, Setting, Study
 
-__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "rows", "muscle_power", "FOLDER",
-           "from_setting", "STUDY"]
+__all__ = ["OVERRIDE", "periodic_spec", "jobs", "study", "startup", "pairs", "PretensionSolve", "PretensionRow", "rows",
+           "muscle_power", "FOLDER", "from_setting", "STUDY"]
 
 #: the one change against the reproduction's specification
 OVERRIDE = ("method.pretension=periodic",)
@@ -118,16 +119,61 @@ def pairs(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> d
     return out
 
 
-def _record(ds: xr.Dataset) -> dict:
-    e = summary_entry(ds)
-    return {**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
-            "passed": bool(e["verification"].get("passed")), **startup(ds)}
+@dataclass(frozen=True)
+class PretensionSolve:
+    """One result of a ``PretensionRow``: its objective (eqs. 23-24), Table IV's energies [J] and
+    T_total [s] (None where the file has none), whether it converged and passed its verification,
+    and the muscles at the start (``startup``): each one's spring force at t = 0 [N], the energy
+    their springs store then [J] and the peak of their summed power in the first task and later [W]."""
+
+    objective: float
+    E_total: float | None
+    E_MA: float | None
+    E_SEA: float | None
+    T_total: float | None
+    converged: bool
+    passed: bool
+    F0_N: dict[str, float]
+    E0_J: float
+    P_peak_first_task_W: float
+    P_peak_rest_W: float
+
+    @classmethod
+    def of(cls, ds: xr.Dataset) -> PretensionSolve:
+        """The record of one result file."""
+        e, start = summary_entry(ds), startup(ds)
+        return cls(**{k: e.get(k) for k in ("objective", "E_total", "E_MA", "E_SEA", "T_total", "converged")},
+                   passed=bool(e["verification"].get("passed")),
+                   F0_N={k[3:-2]: v for k, v in start.items() if k.startswith("F0_")}, E0_J=start["E0_J"],
+                   P_peak_first_task_W=start["P_peak_first_task_W"], P_peak_rest_W=start["P_peak_rest_W"])
+
+    def to_dict(self) -> dict:
+        """The record as a plain dict, ``startup``'s keys flat (``F0_<muscle>_N``)."""
+        return {"objective": self.objective, "E_total": self.E_total, "E_MA": self.E_MA, "E_SEA": self.E_SEA,
+                "T_total": self.T_total, "converged": self.converged, "passed": self.passed,
+                **{f"F0_{m}_N": f for m, f in self.F0_N.items()}, "E0_J": self.E0_J,
+                "P_peak_first_task_W": self.P_peak_first_task_W, "P_peak_rest_W": self.P_peak_rest_W}
 
 
-def rows(results: dict[str, tuple]) -> list[dict]:
+@dataclass(frozen=True)
+class PretensionRow:
+    """One configuration of ``rows``: its result without pretension (``zero``) and with periodic
+    pretension (``periodic``, None where missing)."""
+
+    config: str
+    zero: PretensionSolve
+    periodic: PretensionSolve | None
+
+    def to_dict(self) -> dict:
+        """The row as a plain dict, each result as its ``to_dict``."""
+        return {"config": self.config, "zero": self.zero.to_dict(),
+                "periodic": None if self.periodic is None else self.periodic.to_dict()}
+
+
+def rows(results: dict[str, tuple]) -> list[PretensionRow]:
     """Per configuration of ``pairs``: Table IV's energies, the objective and the start, without
-    and with pretension (``None`` where a result is missing)."""
-    return [{"config": c, "zero": _record(z), "periodic": None if p is None else _record(p)}
+    and with pretension."""
+    return [PretensionRow(c, PretensionSolve.of(z), None if p is None else PretensionSolve.of(p))
             for c, (z, p) in results.items()]
 
 

@@ -30,7 +30,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import xarray as xr
@@ -42,13 +44,13 @@ from ..model.spec import RunSpec, digest
 from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.nesting import OFF_K_FACTOR
-from ..ocp.verify import failures, summary
+from ..ocp.verify import VerifiedSolve, failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
 from .protocol import SEARCH, Setting, Study
 
-__all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "table",
-           "answer", "cost_s", "from_setting", "STUDY"]
+__all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "Bound", "RadiiMuscle",
+           "RadiiRow", "table", "answer", "cost_s", "from_setting", "STUDY"]
 
 
 def free_spec(spec: RunSpec) -> RunSpec:
@@ -136,10 +138,11 @@ def solve(job: dict) -> dict:
               for name, r in zip(("Table II's radii", "the same machine, away from the bounds"), ends, strict=True)]
     other_s = sum(r.wall_s + r.build_s for r in ends if r is not best)
     return {"config": job["config"], "start_status": start.status, "starts": starts,
-            "without": {**summary(p_table, r_table, names), "start_s": start.wall_s + start.build_s,
-                        "radii": spec.config.radii_at(r_table.solution.gamma)},
-            "with": {**summary(problem, best, names), "start_s": other_s,
-                     "radii": free.config.radii_at(best.solution.gamma)}}
+            "without": dataclasses.replace(verified_solve(p_table, r_table, names),
+                                           start_s=start.wall_s + start.build_s,
+                                           radii=spec.config.radii_at(r_table.solution.gamma)).to_dict(),
+            "with": dataclasses.replace(verified_solve(problem, best, names), start_s=other_s,
+                                        radii=free.config.radii_at(best.solution.gamma)).to_dict()}
 
 
 def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: object | None = None,
@@ -181,37 +184,96 @@ def _off(k: float, r: list[float], r0: list[float], k_min: float) -> bool:
     return k * scale**2 <= OFF_K_FACTOR * k_min
 
 
-def _at_bound(value: float, lo: float, hi: float) -> str | None:
+#: Which bound of eq. (46) a design value sits at.
+Bound = Literal["min", "max"]
+
+
+def _at_bound(value: float, lo: float, hi: float) -> Bound | None:
     return "min" if value <= lo * AT_BOUND else "max" if value * AT_BOUND >= hi else None
 
 
-def table(data: dict) -> list[dict]:
-    """Per configuration: E_total [J] and the objective with Table II's radii and co-designed, the
-    saving [J, %], T_total [s], whether both solves passed, and per muscle its radii [m], k [N/m],
-    n [rad/m] before and after, which bounds they sit at, and its joint stiffnesses (``stiffness``)."""
+@dataclass(frozen=True)
+class RadiiMuscle:
+    """One muscle of a ``RadiiRow``, with Table II's radii (the fields ending in 0) and co-designed:
+    its radii r [m], k [N/m], n [rad/m], its joint stiffnesses (``stiffness``) and gearings
+    (``gearing``), which bound the co-designed radii (one per nonzero radius), k and n sit at, and
+    whether it is switched off (``_off``)."""
+
+    r0: list[float]
+    r: list[float]
+    k0: float
+    k: float
+    n0: float
+    n: float
+    stiffness0: dict[str, float]
+    stiffness: dict[str, float]
+    gearing0: dict[str, float]
+    gearing: dict[str, float]
+    r_bound: tuple[Bound | None, ...]
+    k_bound: Bound | None
+    n_bound: Bound | None
+    off: bool
+    off0: bool
+
+    def to_dict(self) -> dict:
+        """The muscle as a plain dict, field for field (``r_bound`` a list)."""
+        return {**dataclasses.asdict(self), "r_bound": list(self.r_bound)}
+
+
+@dataclass(frozen=True)
+class RadiiRow:
+    """One configuration of ``table``: E_total [J] and the objective with Table II's radii (without)
+    and co-designed (with), the saving [J, %], T_total [s], whether each solve and both passed and
+    what failed, its muscles (``RadiiMuscle``), whether the co-design ended higher than its start,
+    and the status of the held solve that started it."""
+
+    config: str
+    E_without: float
+    E_with: float
+    saved_J: float
+    saved_pct: float
+    objective_without: float
+    objective_with: float
+    T_without: float
+    T_with: float
+    passed: bool
+    without_passed: bool
+    with_passed: bool
+    failed: tuple[str, ...]
+    muscles: dict[str, RadiiMuscle]
+    higher: bool
+    start_status: str | None
+
+    def to_dict(self) -> dict:
+        """The row as a plain dict, field for field (its muscles as dicts, ``failed`` a list)."""
+        return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, "failed": list(self.failed),
+                "muscles": {m: mu.to_dict() for m, mu in self.muscles.items()}}
+
+
+def _muscle(a: VerifiedSolve, b: VerifiedSolve, m: str, bd: dict) -> RadiiMuscle:
+    """Muscle ``m`` with Table II's radii (``a``) and co-designed (``b``), against the bounds ``bd``."""
+    r0, r = a.radii[m], b.radii[m]
+    return RadiiMuscle(
+        r0=r0, r=r, k0=a.k[m], k=b.k[m], n0=a.n[m], n=b.n[m], stiffness0=stiffness(a.k[m], r0),
+        stiffness=stiffness(b.k[m], r), gearing0=gearing(a.n[m], r0), gearing=gearing(b.n[m], r),
+        r_bound=tuple(_at_bound(abs(v), bd["radius_min"], bd["radius_max"]) for v in r if v),
+        k_bound=_at_bound(b.k[m], bd["k_min"], bd["k_max"]), n_bound=_at_bound(b.n[m], bd["n_min"], bd["n_max"]),
+        off=_off(b.k[m], r, r0, bd["k_min"]), off0=_off(a.k[m], r0, r0, bd["k_min"]))
+
+
+def table(data: dict) -> list[RadiiRow]:
+    """Per configuration of the study's ``data`` (``study``), its ``RadiiRow``."""
     out = []
     for row in data["rows"]:
-        a, b, bd = row["without"], row["with"], data["bounds"][row["config"]]
-        muscles = {}
-        for m in a["k"]:
-            muscles[m] = {
-                "r0": a["radii"][m], "r": b["radii"][m], "k0": a["k"][m], "k": b["k"][m], "n0": a["n"][m],
-                "n": b["n"][m], "stiffness0": stiffness(a["k"][m], a["radii"][m]),
-                "stiffness": stiffness(b["k"][m], b["radii"][m]),
-                "gearing0": gearing(a["n"][m], a["radii"][m]), "gearing": gearing(b["n"][m], b["radii"][m]),
-                "r_bound": [_at_bound(abs(v), bd["radius_min"], bd["radius_max"]) for v in b["radii"][m] if v],
-                "k_bound": _at_bound(b["k"][m], bd["k_min"], bd["k_max"]),
-                "n_bound": _at_bound(b["n"][m], bd["n_min"], bd["n_max"]),
-                "off": _off(b["k"][m], b["radii"][m], a["radii"][m], bd["k_min"]),
-                "off0": _off(a["k"][m], a["radii"][m], a["radii"][m], bd["k_min"])}
-        out.append({"config": row["config"], "E_without": a["E_total"], "E_with": b["E_total"],
-                    "saved_J": a["E_total"] - b["E_total"], "saved_pct": 100 * (1 - b["E_total"] / a["E_total"]),
-                    "objective_without": a["objective"], "objective_with": b["objective"],
-                    "T_without": a["T_total"], "T_with": b["T_total"], "passed": a["passed"] and b["passed"],
-                    "without_passed": a["passed"], "with_passed": b["passed"],
-                    "failed": failures(a, "Table II") + failures(b, "free radii"), "muscles": muscles,
-                    "higher": b["converged"] and b["objective"] > a["objective"] * (1 + 1e-6),
-                    "start_status": row.get("start_status")})
+        a, b = VerifiedSolve.from_dict(row["without"]), VerifiedSolve.from_dict(row["with"])
+        bd = data["bounds"][row["config"]]
+        out.append(RadiiRow(
+            config=row["config"], E_without=a.E_total, E_with=b.E_total, saved_J=a.E_total - b.E_total,
+            saved_pct=100 * (1 - b.E_total / a.E_total), objective_without=a.objective, objective_with=b.objective,
+            T_without=a.T_total, T_with=b.T_total, passed=a.passed and b.passed, without_passed=a.passed,
+            with_passed=b.passed, failed=tuple(failures(a, "Table II") + failures(b, "free radii")),
+            muscles={m: _muscle(a, b, m, bd) for m in a.k},
+            higher=b.converged and b.objective > a.objective * (1 + 1e-6), start_status=row.get("start_status")))
     return out
 
 
@@ -221,18 +283,18 @@ def _ratio(r: list[float]) -> float | None:
     return nz[0] / nz[1] if len(nz) == 2 else None
 
 
-def _least(rows: list[dict], which: str) -> str:
+def _least(rows: list[RadiiRow], which: str) -> str:
     """The configuration(s) with the least E_total of solve ``which``, ties within 0.1 % named together."""
-    low = min(r[f"E_{which}"] for r in rows)
-    tied = [r for r in rows if r[f"E_{which}"] <= low * (1 + 1e-3)]
-    names = " and ".join(r["config"] for r in tied)
-    flag = "" if all(r[f"{which}_passed"] for r in tied) else ", indicative"
+    low = min(getattr(r, f"E_{which}") for r in rows)
+    tied = [r for r in rows if getattr(r, f"E_{which}") <= low * (1 + 1e-3)]
+    names = " and ".join(r.config for r in tied)
+    flag = "" if all(getattr(r, f"{which}_passed") for r in tied) else ", indicative"
     if len(tied) == 1:
         return f"config {names}'s ({low:.3g} J{flag})"
     return f"configs {names}'s ({low:.3g} J{flag}, within 0.1 % of each other)"
 
 
-def answer(rows: list[dict]) -> str:
+def answer(rows: list[RadiiRow]) -> str:
     """The section's answer in one paragraph, from ``table``: how E_total and the objective move with
     the radii free in each configuration whose solves converged, which radii of a muscle that carries
     force ran to a bound, and how the ratio of each such biarticular muscle's radii moved; unconverged
@@ -245,25 +307,24 @@ def answer(rows: list[dict]) -> str:
         return f"{100 * (new / old - 1):+.1f} %"
 
     text = ("With the radii co-designed, E_total changes by "
-            + ", ".join(f"{pct(r['E_with'], r['E_without'])} in config {r['config']}{mark(r)}" for r in done)
+            + ", ".join(f"{pct(r.E_with, r.E_without)} in config {r.config}{mark(r)}" for r in done)
             + " against Table II's radii, and the objective by "
-            + ", ".join(f"{pct(r['objective_with'], r['objective_without'])}" for r in done) + ".")
-    if any(r["E_with"] > r["E_without"] for r in done):
+            + ", ".join(f"{pct(r.objective_with, r.objective_without)}" for r in done) + ".")
+    if any(r.E_with > r.E_without for r in done):
         text += " A rise in E_total is energy given up for time or for the cost's other terms."
     if len(done) > 1:
         text += (f" On this mesh and from these starts the least E_total is {_least(done, 'without')} with Table II's "
                  f"radii and {_least(done, 'with')} with the radii free.")
-    used = [(r["config"], m, mu) for r in done for m, mu in r["muscles"].items() if not mu["off"]]
-    bound = [f"{m} (config {c})" for c, m, mu in used if any(mu["r_bound"])]
+    used = [(r.config, m, mu) for r in done for m, mu in r.muscles.items() if not mu.off]
+    bound = [f"{m} (config {c})" for c, m, mu in used if any(mu.r_bound)]
     if bound:
         text += f" Radii that ran to a bound, of muscles that carry force (not switched off): {', '.join(bound)}."
-    bi = [(c, m, _ratio(mu["r0"]), _ratio(mu["r"])) for c, m, mu in used if _ratio(mu["r0"]) is not None]
+    bi = [(c, m, _ratio(mu.r0), _ratio(mu.r)) for c, m, mu in used if _ratio(mu.r0) is not None]
     if bi:
         text += (" The ratio of a biarticular muscle's two radii (the first joint's over the second's), which k and "
                  "n cannot change, moved " + ", ".join(f"{m} (config {c}) {a:.2f} → {b:.2f}"
                                                                           for c, m, a, b in bi) + ".")
-    off = [f"{m} (config {r['config']})" for r in done for m, mu in r["muscles"].items()
-           if mu["off"] and not mu["off0"]]
+    off = [f"{m} (config {r.config})" for r in done for m, mu in r.muscles.items() if mu.off and not mu.off0]
     if off:
         text += f" Switched off with the radii free: {', '.join(off)}."
     return "**Answer.** " + text + left_out(rows, done)

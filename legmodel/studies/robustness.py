@@ -14,7 +14,9 @@ design's own load the price is then the mesh's offset, which the book shows besi
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +27,13 @@ from ..model.spec import digest
 from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.problem import StageProblem, StageResult
-from ..ocp.verify import failures, summary
+from ..ocp.verify import VerifiedSolve, failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
 from .common import pair_line, run_study, study_cost_s
 from .protocol import SEARCH, Setting, Study
 
 __all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "held_then_free", "solve",
-           "study", "penalties", "answer", "stiffness_line",
+           "study", "RobustnessRow", "penalties", "answer", "stiffness_line",
            "cost_s", "book_conditions", "from_setting", "STUDY"]
 
 #: The configuration whose design is tested (the paper's best) and the loads [kg] of ``leg.m4``.
@@ -83,7 +85,8 @@ def solve(job: dict) -> dict:
     too, as on the final mesh, so that the verification on its finer grid is a fair test."""
     out = {key: job[key] for key in ("name", "load_kg", "tasks")}
     held, free = held_then_free(job["spec"], job["guess"], job["segments"])
-    out["fixed"], out["codesign"] = summary(*held, job["names"]), summary(*free, job["names"])
+    out["fixed"], out["codesign"] = (verified_solve(*held, job["names"]).to_dict(),
+                                     verified_solve(*free, job["names"]).to_dict())
     return out
 
 
@@ -117,23 +120,50 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
     return data
 
 
-def penalties(data: dict) -> list[dict]:
-    """Per condition: E_total [J] (Table IV's measure, eq. (32)'s positive power integrated) and the
-    objective (eqs. 23-24) of the held design against the co-designed one, the penalty [%] of
-    holding it, whether each solve passed (converged, every check), and the co-designed k [N/m]
+@dataclass(frozen=True)
+class RobustnessRow:
+    """One condition of ``penalties``: its name and load [kg] (None on the alternative waypoints),
+    E_total [J] (Table IV's measure, eq. (32)'s positive power integrated) and the objective (eqs.
+    23-24) of the held design against the co-designed one, the penalty [%] of holding it in each,
+    T_total [s], whether each solve and both passed (converged, every check) and what failed,
+    whether the co-design ended above the held design it started from, and the co-designed k [N/m]
     and n [rad/m]."""
+
+    condition: str
+    load_kg: float | None
+    E_held: float
+    E_codesigned: float
+    penalty_E_pct: float
+    objective_held: float
+    objective_codesigned: float
+    penalty_objective_pct: float
+    T_held: float
+    T_codesigned: float
+    passed: bool
+    held_passed: bool
+    codesigned_passed: bool
+    failed: tuple[str, ...]
+    codesign_higher: bool
+    k: dict[str, float]
+    n: dict[str, float]
+
+    def to_dict(self) -> dict:
+        """The row as a plain dict, field for field (``failed`` a list)."""
+        return {**dataclasses.asdict(self), "failed": list(self.failed)}
+
+
+def penalties(data: dict) -> list[RobustnessRow]:
+    """Per condition of the study's ``data`` (``study``), its ``RobustnessRow``."""
     table = []
     for row in data["rows"]:
-        f, c = row["fixed"], row["codesign"]
-        table.append({"condition": row["name"], "load_kg": row["load_kg"], "E_held": f["E_total"],
-                      "E_codesigned": c["E_total"], "penalty_E_pct": 100 * (f["E_total"] / c["E_total"] - 1),
-                      "objective_held": f["objective"], "objective_codesigned": c["objective"],
-                      "penalty_objective_pct": 100 * (f["objective"] / c["objective"] - 1),
-                      "T_held": f["T_total"], "T_codesigned": c["T_total"], "passed": f["passed"] and c["passed"],
-                      "held_passed": f["passed"], "codesigned_passed": c["passed"],
-                      "failed": failures(f, "held") + failures(c, "co-designed"),
-                      "codesign_higher": c["objective"] > f["objective"] * (1 + 1e-6),
-                      "k": c["k"], "n": c["n"]})
+        f, c = VerifiedSolve.from_dict(row["fixed"]), VerifiedSolve.from_dict(row["codesign"])
+        table.append(RobustnessRow(
+            condition=row["name"], load_kg=row["load_kg"], E_held=f.E_total, E_codesigned=c.E_total,
+            penalty_E_pct=100 * (f.E_total / c.E_total - 1), objective_held=f.objective,
+            objective_codesigned=c.objective, penalty_objective_pct=100 * (f.objective / c.objective - 1),
+            T_held=f.T_total, T_codesigned=c.T_total, passed=f.passed and c.passed, held_passed=f.passed,
+            codesigned_passed=c.passed, failed=tuple(failures(f, "held") + failures(c, "co-designed")),
+            codesign_higher=c.objective > f.objective * (1 + 1e-6), k=c.k, n=c.n))
     return table
 
 
@@ -141,61 +171,60 @@ def _pct(v: float) -> str:
     return f"{0 if abs(v) < 0.5 else v:+.0f} %"
 
 
-def _trend(table: list[dict]) -> str:
+def _trend(table: list[RobustnessRow]) -> str:
     """Each muscle's co-designed stiffness from the lightest to the heaviest load whose co-design passed."""
-    designed = sorted((r for r in table if r["codesigned_passed"] and r["load_kg"] is not None),
-                      key=lambda r: r["load_kg"])
+    designed = sorted((r for r in table if r.codesigned_passed and r.load_kg is not None), key=lambda r: r.load_kg)
     if len(designed) < 2:
         return ""
     parts = []
-    for m in designed[0]["k"]:
-        k = [r["k"][m] for r in designed]
+    for m in designed[0].k:
+        k = [r.k[m] for r in designed]
         rising = all(b > a for a, b in zip(k, k[1:], strict=False))
         parts.append(f"{m}'s from {k[0]:.3g} to {k[-1]:.3g} N/m" + (" (rising with the load)" if rising else ""))
-    return (f" From {designed[0]['load_kg']:g} to {designed[-1]['load_kg']:g} kg the co-designed stiffness goes "
+    return (f" From {designed[0].load_kg:g} to {designed[-1].load_kg:g} kg the co-designed stiffness goes "
             + "; ".join(parts) + ".")
 
 
-def answer(table: list[dict], base_load_kg: float) -> str:
+def answer(table: list[RobustnessRow], base_load_kg: float) -> str:
     """The section's answer in one paragraph, from ``penalties``: the price of holding the design
     at each good load and on the alternative waypoints, the others named as indicative, and how
     the co-designed stiffness moves with the load (from every co-design that passed)."""
-    good = [r for r in table if r["passed"] and not r["codesign_higher"]]
-    loads = sorted((r for r in good if r["load_kg"] is not None), key=lambda r: r["load_kg"])
-    alt = [r for r in good if r["load_kg"] is None]
+    good = [r for r in table if r.passed and not r.codesign_higher]
+    loads = sorted((r for r in good if r.load_kg is not None), key=lambda r: r.load_kg)
+    alt = [r for r in good if r.load_kg is None]
     shaky = [r for r in table if r not in good]
     text = ""
     if loads:
-        worst = max(loads, key=lambda r: r["penalty_objective_pct"])
+        worst = max(loads, key=lambda r: r.penalty_objective_pct)
         text += (f"Holding config {CONFIG}'s design costs, in E_total against a design co-designed for the load, "
-                 + ", ".join(f"{r['load_kg']:g} kg {_pct(r['penalty_E_pct'])}" for r in loads)
-                 + f"; the largest price in the objective is {_pct(worst['penalty_objective_pct'])} at "
-                 f"{worst['load_kg']:g} kg.")
-        own = [r for r in loads if abs(r["load_kg"] - base_load_kg) < 1e-9]
+                 + ", ".join(f"{r.load_kg:g} kg {_pct(r.penalty_E_pct)}" for r in loads)
+                 + f"; the largest price in the objective is {_pct(worst.penalty_objective_pct)} at "
+                 f"{worst.load_kg:g} kg.")
+        own = [r for r in loads if abs(r.load_kg - base_load_kg) < 1e-9]
         if own:
             text += (f" At the design's own {base_load_kg:g} kg the objective's price is "
-                     f"{own[0]['penalty_objective_pct']:.2g} %: the offset of the coarser mesh.")
+                     f"{own[0].penalty_objective_pct:.2g} %: the offset of the coarser mesh.")
     if alt:
-        text += (f" On the alternative waypoints the price is {alt[0]['penalty_E_pct']:+.1f} % in energy "
-                 f"({alt[0]['penalty_objective_pct']:+.1f} % in the objective).")
-    if any(r["penalty_E_pct"] <= -0.5 for r in good):  # as printed: below -0.5 % shows as negative
+        text += (f" On the alternative waypoints the price is {alt[0].penalty_E_pct:+.1f} % in energy "
+                 f"({alt[0].penalty_objective_pct:+.1f} % in the objective).")
+    if any(r.penalty_E_pct <= -0.5 for r in good):  # as printed: below -0.5 % shows as negative
         text += (" A negative price in energy is energy the co-design gives up for time or the objective's other "
                  "terms.")
     if shaky:
         text += (" Indicative only, as the box says: " + ", ".join(
-            f"{r['condition']} {_pct(r['penalty_E_pct'])}" for r in shaky) + ".")
+            f"{r.condition} {_pct(r.penalty_E_pct)}" for r in shaky) + ".")
     text += _trend(table)
     return "**Answer.** " + (text.strip() or "No condition of this study has a good pair of solves in this build.")
 
 
-def stiffness_line(table: list[dict], muscle: str) -> tuple[float, float] | None:
+def stiffness_line(table: list[RobustnessRow], muscle: str) -> tuple[float, float] | None:
     """A line k = slope (m4 + m_rest) through ``muscle``'s co-designed stiffness over the load
     (every co-design that passed): (slope [N/m per kg], m_rest [kg]), or None with fewer than
     three such loads or a slope that does not rise."""
-    rows = [r for r in table if r["codesigned_passed"] and r["load_kg"] is not None and muscle in r["k"]]
+    rows = [r for r in table if r.codesigned_passed and r.load_kg is not None and muscle in r.k]
     if len(rows) < 3:
         return None
-    slope, intercept = np.polyfit([r["load_kg"] for r in rows], [r["k"][muscle] for r in rows], 1)
+    slope, intercept = np.polyfit([r.load_kg for r in rows], [r.k[muscle] for r in rows], 1)
     return (float(slope), float(intercept / slope)) if slope > 0 else None
 
 
