@@ -116,7 +116,7 @@ def test_the_table_prices_the_holds_and_the_answer_names_passive_muscles():
     assert isinstance(one, holds.HoldsRow) and one.config == "1" and one.start_status is None
     assert one.cost_J == pytest.approx(120.0) and one.cost_pct == pytest.approx(300.0) and one.E_holds == 100.0
     assert one.passive == {"VAS": True} and two.passive == {"VAS": False} and one.failed == ()
-    assert list(one.to_dict())[:6] == ["config", "E_without", "E_with", "cost_J", "cost_pct", "E_holds"]
+    assert list(one.to_dict())[:4] == ["config", "E_without", "E_with", "T_without"]  # a pair row's fields first
     assert one.to_dict()["failed"] == [] and one.to_dict()["passive_without"] == {"VAS": True}
     text = holds.answer([one, two], data)
     assert "Holding the bottom of each of the 9 squats 2 s costs config 1 +120 J (+300 %), config 2 +115 J" in text

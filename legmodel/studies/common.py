@@ -3,17 +3,19 @@ its answer for rows that did not converge or failed a check."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
-from typing import Protocol
 
 import numpy as np
 
+from ..ocp.verify import VerifiedSolve
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 
-__all__ = ["run_study", "study_cost_s", "pair_line", "AT_BOUND", "PairRow", "mark", "converged", "left_out", "NO_PAIR"]
+__all__ = ["run_study", "study_cost_s", "pair_line", "AT_BOUND", "solve_pairs", "TableRow", "PairRow", "mark",
+           "converged", "left_out", "NO_PAIR"]
 
 #: A design value counts as at its bound when within this factor of it (eq. 46).
 AT_BOUND = 1.01
@@ -53,12 +55,38 @@ def study_cost_s(rows: list[dict], solves: tuple[str, ...] = ("without", "with")
                          for s in solves]))
 
 
-class PairRow(Protocol):
-    """A study's table row of a pair of solves (``holds.HoldsRow``, ``radii.RadiiRow``)."""
+def solve_pairs(data: dict, solves: tuple[str, str] = ("without", "with")) -> Iterator[tuple[dict, VerifiedSolve,
+                                                                                          VerifiedSolve]]:
+    """Each row of a study's cached ``data`` with its two verified solves, typed (``solves`` names them)."""
+    for row in data["rows"]:
+        yield row, VerifiedSolve.from_dict(row[solves[0]]), VerifiedSolve.from_dict(row[solves[1]])
+
+
+class TableRow:
+    """A study's table row (a frozen dataclass) that reads as a plain dict, field for field, its
+    ``failed`` checks as a list: the columns of the book's tables."""
+
+    def to_dict(self) -> dict:
+        return {**dataclasses.asdict(self), "failed": list(self.failed)}
+
+
+@dataclasses.dataclass(frozen=True)
+class PairRow(TableRow):
+    """A study's table row of one configuration solved twice, without and with what the study
+    changes (``holds.HoldsRow``, ``radii.RadiiRow``): E_total [J] and T_total [s] of each, whether
+    both passed (converged, every check), each on its own, what failed in words, and the status of
+    the solve that started the one without (None where none did)."""
 
     config: str
+    E_without: float
+    E_with: float
+    T_without: float
+    T_with: float
     passed: bool
+    without_passed: bool
+    with_passed: bool
     failed: tuple[str, ...]
+    start_status: str | None
 
 
 def mark(row: PairRow) -> str:

@@ -32,9 +32,20 @@ from ..model.spec import digest
 from ..model.tasks import TaskSequence
 from ..ocp import ipopt
 from ..ocp.layout import Guess
-from ..ocp.verify import VerifiedSolve, failures, verified_solve
+from ..ocp.verify import failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
-from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
+from .common import (
+    AT_BOUND,
+    NO_PAIR,
+    PairRow,
+    converged,
+    left_out,
+    mark,
+    pair_line,
+    run_study,
+    solve_pairs,
+    study_cost_s,
+)
 from .protocol import SEARCH, Setting, Study
 
 __all__ = ["HOLD_S", "squat_bottoms", "held_tasks", "with_holds", "jobs", "solve", "study", "HoldsRow", "table",
@@ -161,42 +172,28 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, hold_s: flo
 
 
 @dataclass(frozen=True)
-class HoldsRow:
+class HoldsRow(PairRow):
     """One configuration of ``table``: E_total [J] (Table IV's measure) without and with the holds,
     what the holds cost [J, %], the energy spent during them [J], T_total [s], whether each solve and
     both passed (converged, every check) and what failed, and per muscle k [N/m], n [rad/m] with the
     holds (``n_without`` without) and whether n stayed at its bound (passive), with and without.
     ``start_status``: the held solve's that started the one without (None for the baseline)."""
 
-    config: str
-    E_without: float
-    E_with: float
     cost_J: float
     cost_pct: float
     E_holds: float
-    T_without: float
-    T_with: float
-    passed: bool
-    without_passed: bool
-    with_passed: bool
-    failed: tuple[str, ...]
     k: dict[str, float]
     n: dict[str, float]
     n_without: dict[str, float]
     passive: dict[str, bool]
     passive_without: dict[str, bool]
-    start_status: str | None
 
-    def to_dict(self) -> dict:
-        """The row as a plain dict, field for field (``failed`` a list)."""
-        return {**dataclasses.asdict(self), "failed": list(self.failed)}
 
 
 def table(data: dict) -> list[HoldsRow]:
     """Per configuration of the study's ``data`` (``study``), its ``HoldsRow``."""
     out = []
-    for row in data["rows"]:
-        a, b = VerifiedSolve.from_dict(row["without"]), VerifiedSolve.from_dict(row["with"])
+    for row, a, b in solve_pairs(data):
         n_max = data["n_max"][row["config"]]
         out.append(HoldsRow(
             config=row["config"], E_without=a.E_total, E_with=b.E_total, cost_J=b.E_total - a.E_total,

@@ -46,7 +46,8 @@ from ..ocp.layout import Guess
 from ..ocp.nesting import OFF_K_FACTOR
 from ..ocp.verify import VerifiedSolve, failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
-from .common import AT_BOUND, NO_PAIR, converged, left_out, mark, pair_line, run_study, study_cost_s
+from . import common
+from .common import PairRow, converged, run_study, solve_pairs, study_cost_s
 from .protocol import SEARCH, Setting, Study
 
 __all__ = ["free_spec", "stiffness", "gearing", "equivalent_start", "jobs", "solve", "study", "Bound", "RadiiMuscle",
@@ -165,7 +166,7 @@ def study(results: list[xr.Dataset], out: str | Path, segments: int, pool: objec
         if progress:
             progress(f"radii: cached {out}")
         return cached
-    line = pair_line(lambda row: f"config {row['config']}", ("without", "with"),
+    line = common.pair_line(lambda row: f"config {row['config']}", ("without", "with"),
                      ("with Table II's radii", "co-designed"))
     rows, wall = run_study(solve, todo, pool, progress, f"pulley radii: {len(todo)} configurations, with Table II's "
                            f"and co-designed, on {segments} segments per task", line)
@@ -189,7 +190,7 @@ Bound = Literal["min", "max"]
 
 
 def _at_bound(value: float, lo: float, hi: float) -> Bound | None:
-    return "min" if value <= lo * AT_BOUND else "max" if value * AT_BOUND >= hi else None
+    return "min" if value <= lo * common.AT_BOUND else "max" if value * common.AT_BOUND >= hi else None
 
 
 @dataclass(frozen=True)
@@ -221,28 +222,18 @@ class RadiiMuscle:
 
 
 @dataclass(frozen=True)
-class RadiiRow:
+class RadiiRow(PairRow):
     """One configuration of ``table``: E_total [J] and the objective with Table II's radii (without)
     and co-designed (with), the saving [J, %], T_total [s], whether each solve and both passed and
     what failed, its muscles (``RadiiMuscle``), whether the co-design ended higher than its start,
     and the status of the held solve that started it."""
 
-    config: str
-    E_without: float
-    E_with: float
     saved_J: float
     saved_pct: float
     objective_without: float
     objective_with: float
-    T_without: float
-    T_with: float
-    passed: bool
-    without_passed: bool
-    with_passed: bool
-    failed: tuple[str, ...]
     muscles: dict[str, RadiiMuscle]
     higher: bool
-    start_status: str | None
 
     def to_dict(self) -> dict:
         """The row as a plain dict, field for field (its muscles as dicts, ``failed`` a list)."""
@@ -264,8 +255,7 @@ def _muscle(a: VerifiedSolve, b: VerifiedSolve, m: str, bd: dict) -> RadiiMuscle
 def table(data: dict) -> list[RadiiRow]:
     """Per configuration of the study's ``data`` (``study``), its ``RadiiRow``."""
     out = []
-    for row in data["rows"]:
-        a, b = VerifiedSolve.from_dict(row["without"]), VerifiedSolve.from_dict(row["with"])
+    for row, a, b in solve_pairs(data):
         bd = data["bounds"][row["config"]]
         out.append(RadiiRow(
             config=row["config"], E_without=a.E_total, E_with=b.E_total, saved_J=a.E_total - b.E_total,
@@ -301,13 +291,13 @@ def answer(rows: list[RadiiRow]) -> str:
     rows are named."""
     done = converged(rows)
     if not done:
-        return NO_PAIR
+        return common.NO_PAIR
 
     def pct(new: float, old: float) -> str:
         return f"{100 * (new / old - 1):+.1f} %"
 
     text = ("With the radii co-designed, E_total changes by "
-            + ", ".join(f"{pct(r.E_with, r.E_without)} in config {r.config}{mark(r)}" for r in done)
+            + ", ".join(f"{pct(r.E_with, r.E_without)} in config {r.config}{common.mark(r)}" for r in done)
             + " against Table II's radii, and the objective by "
             + ", ".join(f"{pct(r.objective_with, r.objective_without)}" for r in done) + ".")
     if any(r.E_with > r.E_without for r in done):
@@ -327,7 +317,7 @@ def answer(rows: list[RadiiRow]) -> str:
     off = [f"{m} (config {r.config})" for r in done for m, mu in r.muscles.items() if mu.off and not mu.off0]
     if off:
         text += f" Switched off with the radii free: {', '.join(off)}."
-    return "**Answer.** " + text + left_out(rows, done)
+    return "**Answer.** " + text + common.left_out(rows, done)
 
 
 def cost_s(data: dict) -> float:

@@ -14,7 +14,6 @@ design's own load the price is then the mesh's offset, which the book shows besi
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,9 +26,9 @@ from ..model.spec import digest
 from ..ocp import ipopt
 from ..ocp.layout import Guess
 from ..ocp.problem import StageProblem, StageResult
-from ..ocp.verify import VerifiedSolve, failures, verified_solve
+from ..ocp.verify import failures, verified_solve
 from ..results import ResultsFolder, cached_json, guess_from_dataset, spec_of, write_json
-from .common import pair_line, run_study, study_cost_s
+from .common import TableRow, pair_line, run_study, solve_pairs, study_cost_s
 from .protocol import SEARCH, Setting, Study
 
 __all__ = ["CONFIG", "LOADS_KG", "conditions", "jobs", "held_then_free", "solve",
@@ -121,7 +120,7 @@ def study(base: xr.Dataset, alternative: xr.Dataset | None, out: str | Path, seg
 
 
 @dataclass(frozen=True)
-class RobustnessRow:
+class RobustnessRow(TableRow):
     """One condition of ``penalties``: its name and load [kg] (None on the alternative waypoints),
     E_total [J] (Table IV's measure, eq. (32)'s positive power integrated) and the objective (eqs.
     23-24) of the held design against the co-designed one, the penalty [%] of holding it in each,
@@ -147,16 +146,12 @@ class RobustnessRow:
     k: dict[str, float]
     n: dict[str, float]
 
-    def to_dict(self) -> dict:
-        """The row as a plain dict, field for field (``failed`` a list)."""
-        return {**dataclasses.asdict(self), "failed": list(self.failed)}
 
 
 def penalties(data: dict) -> list[RobustnessRow]:
     """Per condition of the study's ``data`` (``study``), its ``RobustnessRow``."""
     table = []
-    for row in data["rows"]:
-        f, c = VerifiedSolve.from_dict(row["fixed"]), VerifiedSolve.from_dict(row["codesign"])
+    for row, f, c in solve_pairs(data, ("fixed", "codesign")):
         table.append(RobustnessRow(
             condition=row["name"], load_kg=row["load_kg"], E_held=f.E_total, E_codesigned=c.E_total,
             penalty_E_pct=100 * (f.E_total / c.E_total - 1), objective_held=f.objective,
