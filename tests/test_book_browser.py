@@ -317,7 +317,7 @@ def test_the_book_carries_its_source():
     assert archive.exists(), "the build did not archive the repository"
     with tarfile.open(archive) as tar:
         names = set(tar.getnames())
-    assert {"legmodel/pyproject.toml", "legmodel/legmodel/pendulum.py", "legmodel/LICENSE"} <= names
+    assert {"legmodel/pyproject.toml", "legmodel/legmodel/course/pendulum.py", "legmodel/LICENSE"} <= names
     intro = (HTML / "book" / "intro.html").read_text()
     assert 'href="../legmodel-source.tar.gz"' in intro
     assert "This build is of commit" in intro  # which commit the archive and the numbers are
