@@ -18,7 +18,7 @@ def test_the_source_archive_names_the_commit_it_was_made_from(tmp_path):
                           check=True).stdout.strip()
     assert f"commit `{head} (" in (tmp_path / "source.md").read_text()
     with tarfile.open(out) as tar:
-        assert "legmodel/legmodel/book/build.py" in tar.getnames()
+        assert "legmodel/legmodel/book/builder.py" in tar.getnames()
 
 
 @pytest.mark.slow
@@ -139,3 +139,27 @@ def test_the_accessor_reads_the_search_from_its_folder_and_does_not_run_it_again
     root = Study(SEARCH, "the search", searched, plan=lambda s: 0)
     got = book.study("after", quick, steps=(root, _toy("after", after=(SEARCH,))))
     assert got["inputs"] == {SEARCH: book.results_dir(quick)}
+
+
+def test_the_build_prints_one_line_at_a_time_from_many_steps():
+    """Steps run in threads: a line is written whole before another starts (the lines of two steps ran
+    into one when each wrote its text and its newline apart)."""
+    import threading
+    import time
+
+    out: list[str] = []
+
+    def slow_print(line: str) -> None:  # writes a character at a time, as a stream may
+        for ch in line + "\n":
+            out.append(ch)
+            time.sleep(0)
+
+    say = book.whole_lines(slow_print)
+    threads = [threading.Thread(target=lambda i=i: [say(f"step {i} line {j}") for j in range(50)]) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    lines = "".join(out).splitlines()
+    assert len(lines) == 200 and all(line.startswith("step ") and line.count("line") == 1 for line in lines)
+    assert book.whole_lines(None) is None

@@ -20,7 +20,7 @@ __all__ = ["process_pool"]
 
 
 #: imported once by the server, so that its workers start with them loaded (about 1 s each otherwise)
-PRELOAD = ["legmodel.search.driver", "legmodel.studies.sweep", "legmodel.book.build"]
+PRELOAD = ["legmodel.search.driver", "legmodel.studies.sweep", "legmodel.book.builder"]
 
 
 def process_pool(workers: int) -> ProcessPoolExecutor:

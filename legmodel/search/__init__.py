@@ -1,11 +1,11 @@
 """The global search over basins: the starts (``starts``), the jobs (``jobs``), which coarse optima
-go on (``candidates``), the multi-configuration driver (``driver``: the coarse starts and the
+go on (``ranking``), the multi-configuration driver (``driver``: the coarse starts and the
 seeds; ``refinement``; ``repair``: the nesting certificate's repair), one configuration on its own
 (``single``), results embedded in other configurations (``embedding``) and the basins found (``basins``).
 """
 
 from .basins import FINDINGS, ROBUST, basin_summary, findings, starts_table
-from .candidates import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coarse, best_candidate, candidates,
+from .ranking import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coarse, best_candidate, candidates,
                          motion_apart, start_records)
 from .driver import (INFEASIBLE, coarse_step, planned_jobs, reproduce, reproduce_groups, search_once, seed_step,
                      specs_for)

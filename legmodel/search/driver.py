@@ -24,9 +24,9 @@ from ..ocp.nesting import maps_into, used_muscles
 from ..results import write_json
 from ..runtime.parallel import executor, in_process, on_cluster, run_map
 from ..runtime.progress import stamped, ticker
-from .candidates import REFINE_MAX
 from .groups import Contexts, Group, Slot, cached, todo
 from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, seed_job, start_job
+from .ranking import REFINE_MAX
 from .refinement import refine_step
 from .repair import repair_step
 from .starts import start_plan

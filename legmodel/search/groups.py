@@ -13,8 +13,8 @@ from pathlib import Path
 
 from ..model.spec import RunSpec
 from ..results import ResultsFolder, result_attrs
-from .candidates import Coarse
 from .jobs import JobContext
+from .ranking import Coarse
 
 __all__ = ["Group", "Slot", "Contexts", "cached", "todo"]
 

@@ -6,7 +6,7 @@ as the differences between configurations. So each configuration is searched, no
 1. stages (a)-(c) of Fig. 5 on the coarse mesh (``rigid_job``, ``fixed_job``), then stage (d)
    from many starts (``start_job``, the plans of ``starts.start_plan``);
 2. every other configuration's best coarse result that is a point of this one (``seed_job``);
-3. the candidates (``candidates.candidates``) compared on the middle mesh (``middle_job``), the
+3. the candidates (``ranking.candidates``) compared on the middle mesh (``middle_job``), the
    best there refined to the final mesh and verified (``refine_job``);
 4. the nesting certificate on the final results, repaired where it fails by solving the
    contained configuration from the containing one's result (``repair_job``).
@@ -43,8 +43,8 @@ from ..solve.stages import (
     stage_problem,
     switched_off,
 )
-from .candidates import Coarse
 from .embedding import embed_result, embed_solution
+from .ranking import Coarse
 from .starts import PAPER_START, StartPlan, fit_time, gamma_of
 
 __all__ = ["JobContext", "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob",

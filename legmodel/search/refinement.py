@@ -15,9 +15,9 @@ import xarray as xr
 from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 from ..solve.stages import RELEASE_ITER
-from .candidates import MIDDLE_ITER, Coarse, candidates, ranking, start_records
 from .groups import Contexts, Slot
 from .jobs import MiddleJob, RefineJob, middle_job, refine_job
+from .ranking import MIDDLE_ITER, Coarse, candidates, ranking, start_records
 
 __all__ = ["middle_step", "refine_step", "refine_round", "result_objective", "passed", "better"]
 

@@ -15,7 +15,6 @@ from ..model.spec import RunSpec
 from ..ocp.problem import StageResult
 from ..results import PipelineResult
 from ..solve.stages import continue_mesh
-from .candidates import MIDDLE_ITER, best_candidate, candidates, start_records
 from .jobs import (
     FixedJob,
     JobContext,
@@ -28,6 +27,7 @@ from .jobs import (
     rigid_job,
     start_job,
 )
+from .ranking import MIDDLE_ITER, best_candidate, candidates, start_records
 from .starts import start_plan
 
 __all__ = ["run_pipeline"]

@@ -8,6 +8,7 @@ stragglers leave idle takes another step's next job, and no step waits for one i
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
@@ -18,7 +19,7 @@ from .notebooks import NOTEBOOKS
 from .params import setting_for
 from .registry import REGISTRY
 
-__all__ = ["compute", "run_steps", "planned_jobs", "study"]
+__all__ = ["compute", "run_steps", "planned_jobs", "study", "whole_lines"]
 
 
 def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
@@ -31,8 +32,22 @@ def compute(params: dict, jobs: int | None = None, progress: Callable[[str], Non
 
     setting = setting_for(params, with_variants)
     with process_pool(jobs or default_jobs()) as pool:
-        run_steps(steps, setting, pool, progress)
+        run_steps(steps, setting, pool, whole_lines(progress))
     return setting.folder
+
+
+def whole_lines(progress: Callable[[str], None] | None) -> Callable[[str], None] | None:
+    """``progress`` for many threads: one line at a time (``print`` writes a line and its newline
+    apart, so two steps' lines ran into one)."""
+    if progress is None:
+        return None
+    lock = threading.Lock()
+
+    def say(line: str) -> None:
+        with lock:
+            progress(line)
+
+    return say
 
 
 def run_steps(steps: Sequence[Study], setting: Setting, pool: object | None,

@@ -15,9 +15,9 @@ from pathlib import Path
 
 from ..runtime.progress import account, clock, phase, ticker
 from .assets import source_archive, vendor
-from .compute import compute, planned_jobs
 from .notebooks import GENERATED, NOTEBOOKS, execute
 from .params import ROOT, defaults
+from .scheduler import compute, planned_jobs
 
 __all__ = ["build"]
 
