@@ -57,9 +57,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p_info = sub.add_parser("info", help="parameters, units and the configurations' actuators")
     p_info.add_argument("--config", type=str, default=None, help="one configuration (number, name or JSON file)")
-    from . import commands as pipeline_cli  # the solve commands live beside the pipeline
+    from . import commands  # the solve commands, imported only when a command line is parsed
 
-    pipeline_cli.add_commands(sub)
+    commands.add_commands(sub)
     return parser
 
 

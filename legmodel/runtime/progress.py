@@ -28,8 +28,8 @@ class Account:
     seconds spent. ``history`` is a previous run's ``record()``: its seconds per job of each step
     estimate the steps not yet started, and its steps without jobs (the HTML) their duration.
 
-    Steps may run side by side, one per thread (the book runs the reproduction's chain of steps and
-    the fidelity chapter's together on one pool): each thread is in its own current step."""
+    Steps may run side by side, one per thread (the book starts each of its steps as soon as those
+    it runs after are done, all on one pool): each thread is in its own current step."""
 
     def __init__(self, plan: dict[str, int], history: dict | None = None) -> None:
         self.plan = dict(plan)
