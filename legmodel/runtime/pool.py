@@ -1,9 +1,10 @@
 """Local process pools whose workers start from a clean process.
 
 Why: the book runs its steps in threads of one process, and they build CasADi objects there. A
-worker forked from that process while another thread held one of CasADi's locks waited for it forever (measured: a quick book hung with one worker idle from its start, blocked
-in ``casadi::Sparsity::cachingmap_mtx``). ``forkserver`` workers are forked from a server process
-that runs no other thread.
+worker forked from that process while another thread held one of CasADi's locks waited for it
+forever (measured: a quick book hung with one worker idle from its start, blocked in
+``casadi::Sparsity::cachingmap_mtx``). ``forkserver`` workers are forked from a server process that
+runs no other thread.
 
 The server starts with the first pool and keeps that moment's environment and imports: a change to
 ``os.environ`` made later in the parent (``LEGMODEL_COMPILED``, a test's monkeypatch) does not reach
