@@ -1,4 +1,4 @@
-"""Command line: ``python -m legmodel info | reproduce | notebook``."""
+"""Command line: ``python -m legmodel info | reproduce | landscape | notebook | book``."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Solve commands of the command line: ``reproduce``, ``book``, ``notebook``."""
+"""Solve commands of the command line: ``reproduce``, ``landscape``, ``book``, ``notebook``."""
 
 from __future__ import annotations
 

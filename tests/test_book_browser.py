@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from legmodel import book
+
 ROOT = Path(__file__).resolve().parent.parent
 HTML = ROOT / "_build" / "html"
 SHOTS = ROOT / "_build" / "screenshots"
@@ -93,7 +95,8 @@ def chapters() -> list[Path]:
 
 def test_every_chapter_says_with_which_parameters_and_build_it_was_made():
     quick = {p.name: 'class="admonition warning quick-build"' in p.read_text() for p in chapters()}
-    assert len(quick) == 8 and len(set(quick.values())) == 1, f"the quick-build box on some chapters only: {quick}"
+    assert len(quick) == len(book.NOTEBOOKS) - len(book.STANDALONE)
+    assert len(set(quick.values())) == 1, f"the quick-build box on some chapters only: {quick}"
     for p in chapters():
         text = p.read_text()
         assert 'class="effective-parameters"' in text, f"{p.name}: no parameter table"

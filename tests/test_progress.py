@@ -54,8 +54,9 @@ def test_clock():
 def test_the_book_plans_its_jobs_before_it_starts(tmp_path):
     params = {**book.defaults(quick=True), "results": str(tmp_path)}
     plan = book.planned_jobs(params)
-    assert set(plan) == {"search", "pretension", "sweep", "landscapes", "sensitivity", "calibration", "prediction",
-                         "mechanism", "robustness", "holds", "radii", "notebooks"}
+    assert set(plan) == {s.name for s in book.REGISTRY} | {"notebooks"}
+    assert set(plan) >= {"search", "pretension", "sweep", "landscapes", "sensitivity", "calibration", "prediction",
+                         "mechanism", "robustness", "holds", "radii"}
     # five configurations and three variant groups of two, none cached: every one has its starts and refinement
     assert plan["search"] >= 5 + 3 * 2
     assert plan["sweep"] == 5 * 3 * 4

@@ -333,7 +333,7 @@ class Method:
                 raise ParameterError(f"Method.{name} = {value!r}: choose one of {', '.join(choices)}")
 
 
-#: The valid choices of each field of ``Method``, from its annotations.
+#: The valid choices of each field of ``Method``: the values of its fields' ``Literal`` types.
 METHOD_CHOICES: dict[str, tuple[str, ...]] = {
     "scheme": get_args(Scheme),
     "formulation": get_args(Formulation),

@@ -40,7 +40,7 @@ class TaskSequence:
     name: str = "custom"
     description: str = ""
     #: the problem's reading a fitted sequence belongs to, as ``--set`` assignments (SECTION.FIELD,
-    #: value), applied by ``reproduce.specs_for`` before the caller's own overrides
+    #: value), applied by ``search.driver.specs_for`` before the caller's own overrides
     reading: tuple[tuple[str, object], ...] = ()
     #: per task: 0 for a move, else the fixed duration [s] of a hold of the previous task's waypoint
     #: (empty: no holds); ``with_holds`` builds it from holds per waypoint

@@ -84,7 +84,7 @@ class StageProblem:
     config: a configuration (or its number or name; the rigid stage uses its SEA data only);
     tasks: the waypoint sequence; gamma_fixed: design of the ``"fixed"`` stage (k..., n...) in
     physical units; held: muscles of a ``"codesign"`` stage whose design is held at the given
-    (k [N/m], n [rad/m]) while the others stay free (``pipeline.switched_off``);
+    (k [N/m], n [rad/m]) while the others stay free (``solve.stages.switched_off``);
     slack_between: also hold eq. (44) between the points (``path.SLACK_HULL``); the pipeline drops
     it on the coarse mesh of a continuation, where it only slows the search for a basin.
     """

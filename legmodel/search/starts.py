@@ -41,7 +41,7 @@ StartKind = Literal["paper", "design", "motion", "seed"]
 @dataclasses.dataclass(frozen=True)
 class StartPlan:
     """One start of stage (d) (of stage (c) for the baseline): its kind, its starting design
-    (muscle -> (k [N/m], n [-]); empty for the baseline and for seeds), its per-task time factors
+    (muscle -> (k [N/m], n [rad/m]); empty for the baseline and for seeds), its per-task time factors
     (no unit; None: the motion as found) and, for a seed, the configuration it comes from."""
 
     kind: StartKind

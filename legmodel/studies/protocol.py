@@ -63,7 +63,7 @@ class Study:
 
     ``compute(setting, pool, progress, inputs)`` returns the step's result (cached by the study
     itself), ``inputs`` holding the results of the steps named in ``after``; ``plan(setting)`` is
-    its jobs estimated before it starts (cached ones not counted); ``cost(result)`` its solver
+    its jobs estimated before it starts (cached ones not counted where that is known then); ``cost(result)`` its solver
     time [core-s] where it records one. ``title`` says what it computes in its progress line.
     ``notebook`` and ``parameters`` (name -> (default, accepted types)) add parameters of the
     study to its chapter's notebook."""

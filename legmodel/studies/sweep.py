@@ -146,7 +146,7 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
     ``segments``: solve the sweep on this coarser mesh (a divisor of the results' segments)
     instead of the results' own; the book does so at paper size, where a 50-segment solve per
     point would not fit its time budget. ``pool``: a process pool to run the points on instead of
-    one of its own (the book shares one between the sweep and the reproduction-notes variants).
+    one of its own (the book shares one between all its steps).
     """
     folder = ResultsFolder(results)
     out = Path(out) if out is not None else folder.path / "sweep.json"
@@ -161,7 +161,8 @@ def run_sweep(results: str | Path, configs: Sequence[int] = (0, 1, 2, 3, 4), out
         return cached
     jobs = sweep_jobs(bases, swept, factors, segments)
     if progress:
-        where = f"Dask scheduler {scheduler}" if scheduler else f"{workers} local process(es)"
+        where = (f"Dask scheduler {scheduler}" if scheduler else "the shared pool" if pool is not None
+                 else f"{workers} local process(es)")
         progress(f"sweep: {len(jobs)} warm-started solves on {where}")
     place = executor(workers, scheduler) if scheduler or pool is None else contextlib.nullcontext(pool)
     with place as on:  # each worker builds a configuration once (cached_problem)
