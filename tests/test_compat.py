@@ -22,7 +22,7 @@ OLD = Path(__file__).resolve().parent / "data" / "v0.9.3"
 #: Where a solve started at the old file's solution ends, as legmodel 0.9.3 computed it (flat package,
 #: commit cc73578, derivatives compiled): 48 iterations, 2.3e-5 above the stored optimum (the start is
 #: rebuilt from the stored points, not the solver's own variables). Any change to the model, the
-#: transcription or the cost moves it far more than this test allows.
+#: transcription or the cost moves it far more than this test allows (1e-7).
 RESOLVED_0_9_3 = 4.700728287669502
 
 
@@ -56,5 +56,5 @@ def test_an_old_result_has_the_same_energy_and_optimum_today(old):
     assert energies(problem, guess)["E_total"] == pytest.approx(stored, rel=1e-9)
     r = problem.solve(guess, options=ipopt.nearby(spec.settings), progress=None)
     assert r.success
-    assert r.objective == pytest.approx(RESOLVED_0_9_3, rel=1e-9)
+    assert r.objective == pytest.approx(RESOLVED_0_9_3, rel=1e-7)  # another CPU may round otherwise
     assert r.objective == pytest.approx(old.attrs["stages"][-1]["objective"], rel=1e-4)
