@@ -6,10 +6,16 @@ pulley radii. The paper's five are built in (numbers 0-4); another is defined in
 
     {"name": "sol-vas-gas", "muscles": {"SOL": [-0.075, 0, 0], "VAS": [0, 0.075, 0], "GAS": [-0.075, -0.035, 0]}}
 
-with radii [m] on (ankle, knee, hip), signs as in Table II. Optional fields: "title",
-"actuators": any ``ActuatorParams`` field (for example {"n_max": 1e5, "sea_k": 800}), and
-"free_radii": muscles whose pulley radii are co-designed beside k and n (beyond the paper), each
-radius's sign kept and its magnitude within ``radius_min``-``radius_max``, starting from the given one.
+with radii [m] on (ankle, knee, hip): each a finite number, zero where the muscle does not span the
+joint, else of magnitude within ``RADIUS_RANGE`` (1 mm to 0.25 m: no pulley is smaller, none is
+wider than half a link). A muscle of Table II (SOL, VAS, GMAX, GAS, RF, HAM) keeps Table II's signs,
+the sign convention of eq. (5) (Delta = p + r . q): it spans the same joints in the same sense, its
+radii may differ. Any other name is a muscle of your own, which the file must say it defines:
+``"new_muscles": ["MINE"]`` (so that a typo such as ``SOLL`` is refused, not read as a new muscle).
+Optional fields: "title", "actuators": any ``ActuatorParams`` field (for example {"n_max": 1e5,
+"sea_k": 800}), "new_muscles", and "free_radii": muscles whose pulley radii are co-designed beside
+k and n (beyond the paper), each radius's sign kept and its magnitude within
+``radius_min``-``radius_max``, starting from the given one.
 """
 
 from __future__ import annotations
@@ -23,9 +29,13 @@ import numpy as np
 from .actuators import Actuator, muscle, sea
 from .design import Design
 from .jsonfile import read_json
-from .params import ActuatorParams, ParameterError
+from .params import TABLE_II_RADII, ActuatorParams, ParameterError, finite_numbers
 
-__all__ = ["Configuration", "ConfigurationError", "configuration", "CONFIGURATIONS"]
+__all__ = ["Configuration", "ConfigurationError", "configuration", "distinct", "CONFIGURATIONS", "RADIUS_RANGE"]
+
+#: The physical range [m] of a nonzero pulley radius's magnitude (the module's docstring).
+RADIUS_RANGE = (1e-3, 0.25)
+_TABLE_II = dict(TABLE_II_RADII)
 
 
 class ConfigurationError(ValueError):
@@ -61,7 +71,24 @@ class Configuration:
         if missing:
             raise ConfigurationError(f"configuration {self.name!r}: no pulley radii for {', '.join(missing)}; "
                                      f"known muscles are {', '.join(known)}")
+        for m in self.muscles:
+            self._check_radii(m, known[m])
         self._check_free_radii()
+
+    def _check_radii(self, m: str, r: tuple[float, float, float]) -> None:
+        """Each nonzero radius within ``RADIUS_RANGE``; a Table II muscle with Table II's signs."""
+        lo, hi = RADIUS_RANGE
+        for joint, v in zip(("ankle", "knee", "hip"), r, strict=True):
+            if v and not lo <= abs(v) <= hi:
+                raise ConfigurationError(f"configuration {self.name!r}: {m}'s {joint} radius {v:g} m: a nonzero "
+                                         f"pulley radius has a magnitude of {lo:g}-{hi:g} m")
+        table = _TABLE_II.get(m)
+        sign = lambda v: (v > 0) - (v < 0)  # noqa: E731
+        if table is not None and [sign(v) for v in r] != [sign(v) for v in table]:
+            raise ConfigurationError(
+                f"configuration {self.name!r}: {m}'s radii {list(r)} m do not have Table II's signs "
+                f"{list(table)} (the joints it spans and the sense it pulls, eq. 5); a muscle of other "
+                "signs is one of your own: give it another name and list it in \"new_muscles\"")
 
     def _check_free_radii(self) -> None:
         ap = self.params
@@ -156,17 +183,46 @@ CONFIGURATIONS: tuple[Configuration, ...] = tuple(
     Configuration(name, muscles, number=number, title=title) for number, name, title, muscles in _TABLE)
 
 
-def _from_dict(data: dict, source: str) -> Configuration:
+_FIELDS = ("name", "muscles", "title", "actuators", "new_muscles", "free_radii")
+
+
+def _muscle_radii(data: dict, source: str, file: bool) -> dict[str, tuple[float, ...]]:
+    """The file's muscles and their radii, each refused by name where it is not three finite numbers; in
+    a file (``file``), a name outside Table II only if ``new_muscles`` lists it."""
+    new = data.get("new_muscles", [])
+    if not (isinstance(new, list | tuple) and all(isinstance(m, str) for m in new)):
+        raise ConfigurationError(f"{source}: 'new_muscles' must be a list of the names of the muscles it defines")
+    table = ", ".join(_TABLE_II)
+    clash = [m for m in new if m in _TABLE_II or m not in data["muscles"]]
+    if clash:
+        raise ConfigurationError(f"{source}: new_muscles {clash[0]!r} must name a muscle of its 'muscles' that is "
+                                 f"not one of Table II's ({table})")
+    out = {}
+    for m, r in data["muscles"].items():
+        if file and m not in _TABLE_II and m not in new:
+            raise ConfigurationError(f"{source}: unknown muscle {m!r}; the known muscles are {table} (a muscle of "
+                                     f"your own: list it in \"new_muscles\": [{m!r}])")
+        try:
+            out[m] = finite_numbers(f"muscle {m}", r, 3, "radii [m] on ankle, knee, hip (e.g. [-0.075, 0, 0])")
+        except ParameterError as err:
+            raise ConfigurationError(f"{source}: {err}") from None
+    return out
+
+
+def _from_dict(data: dict, source: str, file: bool = False) -> Configuration:
     if not isinstance(data, dict) or "name" not in data or not isinstance(data.get("muscles", {}), dict):
         raise ConfigurationError(f"{source}: a configuration needs a 'name' and a 'muscles' object "
                                  "{name: [r_ankle, r_knee, r_hip]}")
-    unknown = sorted(set(data) - {"name", "muscles", "title", "actuators", "number", "free_radii"})
+    unknown = sorted(set(data) - {*_FIELDS, "number"})
     if unknown:
         raise ConfigurationError(f"{source}: unknown field(s) {', '.join(unknown)}; "
-                                 "valid fields are name, muscles, title, actuators, free_radii")
+                                 f"valid fields are {', '.join(_FIELDS)}")
     if not isinstance(data.get("free_radii", []), list | tuple):
         raise ConfigurationError(f"{source}: 'free_radii' must be a list of muscle names")
+    if not isinstance(data.get("actuators") or {}, dict):
+        raise ConfigurationError(f"{source}: 'actuators' must be an object of ActuatorParams fields")
     act = dict(data.get("actuators") or {})
+    own = _muscle_radii({"muscles": {}, **data}, source, file)
     try:
         for key in ("sea_motor", "ma_motor"):
             if isinstance(act.get(key), dict):
@@ -174,7 +230,7 @@ def _from_dict(data: dict, source: str) -> Configuration:
 
                 act[key] = MotorParams(**act[key])
         radii = dict(ActuatorParams().radii)
-        radii.update({m: tuple(r) for m, r in data["muscles"].items()})
+        radii.update(own)
         params = ActuatorParams(**{**act, "radii": tuple(radii.items())})
         return Configuration(str(data["name"]), tuple(data["muscles"]), params, data.get("number"),
                              data.get("title", "") or "", tuple(data.get("free_radii", ())))
@@ -194,7 +250,7 @@ def configuration(key: int | str | dict | Path | Configuration, params: Actuator
     elif isinstance(key, Path) or (isinstance(key, str) and key.endswith(".json")):
         path = Path(key)
         data = read_json(path, "configuration", ConfigurationError)
-        found = _from_dict(data, f"configuration file {path}")
+        found = _from_dict(data, f"configuration file {path}", file=True)
     else:
         found = next((c for c in CONFIGURATIONS
                       if key == c.number or (isinstance(key, str) and key in (c.name, c.label))), None)
@@ -207,3 +263,21 @@ def configuration(key: int | str | dict | Path | Configuration, params: Actuator
     radii = dict(params.radii)
     radii.update({m: found.params.radius(m) for m in found.muscles if m not in radii})
     return dataclasses.replace(found, params=dataclasses.replace(params, radii=tuple(radii.items())))
+
+
+def distinct(keys: Sequence) -> tuple[list[Configuration], list[str]]:
+    """The configurations ``keys`` name (``configuration``), each once, and a note per one named twice
+    (``2`` and ``"single-bi"``, or ``0, 0``: solved once). Two different configurations with one label
+    are refused: their results would share one file."""
+    found: dict[str, Configuration] = {}
+    named: dict[str, list[str]] = {}
+    for key in keys:
+        c = configuration(key)
+        if c.label in found and found[c.label] != c:
+            raise ConfigurationError(f"two different configurations are labelled {c.label!r} ({named[c.label][0]}, "
+                                     f"{key}): their results would share config-{c.label}.nc; rename one")
+        found.setdefault(c.label, c)
+        named.setdefault(c.label, []).append(str(key))
+    notes = [f"configuration {label} is named {len(names)} times ({', '.join(names)}): solved once"
+             for label, names in named.items() if len(names) > 1]
+    return list(found.values()), notes

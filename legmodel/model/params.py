@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from collections.abc import Mapping
 from typing import Any, Literal, get_args
 
@@ -20,6 +21,8 @@ __all__ = [
     "Method",
     "METHOD_CHOICES",
     "positive",
+    "is_number",
+    "finite_numbers",
     "Scheme",
     "Formulation",
     "Model",
@@ -59,21 +62,49 @@ def _strict(cls):
     return cls
 
 
+def is_number(value: Any) -> bool:
+    """A finite real number; ``True`` is no number here (JSON's ``true`` must not read as 1 m)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def positive(obj: Any, *names: str) -> None:
     """Refuse, naming the field, any of ``names`` on ``obj`` that is not a finite number above zero."""
     for name in names:
         value = getattr(obj, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        if not (is_number(value) and value > 0):
             raise ParameterError(f"{type(obj).__name__}.{name} = {value!r}: must be a positive number")
 
 
 def _non_negative(obj: Any, *names: str) -> None:
     for name in names:
         value = getattr(obj, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+        if not (is_number(value) and value >= 0):
             raise ParameterError(
                 f"{type(obj).__name__}.{name} = {value!r}: must be a non-negative number"
             )
+
+
+def _finite(obj: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not is_number(value):
+            raise ParameterError(f"{type(obj).__name__}.{name} = {value!r}: must be a finite number")
+
+
+def _whole(obj: Any, name: str, least: int) -> None:
+    value = getattr(obj, name)
+    if not (isinstance(value, int) and not isinstance(value, bool) and value >= least):
+        raise ParameterError(f"{type(obj).__name__}.{name} = {value!r}: must be a whole number >= {least}")
+
+
+def finite_numbers(owner: str, value: Any, count: int, what: str) -> tuple[float, ...]:
+    """``value`` as ``count`` finite floats, else one line naming ``owner`` and what it must hold
+    (a scalar where a list belongs, a bool, a string, NaN or Infinity are refused)."""
+    listed = not isinstance(value, str | bytes | Mapping) and hasattr(value, "__len__") and hasattr(value, "__iter__")
+    if not (listed and len(value) == count and all(is_number(v) for v in value)):
+        words = {2: "two", 3: "three"}.get(count, str(count))
+        raise ParameterError(f"{owner} = {value!r}: needs {words} {what}, each a finite number")
+    return tuple(float(v) for v in value)
 
 
 def _ordered(obj: Any, lower: str, upper: str, index: int | None = None) -> None:
@@ -153,14 +184,13 @@ class LegParams:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, m * l**2 / 12.0)
             _non_negative(self, name)
+        _finite(self, "x_heel", "x_toe")
         _ordered(self, "x_heel", "x_toe")
         if not self.x_heel <= 0.0 <= self.x_toe:
             raise ParameterError("LegParams: the ankle (x = 0) must lie between x_heel and x_toe")
         for name in ("q_min", "q_max"):
-            value = tuple(float(v) for v in getattr(self, name))
-            if len(value) != 3:
-                raise ParameterError(f"LegParams.{name}: needs three joint angles, got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, finite_numbers(f"LegParams.{name}", getattr(self, name), 3,
+                                                   "joint angles [rad] (ankle, knee, hip)"))
         for i in range(3):
             _ordered(self, "q_min", "q_max", i)
 
@@ -217,9 +247,14 @@ class ActuatorParams:
         _ordered(self, "n_min", "n_max")
         _ordered(self, "radius_min", "radius_max")
         radii = []
-        for name, r in dict(self.radii).items():
-            r = tuple(float(v) for v in r)
-            if len(r) != 3 or not any(r):
+        try:
+            given = dict(self.radii).items()
+        except (TypeError, ValueError):
+            raise ParameterError(f"ActuatorParams.radii = {self.radii!r}: needs muscle -> three radii [m]") from None
+        for name, r in given:
+            r = finite_numbers(f"ActuatorParams.radii[{name!r}]", r, 3, "radii [m] on ankle, knee, hip "
+                                   "(e.g. [-0.075, 0, 0])")
+            if not any(r):
                 raise ParameterError(
                     f"ActuatorParams.radii[{name!r}] = {r!r}: needs three radii, not all zero"
                 )
@@ -278,15 +313,14 @@ class ProblemSettings:
     max_wall_s: float | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.segments, int) and self.segments >= 1):
-            raise ParameterError(f"ProblemSettings.segments = {self.segments!r}: must be a whole number >= 1")
-        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
-            raise ParameterError(f"ProblemSettings.max_iter = {self.max_iter!r}: must be a whole number >= 1")
+        _whole(self, "segments", 1)
+        _whole(self, "max_iter", 1)
         positive(self, "T_max", "T_task_min", "tol")
+        _finite(self, "theta2_min")
         if self.max_wall_s is not None:
             positive(self, "max_wall_s")
         for name in ("zmp_bounds", "zmp_bounds_rigid"):
-            lo, hi = getattr(self, name)
+            lo, hi = finite_numbers(f"ProblemSettings.{name}", getattr(self, name), 2, "bounds [m] (lower, upper)")
             if not lo < hi:
                 raise ParameterError(f"ProblemSettings.{name} = {(lo, hi)!r}: lower must be below upper")
 

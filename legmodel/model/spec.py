@@ -21,6 +21,12 @@ from .tasks import TaskSequence, load_tasks
 __all__ = ["Strategy", "RunSpec", "SECTIONS", "parse_overrides", "digest"]
 
 
+def _whole(value: object) -> bool:
+    """A whole number (an int, or a float such as 10.0 that is one); no bool."""
+    return (isinstance(value, int | float) and not isinstance(value, bool) and value == value
+            and float(value).is_integer())
+
+
 @dataclasses.dataclass(frozen=True)
 class Strategy:
     """How the pipeline of Fig. 5 searches (the README's basin strategy).
@@ -36,10 +42,13 @@ class Strategy:
 
     def __post_init__(self) -> None:
         if self.mesh is not None:
-            object.__setattr__(self, "mesh", tuple(int(m) for m in self.mesh))
-            if not self.mesh or min(self.mesh) < 1:
-                raise ParameterError(f"Strategy.mesh = {self.mesh!r}: needs sizes >= 1")
-        if not (isinstance(self.starts, int) and self.starts >= 1):
+            mesh = self.mesh if isinstance(self.mesh, list | tuple) else (self.mesh,)
+            if not mesh or not all(_whole(m) and m >= 1 for m in mesh):
+                raise ParameterError(f"Strategy.mesh = {self.mesh!r}: needs whole sizes >= 1 (segments per task)")
+            if any(b <= a for a, b in zip(mesh[:-1], mesh[1:], strict=True)):
+                raise ParameterError(f"Strategy.mesh = {self.mesh!r}: the sizes must increase (coarse to fine)")
+            object.__setattr__(self, "mesh", tuple(int(m) for m in mesh))
+        if not (isinstance(self.starts, int) and not isinstance(self.starts, bool) and self.starts >= 1):
             raise ParameterError(f"Strategy.starts = {self.starts!r}: must be a whole number >= 1")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ParameterError(f"Strategy.seed = {self.seed!r}: must be a whole number >= 0")

@@ -23,7 +23,7 @@ import numpy as np
 
 from .jsonfile import read_json
 from .leg import get_leg
-from .params import LegParams
+from .params import LegParams, ParameterError, finite_numbers
 
 __all__ = ["TaskSequence", "TaskError", "load_tasks", "short_tasks", "holding_hip_angle", "validate"]
 
@@ -167,15 +167,28 @@ def validate(tasks: TaskSequence, params: LegParams | None = None, theta2_min: f
                 )
 
 
-def _from_dict(data: dict, default_name: str) -> TaskSequence:
-    try:
-        waypoints = tuple(tuple(float(v) for v in w) for w in data["waypoints"])
-    except (KeyError, TypeError, ValueError) as err:
-        raise TaskError(f"{default_name}: a task file needs a list 'waypoints' of [theta1, theta2] pairs "
-                        f"({err})") from None
+def _waypoints(data: object, source: str) -> tuple[tuple[float, float], ...]:
+    """The file's waypoints, each two finite angles [rad] (no bool, no NaN or Infinity), else one line
+    naming the waypoint."""
+    way = data.get("waypoints") if isinstance(data, dict) else None
+    if not isinstance(way, list | tuple) or not way:
+        raise TaskError(f"{source}: a task file needs a list 'waypoints' of [theta1, theta2] pairs [rad]")
+    out = []
+    for i, w in enumerate(way, start=1):
+        try:
+            out.append(finite_numbers(f"waypoint {i}", w, 2, "angles [rad] (theta1, theta2)"))
+        except ParameterError as err:
+            raise TaskError(f"{source}: {err}") from None
+    return tuple(out)
+
+
+def _from_dict(data: dict, default_name: str, source: str | None = None) -> TaskSequence:
+    """``source`` (the file) names it in errors, else ``default_name``."""
+    source = source or default_name
+    waypoints = _waypoints(data, source)
     reading = data.get("reading", {})
     if not isinstance(reading, dict) or not all(isinstance(k, str) and "." in k for k in reading):
-        raise TaskError(f"{default_name}: 'reading' must map SECTION.FIELD names to values, e.g. "
+        raise TaskError(f"{source}: 'reading' must map SECTION.FIELD names to values, e.g. "
                         '{"weights.w_time": 2.0}')
     name, description = data.get("name", default_name), data.get("description", "")
     if "hold" not in data:
@@ -184,10 +197,10 @@ def _from_dict(data: dict, default_name: str) -> TaskSequence:
     if isinstance(hold, int | float) and not isinstance(hold, bool):
         hold = [float(hold)] * (len(waypoints) - 1) + [0.0]  # every waypoint but the final rest
     if not isinstance(hold, list) or not all(isinstance(h, int | float) and not isinstance(h, bool) for h in hold):
-        raise TaskError(f"{default_name}: 'hold' must be seconds, one number for every waypoint but the last "
+        raise TaskError(f"{source}: 'hold' must be seconds, one number for every waypoint but the last "
                         f"or a list with one per waypoint, got {hold!r}")
     return TaskSequence.with_holds(waypoints, [float(h) for h in hold], name, description,
-                                   tuple(sorted(reading.items())), source=default_name)
+                                   tuple(sorted(reading.items())), source=source)
 
 
 def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,
@@ -208,7 +221,12 @@ def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParam
         tasks = _from_dict(json.loads(text), str(source))
     else:
         path = Path(source)
-        tasks = _from_dict(read_json(path, "task", TaskError), path.stem)
+        tasks = _from_dict(read_json(path, "task", TaskError), path.stem, f"task file {path}")
+        try:
+            validate(tasks, params, theta2_min)
+        except TaskError as err:
+            raise TaskError(f"task file {path}: {err}") from None
+        return tasks
     validate(tasks, params, theta2_min)
     return tasks
 

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 
-from ..model.configurations import Configuration
+from ..model.configurations import Configuration, distinct
 from ..model.params import LegParams, Method, ParameterError, ProblemSettings, Weights
 from ..model.spec import RunSpec, Strategy, digest
 from ..model.tasks import TaskSequence
@@ -41,12 +41,13 @@ def specs_for(configs: Sequence[int | str | Configuration | dict], tasks: str | 
               weights: Weights | None = None, settings: ProblemSettings | None = None, leg: LegParams | None = None,
               method: Method | None = None, strategy: Strategy | None = None,
               overrides: list[str] | dict | None = None) -> list[RunSpec]:
-    """One validated specification per configuration (every value checked before any solve); a task
-    sequence's ``reading`` is applied first, then ``overrides``."""
+    """One validated specification per configuration (every value checked before any solve), a
+    configuration named twice once (``configurations.distinct``); a task sequence's ``reading`` is
+    applied first, then ``overrides``."""
     if not configs:
         raise ParameterError("no configuration requested")
     specs = [RunSpec(c, tasks, weights or Weights(), settings or ProblemSettings(), leg or LegParams(),
-                     method or Method(), strategy or Strategy()) for c in configs]
+                     method or Method(), strategy or Strategy()) for c in distinct(configs)[0]]
     if specs[0].tasks.reading:  # a fitted sequence brings the reading it was fitted under
         try:
             specs = [s.override(dict(s.tasks.reading)) for s in specs]
