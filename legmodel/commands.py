@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
+from collections.abc import Callable
 
-from .model.params import METHOD_CHOICES, ProblemSettings, Weights
+from .model.params import METHOD_CHOICES, ParameterError, ProblemSettings, Weights
 from .model.spec import Strategy
 
 __all__ = ["add_commands"]
@@ -15,21 +17,62 @@ def _list(text: str) -> list[str]:
     return [c.strip() for c in text.split(",") if c.strip()]
 
 
+def _one_line(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """A command whose failed file operation (a full disk, a file-size limit) is one line naming the
+    file (``cli.main`` prints a ValueError as ``error: ...``, exit 2), not a traceback."""
+    @functools.wraps(run)
+    def wrapped(args: argparse.Namespace) -> int:
+        try:
+            return run(args)
+        except OSError as err:
+            where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+            raise ValueError(f"{where}{err.strerror or err}") from None
+    return wrapped
+
+
+def _jobs(args: argparse.Namespace) -> int | None:
+    if args.jobs is not None and args.jobs < 1:
+        raise ParameterError(f"--jobs {args.jobs}: must be a whole number >= 1 (processes; leave it out for one "
+                             "per core)")
+    return args.jobs
+
+
+def _strategy(args: argparse.Namespace) -> Strategy:
+    """--mesh, --starts and --seed, refused naming the option."""
+    try:
+        mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh is not None else None
+    except ValueError:
+        raise ParameterError(f"--mesh {args.mesh!r}: write increasing segment counts ending at --segments, "
+                             "e.g. --mesh 10,25,50") from None
+    try:
+        Strategy(mesh=mesh).mesh_for(args.segments)
+    except ParameterError as err:
+        raise ParameterError(f"--mesh {args.mesh} --segments {args.segments}: {err}") from None
+    return Strategy(mesh=mesh, starts=args.starts, seed=args.seed)
+
+
+@_one_line
 def _reproduce(args: argparse.Namespace) -> int:
+    from .model.configurations import distinct
     from .model.params import Method
+    from .results.preflight import LOG_BYTES, check_out, result_bytes
     from .search.driver import reproduce, specs_for
 
+    jobs = _jobs(args)
     weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
-    mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh else None
     method = Method(**{name: getattr(args, name) for name in METHOD_CHOICES})
-    specs = specs_for(_list(args.configs), args.tasks, weights, settings, method=method,
-                      strategy=Strategy(mesh=mesh, starts=args.starts, seed=args.seed), overrides=args.set)
+    configs, notes = distinct(_list(args.configs))
+    for note in notes:
+        print(f"note: --configs {args.configs}: {note}", file=sys.stderr)
+    specs = specs_for(configs, args.tasks, weights, settings, method=method, strategy=_strategy(args),
+                      overrides=args.set)
+    check_out(args.out, "--out", result_bytes(specs), LOG_BYTES * len(specs))
     if specs[0].tasks.reading:  # it replaces the weights and method given above; only --set beats it
         print(f"tasks {specs[0].tasks.name}: its reading applies: "
               + ", ".join(f"{k}={v}" for k, v in specs[0].tasks.reading) + " (change it with --set)", file=sys.stderr)
-    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=args.jobs, scheduler=args.scheduler)
+    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler)
     status = 0
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
@@ -92,24 +135,30 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--no-html", action="store_true", help="stop after executing the notebooks")
     b.set_defaults(run=_book)
 
-    n = sub.add_parser("notebook", help="rerun one notebook with other parameters (papermill)")
-    n.add_argument("name", help="modelling, trajectory_optimisation, results, explore or reproduction_notes")
+    n = sub.add_parser("notebook", help="rerun one notebook with other parameters (papermill)",
+                       formatter_class=_NotebookHelp)
+    n.add_argument("name", help="the notebook (listed by --help)")
     n.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
                    help="a parameter, its value as Python literal (e.g. -p configs \"[0, 2]\" -p w_time 2.0)")
     n.add_argument("--quick", action="store_true", help="start from the quick defaults")
-    n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated)")
+    n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated); paths "
+                                               "are read from the working directory, as in -p results DIR")
     n.set_defaults(run=_notebook)
 
 
+@_one_line
 def _landscape(args: argparse.Namespace) -> int:
     from .results import ResultsFolder
+    from .results.preflight import check_out
     from .runtime.parallel import executor
     from .studies.landscape import landscape
 
+    jobs = _jobs(args)
     folder = ResultsFolder(args.results)
     ds = folder.read(args.config)
+    check_out(folder.path, "--results", logs=2**20)  # one small JSON file
     out = folder.path / f"landscape-{ds.attrs['configuration']}-{args.muscle}.json"
-    with executor(args.jobs or None, args.scheduler) as pool:
+    with executor(jobs, args.scheduler) as pool:
         data = landscape(ds, args.muscle, out, args.size, args.segments, pool)
     bad = sum(not p["converged"] for p in data["points"])
     print(f"{out}: {len(data['points'])} points, {bad} not converged, {data['wall_s']:.0f} s")
@@ -119,14 +168,27 @@ def _landscape(args: argparse.Namespace) -> int:
 def _book(args: argparse.Namespace) -> int:
     from .book import build
 
-    return build(quick=args.quick, jobs=args.jobs, html=not args.no_html)
+    return build(quick=args.quick, jobs=_jobs(args), html=not args.no_html)
 
 
+class _NotebookHelp(argparse.HelpFormatter):
+    """Lists the book's notebooks (``book.NOTEBOOKS``, read from ``_toc.yml``) only when the help is
+    shown: importing the book costs every other command a second."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.dest == "name":
+            from .book import NOTEBOOKS
+
+            return "one of " + ", ".join(NOTEBOOKS)
+        return super()._get_help_string(action)
+
+
+@_one_line
 def _notebook(args: argparse.Namespace) -> int:
     import ast
-    from pathlib import Path
 
-    from .book import GENERATED, check_parameters, execute
+    from .book import GENERATED, absolute_paths, check_parameters, execute, results_dir
+    from .results.preflight import check_out
 
     params = {}
     for name, value in args.parameter:
@@ -134,7 +196,11 @@ def _notebook(args: argparse.Namespace) -> int:
             params[name] = ast.literal_eval(value)
         except (ValueError, SyntaxError):
             params[name] = value  # a plain string, such as a task file
-    check_parameters(args.name, params, quick=args.quick)
-    out = execute(args.name, params, Path(args.out) if args.out else GENERATED, quick=args.quick)
-    print(f"executed {args.name} -> {out}")
+    params = absolute_paths(params)  # as the user wrote them, from here (the notebook runs in notebooks/)
+    merged = check_parameters(args.name, params, quick=args.quick)
+    out = check_out(args.out or GENERATED, "--out", logs=2**20)
+    if "results" in merged:  # the notebook solves what its folder lacks
+        check_out(results_dir(merged), "-p results", logs=2**20)
+    done = execute(args.name, params, out, quick=args.quick)
+    print(f"executed {args.name} -> {done}")
     return 0

@@ -8,12 +8,12 @@ makes the whole book.
 from .assets import VENDOR, source_archive, vendor
 from .builder import build
 from .scheduler import compute, planned_jobs, run_steps, study, whole_lines
-from .notebooks import (EXTRA, GENERATED, NOTEBOOKS, STANDALONE, chapter_parameters, check_parameters, execute,
-                        inputs_key)
+from .notebooks import (EXTRA, GENERATED, NOTEBOOKS, STANDALONE, absolute_paths, chapter_parameters, check_parameters,
+                        execute, inputs_key)
 from .params import ROOT, VARIANT_CONFIGS, defaults, results_dir, setting_for, specs, sweep_mesh, variants
 from .registry import REGISTRY, SEARCH_STEP, search_groups, step
 
 __all__ = ["ROOT", "NOTEBOOKS", "STANDALONE", "EXTRA", "GENERATED", "VENDOR", "VARIANT_CONFIGS", "REGISTRY",
            "SEARCH_STEP", "defaults", "specs", "results_dir", "variants", "sweep_mesh", "setting_for", "vendor",
-           "source_archive", "chapter_parameters", "check_parameters", "execute", "inputs_key", "compute",
-           "run_steps", "planned_jobs", "study", "step", "search_groups", "build", "whole_lines"]
+           "source_archive", "absolute_paths", "chapter_parameters", "check_parameters", "execute", "inputs_key",
+           "compute", "run_steps", "planned_jobs", "study", "step", "search_groups", "build", "whole_lines"]

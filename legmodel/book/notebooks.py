@@ -10,8 +10,8 @@ from pathlib import Path
 from .params import ROOT, defaults, results_dir, specs
 from .registry import REGISTRY
 
-__all__ = ["NOTEBOOKS", "STANDALONE", "EXTRA", "GENERATED", "chapter_parameters", "check_parameters", "execute",
-           "inputs_key"]
+__all__ = ["NOTEBOOKS", "STANDALONE", "EXTRA", "GENERATED", "absolute_paths", "chapter_parameters",
+           "check_parameters", "execute", "inputs_key"]
 
 GENERATED = ROOT / "book" / "generated"
 
@@ -36,6 +36,27 @@ KINDS = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), 
          "w_zmp": (int, float), "w_delta_ma": (int, float), "results": str, "quick": bool, "overrides": dict,
          "sweep_segments": (int, type(None)), "amplitude": (int, float), "swing_time": (int, float),
          "pendulum_segments": int, "live": bool}
+
+
+def _is_path(text: object) -> bool:
+    """A file named as a path (``my.json``, ``dir/tasks``), not a packaged name (``"short"``)."""
+    return isinstance(text, str) and (text.endswith(".json") or "/" in text or Path(text).is_file())
+
+
+def absolute_paths(params: dict, base: Path | None = None) -> dict:
+    """``params`` with every path (the ``results`` folder, a task file, configuration files) made
+    absolute from ``base`` (default: the working directory): a notebook runs in ``notebooks/``,
+    where a relative path would name another file, and write into the clone."""
+    base = Path.cwd() if base is None else Path(base)
+    out = dict(params)
+    if isinstance(out.get("results"), str):
+        out["results"] = str(base / Path(out["results"]).expanduser())
+    if _is_path(out.get("tasks")):
+        out["tasks"] = str(base / Path(out["tasks"]).expanduser())
+    if isinstance(out.get("configs"), list):
+        out["configs"] = [str(base / Path(c).expanduser()) if isinstance(c, str) and c.endswith(".json") else c
+                          for c in out["configs"]]
+    return out
 
 
 def chapter_parameters(name: str, quick: bool = False) -> dict:
@@ -79,12 +100,13 @@ def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, qu
             reuse: bool = False) -> Path:
     """Run one notebook with papermill; parameters override the book's defaults (checked first).
 
+    Relative paths among the parameters are read from the working directory (``absolute_paths``).
     ``reuse``: keep an executed notebook whose inputs (``inputs_key``) are those of this run, so
     that a rebuild with nothing changed executes nothing.
     """
     import papermill
 
-    merged = check_parameters(name, params or {}, quick)
+    merged = check_parameters(name, absolute_paths(params or {}), quick)
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"{name}.ipynb"
     key = inputs_key(name, merged)

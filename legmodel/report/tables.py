@@ -66,7 +66,8 @@ def table_iii(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
                 row.update({"k paper [N/m]": k_p, "k diff [%]": _diff(k, k_p), "n paper [rad/m]": n_p,
                             "n diff [%]": _diff(n, n_p)})
             rows.append(row)
-    return pd.DataFrame(rows).set_index(["config", "muscle"])
+    columns = ["config", "muscle", "k [N/m]", "n [rad/m]", "design"]  # also with no muscle shown (config 0 alone)
+    return pd.DataFrame(rows, columns=None if rows else columns).set_index(["config", "muscle"])
 
 
 def table_iv(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
@@ -99,7 +100,8 @@ def reductions(summary: dict[int, dict], paper: bool = True) -> pd.DataFrame:
         if paper:
             rows.append({"config": c, "": "paper",
                          **{f"{k} [%]": _diff(TABLE_IV[k][c], TABLE_IV[k][0]) for k in keys}})
-    table = pd.DataFrame(rows).set_index(["config", ""])
+    columns = ["config", "", *(f"{k} [%]" for k in keys)]  # also with config 0 alone: no rows
+    table = pd.DataFrame(rows, columns=None if rows else columns).set_index(["config", ""])
     return table if paper else table.droplevel(1)
 
 
