@@ -242,3 +242,17 @@ def test_the_results_notebook_runs_for_one_configuration_into_the_working_direct
     assert (tmp_path / "gen" / "results.ipynb").is_file()
     assert list((tmp_path / "res").glob(f"*/config-{config}.nc"))
     assert not (ROOT / "notebooks" / "res").exists()
+
+
+def test_a_file_that_claims_a_paper_number_must_be_that_configuration(tmp_path):
+    path = tmp_path / "two.json"
+    path.write_text(json.dumps(configuration(2).to_dict()))
+    assert configuration(str(path)) == configuration(2)
+    other = {"VAS": [0, 0.05, 0], "GAS": [-0.075, -0.035, 0]}
+    path.write_text(json.dumps({**configuration(2).to_dict(), "muscles": other}))
+    with pytest.raises(ConfigurationError, match="'number' 2 names one of the paper's configurations"):
+        configuration(str(path))
+
+
+def test_a_missing_result_for_the_landscape_is_one_line(tmp_path, capsys):
+    _refused(capsys, ["landscape", "--results", str(tmp_path), "--config", "2"], "no result for configuration 2")

@@ -232,10 +232,15 @@ def _from_dict(data: dict, source: str, file: bool = False) -> Configuration:
         radii = dict(ActuatorParams().radii)
         radii.update(own)
         params = ActuatorParams(**{**act, "radii": tuple(radii.items())})
-        return Configuration(str(data["name"]), tuple(data["muscles"]), params, data.get("number"),
-                             data.get("title", "") or "", tuple(data.get("free_radii", ())))
+        found = Configuration(str(data["name"]), tuple(data["muscles"]), params, data.get("number"),
+                              data.get("title", "") or "", tuple(data.get("free_radii", ())))
     except (ParameterError, TypeError, ValueError) as err:
         raise ConfigurationError(f"{source}: {err}") from None
+    paper = next((c for c in CONFIGURATIONS if c.number == found.number), None)
+    if file and found.number is not None and found != paper:  # its results would replace the paper's
+        raise ConfigurationError(f"{source}: 'number' {found.number!r} names one of the paper's configurations, "
+                                 "which this one is not; remove it (your configuration is labelled by its name)")
+    return found
 
 
 def configuration(key: int | str | dict | Path | Configuration, params: ActuatorParams | None = None) -> Configuration:
