@@ -154,6 +154,9 @@ def _landscape(args: argparse.Namespace) -> int:
     from .studies.landscape import landscape
 
     jobs = _jobs(args)
+    for option, value, least in (("--size", args.size, 2), ("--segments", args.segments, 1)):
+        if value < least:
+            raise ParameterError(f"{option} {value}: must be a whole number >= {least}")
     folder = ResultsFolder(args.results)
     ds = folder.read(args.config)
     check_out(folder.path, "--results", logs=2**20)  # one small JSON file

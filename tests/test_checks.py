@@ -172,6 +172,7 @@ def test_a_bad_mesh_or_jobs_is_refused_naming_the_option(argv, words, tmp_path, 
 def test_jobs_below_one_are_refused_by_every_command(tmp_path, capsys):
     _refused(capsys, ["book", "--quick", "--jobs", "0"], "--jobs 0")
     _refused(capsys, ["landscape", "--results", str(tmp_path), "--jobs", "-1"], "--jobs -1")
+    _refused(capsys, ["landscape", "--results", str(tmp_path), "--size", "0"], "--size 0", ">= 2")
 
 
 def test_a_configuration_named_twice_is_solved_once_with_a_note(tmp_path, capsys):
