@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
+import signal
 import sys
 from collections.abc import Callable
 
@@ -19,9 +21,13 @@ def _list(text: str) -> list[str]:
 
 def _one_line(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
     """A command whose failed file operation (a full disk, a file-size limit) is one line naming the
-    file (``cli.main`` prints a ValueError as ``error: ...``, exit 2), not a traceback."""
+    file (``cli.main`` prints a ValueError as ``error: ...``, exit 2), not a traceback. A write beyond
+    the file-size limit (``ulimit -f``) fails as such an error (EFBIG) instead of killing the process
+    (SIGXFSZ ignored, also by the workers it starts)."""
     @functools.wraps(run)
     def wrapped(args: argparse.Namespace) -> int:
+        with contextlib.suppress(ValueError):  # only the main thread may set it
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         try:
             return run(args)
         except OSError as err:
@@ -168,6 +174,7 @@ def _landscape(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+@_one_line
 def _book(args: argparse.Namespace) -> int:
     from .book import build
 

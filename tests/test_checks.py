@@ -215,7 +215,10 @@ def test_the_notebook_parameters_are_paths_from_the_working_directory(tmp_path, 
     got = book.absolute_paths({"results": "res", "tasks": "my.json", "configs": [0, "c.json"], "w_time": 2.0})
     assert got == {"results": str(tmp_path / "res"), "tasks": str(tmp_path / "my.json"),
                    "configs": [0, str(tmp_path / "c.json")], "w_time": 2.0}
+    Path("short").write_text("{}")
     assert book.absolute_paths({"tasks": "short"}) == {"tasks": "short"}  # a packaged sequence, by name
+    Path("mine").write_text("{}")
+    assert book.absolute_paths({"tasks": "mine"}) == {"tasks": str(tmp_path / "mine")}
 
 
 def test_a_notebook_results_folder_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):

@@ -39,8 +39,12 @@ KINDS = {"configs": list, "tasks": str, "segments": int, "t_max": (int, float), 
 
 
 def _is_path(text: object) -> bool:
-    """A file named as a path (``my.json``, ``dir/tasks``), not a packaged name (``"short"``)."""
-    return isinstance(text, str) and (text.endswith(".json") or "/" in text or Path(text).is_file())
+    """A file named as a path (``my.json``, ``dir/tasks``), not a packaged sequence's name (``"short"``,
+    which ``load_tasks`` reads first)."""
+    from ..model.tasks import packaged
+
+    return (isinstance(text, str) and bool(text) and not packaged(text)
+            and (text.endswith(".json") or "/" in text or Path(text).is_file()))
 
 
 def absolute_paths(params: dict, base: Path | None = None) -> dict:

@@ -25,7 +25,7 @@ from .jsonfile import read_json
 from .leg import get_leg
 from .params import LegParams, ParameterError, finite_numbers
 
-__all__ = ["TaskSequence", "TaskError", "load_tasks", "short_tasks", "holding_hip_angle", "validate"]
+__all__ = ["TaskSequence", "TaskError", "load_tasks", "packaged", "short_tasks", "holding_hip_angle", "validate"]
 
 
 class TaskError(ValueError):
@@ -203,6 +203,13 @@ def _from_dict(data: dict, default_name: str, source: str | None = None) -> Task
                                    tuple(sorted(reading.items())), source=source)
 
 
+def packaged(name: object) -> bool:
+    """Whether ``name`` names one of the package's sequences (``"paper"``, ``"short"``, ...), which
+    ``load_tasks`` reads before any file of that name."""
+    return (isinstance(name, str) and bool(name) and "/" not in name
+            and resources.files("legmodel.model").joinpath(f"data/tasks-{name}.json").is_file())
+
+
 def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParams | None = None,
                theta2_min: float = 0.0) -> TaskSequence:
     """A validated task sequence from a JSON file, a list of waypoints or a sequence.
@@ -216,7 +223,7 @@ def load_tasks(source: str | Path | list | dict | TaskSequence, params: LegParam
         tasks = _from_dict({"waypoints": source}, "custom")
     elif isinstance(source, dict):  # as ``TaskSequence.to_dict`` wrote it (a result file's specification)
         tasks = _from_dict(source, "custom")
-    elif resources.files("legmodel.model").joinpath(f"data/tasks-{source}.json").is_file():
+    elif packaged(source):
         text = resources.files("legmodel.model").joinpath(f"data/tasks-{source}.json").read_text()
         tasks = _from_dict(json.loads(text), str(source))
     else:

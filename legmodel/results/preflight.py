@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import resource
 import shutil
-import signal
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -65,16 +64,12 @@ def check_out(folder: str | Path, option: str, files: Sequence[int] = (), logs: 
     """Refuse (``FolderError``, one line naming ``option`` and the folder) an output folder the run
     cannot write: see the module's docstring. ``files``: the estimated size [bytes] of each file the
     run writes (``result_bytes``), each needing room twice (written beside the old one, then
-    renamed); ``logs``: room for its logs [bytes].
-
-    A write beyond the file-size limit (``ulimit -f``) then fails as an error (EFBIG) instead of
-    killing the process (SIGXFSZ ignored, also by the workers started after this)."""
+    renamed); ``logs``: room for its logs [bytes]."""
     path = Path(folder).absolute()
     if path.parts[1:2] in (("proc",), ("sys",)):
         raise FolderError(f"{option} {path}: /{path.parts[1]} is the kernel's, not a place for files; name "
                           "another folder")
     _writable(path, option)
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
     if files and limit != resource.RLIM_INFINITY and limit < max(files):
         raise FolderError(f"{option} {path}: the file-size limit (ulimit -f) is {limit // 1024} kB, below a "
