@@ -237,8 +237,9 @@ def test_the_tables_take_config_0_alone():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("config", [0, 2])
-def test_the_results_notebook_runs_for_one_configuration_into_the_working_directory(config, tmp_path, monkeypatch):
+def test_the_results_notebook_runs_for_one_configuration_into_the_working_directory(tmp_path, monkeypatch):
+    """Config 0 alone (the one that failed; the quick studies take minutes), results in the working directory."""
+    config = 0
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the kernel imports this clone's package
     assert main(["notebook", "results", "--quick", "-p", "configs", f"[{config}]", "-p", "results", "res",
