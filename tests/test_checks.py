@@ -162,6 +162,8 @@ def test_a_bad_set_value_is_refused(assignment, words, tmp_path, capsys):
     (["--mesh", "5,8"], ["--mesh 5,8", "must end at segments = 10"]),
     (["--jobs", "0"], ["--jobs 0", ">= 1"]),
     (["--jobs", "-2"], ["--jobs -2", ">= 1"]),
+    (["--t-max", "nan"], ["T_max = nan"]),
+    (["--w-time", "inf"], ["w_time = inf"]),
 ])
 def test_a_bad_mesh_or_jobs_is_refused_naming_the_option(argv, words, tmp_path, capsys):
     out = tmp_path / "out"
