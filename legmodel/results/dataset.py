@@ -19,6 +19,7 @@ from ..model.leg import JOINTS
 from ..model.spec import digest
 from ..model.system import ActuatedSystem
 from ..ocp.problem import StageProblem, StageResult
+from .integrity import CHECKSUMS, DamagedResult, checked, checksums, damage_of, discard_quietly, encoding
 from .store import atomic, git_commit, jsonable
 
 __all__ = ["PipelineResult", "to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry",
@@ -115,7 +116,8 @@ def to_dataset(result: PipelineResult, verification: dict, spec) -> xr.Dataset:
     return ds
 
 def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write atomically; an unconverged result never replaces a converged one.
+    """Write atomically, with its checksums (``integrity``); an unconverged result never replaces a
+    converged one.
 
     Returns the path actually written: ``config-N.nc``, or ``config-N.unconverged.nc`` when the
     new result did not converge and a converged one is already in place.
@@ -123,29 +125,42 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
     path = Path(path)
     if not ds.attrs.get("converged") and path.exists():
         try:
-            with xr.open_dataset(path, engine="h5netcdf") as old:
-                good = bool(old.attrs.get("converged"))
-        except (OSError, ValueError):
+            good = bool(result_attrs(path).get("converged"))
+        except (OSError, DamagedResult):
             good = False
         if good:
             path = path.with_suffix(".unconverged.nc")
-    atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    ds = ds.assign_attrs(checksums(ds))
+    atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding(ds)))
     return path
 
+def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
+    """The file's Dataset (its arrays read, so checked, when ``load``) and its JSON attributes decoded."""
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            ds = ds.load() if load else ds
+            return ds, checked(ds, path, load)
+    except (FileNotFoundError, DamagedResult):
+        raise
+    except Exception as e:  # damage reaches h5py as OSError, KeyError, RuntimeError, TypeError ...
+        reason = damage_of(e)
+        discard_quietly(e)
+        raise DamagedResult(path, reason) from None
+
 def read_result(path: str | Path) -> xr.Dataset:
-    """A result file, loaded into memory, with its JSON attributes decoded under ``.attrs``."""
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        ds = ds.load()
-    for key in ("stages", "verification", "weights", "settings", "tasks", "starts", "spec"):
-        if isinstance(ds.attrs.get(key), str):
-            ds.attrs[key] = json.loads(ds.attrs[key])
+    """A result file, loaded into memory and checked, with its JSON attributes decoded under
+    ``.attrs``; ``DamagedResult`` when it cannot be opened, fails a checksum or lacks a field."""
+    ds, decoded = _opened(Path(path), load=True)
+    ds.attrs.update(decoded)
+    for key in CHECKSUMS:  # true of the file, not of what a reader may make of the Dataset
+        ds.attrs.pop(key, None)
     return ds
 
 def result_attrs(path: str | Path) -> dict:
     """A result file's attributes as stored (JSON ones still text), without loading its arrays:
-    enough to decide whether a cached result can stand."""
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        return dict(ds.attrs)
+    its metadata is checked (``DamagedResult``), its arrays are not (``read_result`` checks them)."""
+    ds, _ = _opened(Path(path), load=False)
+    return dict(ds.attrs)
 
 def spec_of(ds: xr.Dataset):
     """The run specification a result file was computed from."""

@@ -1,16 +1,22 @@
-"""The results layer's file primitives: atomic writes, JSON with provenance, cached study files."""
+"""The results layer's file primitives: atomic writes (and the temporary files a killed writer
+leaves), JSON with provenance, cached study files, damaged files set aside."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import secrets
+import socket
 import subprocess
-import tempfile
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["git_commit", "jsonable", "atomic", "cached_json", "write_json"]
+__all__ = ["STALE_AFTER_S", "git_commit", "jsonable", "atomic", "cached_json", "write_json", "remove_stale_temps",
+           "report", "set_aside"]
 
 
 def git_commit() -> str:
@@ -33,25 +39,101 @@ def jsonable(obj: object) -> object:
         return None
     return obj
 
+def report(line: str) -> None:
+    """One line on stderr: how the results layer says it repaired something (never silently)."""
+    print(line, file=sys.stderr, flush=True)
+
+def _host() -> str:
+    return re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname()) or "host"
+
 def atomic(path: Path, write) -> None:
+    """``write(tmp)`` then ``tmp`` renamed to ``path``: readers see the old file or the new one.
+
+    The temporary file is named for its writer (``.NAME.HOST_PID_TOKEN.tmp``) so that a later run
+    can tell one a killed run left behind (``remove_stale_temps``) from one still being written, and
+    is created as any new file is (mode 0666 less the umask), not 0600 as ``mkstemp`` would.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
+    while True:
+        tmp = path.parent / f".{path.name}.{_host()}_{os.getpid()}_{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            break
+        except FileExistsError:
+            continue
     try:
-        write(tmp)
+        write(str(tmp))
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
 
+#: A temporary file untouched this long [s] is a dead writer's, whoever wrote it (a write takes < 1 s).
+STALE_AFTER_S = 600.0
+_TEMP = re.compile(r"\.(?P<host>[A-Za-z0-9-]+)_(?P<pid>\d+)_[0-9a-f]+\.tmp$")
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's process
+    return True
+
+def remove_stale_temps(folder: str | Path) -> list[Path]:
+    """Remove the temporary files (``.*.tmp``) that runs killed during a write left in ``folder``:
+    those whose writer (a process of this host) has ended, and any untouched for ``STALE_AFTER_S``.
+    A live writer's file is kept, so two runs into one folder never remove each other's. One line
+    per file removed; returns them."""
+    removed = []
+    for tmp in sorted(Path(folder).glob(".*.tmp")):
+        try:
+            age = time.time() - tmp.stat().st_mtime
+        except OSError:
+            continue
+        m = _TEMP.search(tmp.name)
+        dead = m is not None and m["host"] == _host() and not _alive(int(m["pid"]))
+        if not (dead or age > STALE_AFTER_S):
+            continue
+        try:
+            tmp.unlink()
+        except OSError:
+            continue
+        why = f"its writer, process {m['pid']}, has ended" if dead else f"untouched for {age / 60:.0f} min"
+        report(f"removed a temporary file left by an interrupted write: {tmp} ({why})")
+        removed.append(tmp)
+    return removed
+
+def set_aside(path: Path, inode: int | None = None) -> Path | None:
+    """Rename a damaged file to ``NAME.damaged-TIMESTAMP`` beside it (kept, never deleted); None
+    when it is gone already or was replaced since it was read (``inode`` then differs)."""
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    new, n = path.with_name(f"{path.name}.damaged-{stamp}"), 1
+    while new.exists():
+        new, n = path.with_name(f"{path.name}.damaged-{stamp}-{n}"), n + 1
+    try:
+        if inode is not None and os.stat(path).st_ino != inode:
+            return None
+        os.rename(path, new)
+    except FileNotFoundError:
+        return None
+    return new
+
 def cached_json(path: str | Path, key: str) -> dict | None:
-    """A study's JSON file if it was computed for ``key``; None if it is missing, unreadable or
-    for other inputs (the study then runs again and overwrites it, atomically)."""
+    """A study's JSON file if it was computed for ``key``; None if it is missing, damaged (said in
+    one line) or for other inputs (the study then runs again and overwrites it, atomically)."""
     try:
         data = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
+    except FileNotFoundError:
         return None
-    return data if isinstance(data, dict) and data.get("key") == key else None
+    except (OSError, ValueError) as e:
+        report(f"damaged study file {path} ({type(e).__name__}): computed again")
+        return None
+    if not isinstance(data, dict):
+        report(f"damaged study file {path} (JSON but not an object): computed again")
+        return None
+    return data if data.get("key") == key else None
 
 def write_json(obj: object, path: str | Path) -> None:
     """Atomic JSON write; a file that already holds this text is left alone (its modification time

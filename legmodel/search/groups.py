@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..model.spec import RunSpec
-from ..results import ResultsFolder, result_attrs
+from ..results import ResultsFolder, remove_stale_temps
 from .jobs import JobContext
 from .ranking import Coarse
 
@@ -36,19 +36,15 @@ class Group:
 
 
 def cached(folder: ResultsFolder, spec: RunSpec) -> bool:
-    """Whether ``folder`` holds a converged result of ``spec`` (decided from its attributes)."""
-    path = folder.file(spec.config)
-    if not path.exists():
-        return False
-    try:
-        attrs = result_attrs(path)  # the arrays are not needed to decide
-    except (OSError, ValueError):
-        return False
-    return attrs.get("cache_key") == spec.key() and bool(attrs.get("converged"))
+    """Whether ``folder`` holds a sound, converged result of ``spec`` (its arrays checked too)."""
+    ds = folder.checked(spec.config)  # None when missing or damaged (then set aside and solved again)
+    return ds is not None and ds.attrs.get("cache_key") == spec.key() and bool(ds.attrs.get("converged"))
 
 
 def todo(group: Group, use_cache: bool) -> list[RunSpec]:
-    """The group's specifications without a cached, converged result."""
+    """The group's specifications without a cached, converged result (the temporary files of
+    killed runs are removed from its folder first)."""
+    remove_stale_temps(group.out)
     return [s for s in group.specs if not (use_cache and cached(group.folder, s))]
 
 
