@@ -48,7 +48,8 @@ def _flaw(data: object, labels: list[str] | None) -> str | None:
         if not isinstance(e, dict):
             return f"has an entry {label} that is not an object"
         if missing := [f for f in ENTRY_FIELDS if f not in e]:
-            return f"has an entry {label} without {', '.join(missing)}"
+            return f"has an entry {label} without {missing[0]}" + (f" (and {len(missing) - 1} more fields)"
+                                                                   if len(missing) > 1 else "")
     if labels is None:
         return None
     if lacking := [label for label in labels if label not in data]:
