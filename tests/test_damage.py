@@ -261,3 +261,21 @@ def test_the_checksums_change_no_number(solved, tmp_path):
     xr.testing.assert_identical(read_result(tmp_path / "config-2.nc"), read_result(solved / "config-2.nc"))
     with h5py.File(tmp_path / "config-2.nc") as f:
         assert all(f[name].fletcher32 for name in ("q", "u", "k", "time", "T_task"))
+
+
+def test_the_books_search_solves_a_damaged_result_again(folder, capsys):
+    """``search_once`` (the book's step): its record says searched, but a damaged file is solved again."""
+    from legmodel.results import spec_of
+    from legmodel.search import Group, search_once
+
+    specs = [spec_of(ResultsFolder(folder).read(c)) for c in (0, 2)]
+    first = search_once(Group(specs, folder), progress=None)  # cached: records the search
+    good = sha(folder / "config-2.nc")
+    with h5py.File(folder / "config-0.nc") as f:
+        offset = f["q"].id.get_chunk_info(0).byte_offset
+    overwrite(folder / "config-0.nc", offset, b"\x00" * 64)
+    again = search_once(Group(specs, folder), progress=None)
+    assert "damaged result config-0.nc" in capsys.readouterr().err
+    assert again["0"]["objective"] == pytest.approx(first["0"]["objective"], rel=1e-6)
+    assert read_result(folder / "config-0.nc").attrs["converged"] and aside(folder, "config-0.nc")
+    assert sha(folder / "config-2.nc") == good

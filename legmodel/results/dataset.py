@@ -140,7 +140,7 @@ def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             ds = ds.load() if load else ds
             return ds, checked(ds, path, load)
-    except (FileNotFoundError, DamagedResult):
+    except (FileNotFoundError, PermissionError, DamagedResult):  # not damage, or said already
         raise
     except Exception as e:  # damage reaches h5py as OSError, KeyError, RuntimeError, TypeError ...
         reason = damage_of(e)

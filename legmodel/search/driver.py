@@ -197,7 +197,7 @@ def search_once(group: Group, pool: Executor | object | None = None,
         fresh = json.loads(done.read_text()).get("key") == key
     except (OSError, ValueError):
         fresh = False
-    if not (fresh and all(group.folder.exists(s.config) for s in group.specs)):
+    if not (fresh and all(group.folder.checked(s.config) is not None for s in group.specs)):  # damaged: again
         t0 = time.perf_counter()
         reproduce_groups([group], pool, progress)
         write_json({"key": key, "wall_s": time.perf_counter() - t0}, done)
