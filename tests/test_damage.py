@@ -279,3 +279,14 @@ def test_the_books_search_solves_a_damaged_result_again(folder, capsys):
     assert again["0"]["objective"] == pytest.approx(first["0"]["objective"], rel=1e-6)
     assert read_result(folder / "config-0.nc").attrs["converged"] and aside(folder, "config-0.nc")
     assert sha(folder / "config-2.nc") == good
+
+
+def test_a_damaged_search_record_is_said_and_searched_again(folder, capsys):
+    from legmodel.results import spec_of
+    from legmodel.search import Group, search_once
+
+    specs = [spec_of(ResultsFolder(folder).read(c)) for c in (0, 2)]
+    (folder / "searched.json").write_text("[]")
+    assert search_once(Group(specs, folder), progress=None).keys() == {"0", "2"}
+    assert "searched.json (JSON but not an object)" in capsys.readouterr().err
+    assert json.loads((folder / "searched.json").read_text())["key"]

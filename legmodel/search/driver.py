@@ -10,7 +10,6 @@ certificate checked, and repaired where it fails, on the final results, cached o
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -21,7 +20,7 @@ from ..model.params import LegParams, Method, ParameterError, ProblemSettings, W
 from ..model.spec import RunSpec, Strategy, digest
 from ..model.tasks import TaskSequence
 from ..ocp.nesting import maps_into, used_muscles
-from ..results import write_json
+from ..results import cached_json, write_json
 from ..runtime.parallel import executor, in_process, on_cluster, run_map
 from ..runtime.progress import stamped, ticker
 from .groups import Contexts, Group, Slot, cached, todo
@@ -193,10 +192,7 @@ def search_once(group: Group, pool: Executor | object | None = None,
     notebooks each ask). Summary entries by label."""
     key = digest([s.key() for s in group.specs])
     done = Path(group.out) / "searched.json"
-    try:
-        fresh = json.loads(done.read_text()).get("key") == key
-    except (OSError, ValueError):
-        fresh = False
+    fresh = cached_json(done, key) is not None  # a damaged record (not an object, not JSON) is said and redone
     if not (fresh and all(group.folder.checked(s.config) is not None for s in group.specs)):  # damaged: again
         t0 = time.perf_counter()
         reproduce_groups([group], pool, progress)
