@@ -1,9 +1,9 @@
 """Whether a result file is the one that was written: HDF5's own Fletcher32 checksum on every
-numeric array (checked by the library on each read of its data, by any reader), a SHA-256 of the
-metadata (attributes, the names of the joints and actuators, every variable's dimensions, shape
-and attributes) and one of the numeric arrays' values, kept as the attributes
-``checksum_metadata`` and ``checksum_arrays``. The second covers what Fletcher32 cannot: damage
-to a chunk's address reads as the fill value (NaN), unchecked. A file that fails any of them,
+numeric array (checked by the library on each read of its data, by any reader), and two SHA-256
+kept as attributes: ``checksum_metadata``, of the attributes, the names of the joints and
+actuators and every variable's dimensions, shape and attributes, and ``checksum_arrays``, of the
+numeric arrays' values. The last covers what Fletcher32 cannot: damage to a chunk's address in
+the file reads as the fill value (NaN), unchecked. A file that fails any of them,
 cannot be opened or lacks a field that readers need is a ``DamagedResult``.
 
 Files written before the checksums (legmodel 0.9.3 and earlier) have neither and still load:
