@@ -131,7 +131,12 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
         if good:
             path = path.with_suffix(".unconverged.nc")
     ds = ds.assign_attrs(checksums(ds))
-    atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding(ds)))
+
+    def write(tmp: str) -> None:
+        ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding(ds))
+        read_result(tmp)  # one that does not read back as written never takes the place (DamagedResult)
+
+    atomic(path, write)
     return path
 
 def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
