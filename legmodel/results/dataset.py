@@ -132,8 +132,11 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
             path = path.with_suffix(".unconverged.nc")
     ds = ds.assign_attrs(checksums(ds))
 
+    # made in memory, so that a full disk is the OSError of a plain write, not a crash inside HDF5
+    data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
+
     def write(tmp: str) -> None:
-        ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding(ds))
+        Path(tmp).write_bytes(data)
         read_result(tmp)  # one that does not read back as written never takes the place (DamagedResult)
 
     atomic(path, write)

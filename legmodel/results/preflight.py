@@ -17,8 +17,9 @@ __all__ = ["check_out", "result_bytes", "LOG_BYTES", "FolderError"]
 #: Room [bytes] for one configuration's solver logs: some twenty solves of up to ~100 kB each.
 LOG_BYTES = 2 * 2**20
 #: A result file's size [bytes] per stored time point and column (joint or actuator; measured ~60 B at
-#: 61 points, taken twice) and beside the arrays (attributes, HDF5 structure; measured ~35 kB).
-_POINT_BYTES, _BASE_BYTES = 128, 64 * 2**10
+#: 61 points, taken twice) and beside the arrays (attributes, HDF5 structure and the checksums' chunk
+#: index; measured ~85 kB).
+_POINT_BYTES, _BASE_BYTES = 128, 160 * 2**10
 
 
 class FolderError(ValueError):
