@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
 
 from .model.configurations import CONFIGURATIONS, ConfigurationError, configuration
 from .model.params import ActuatorParams, LegParams, ParameterError
@@ -63,14 +66,37 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _kept(args: argparse.Namespace, since: float) -> Callable[[str], str]:
+    """The line of a run stopped by a signal: the result files its folder holds, those this run
+    wrote, and whether an unfinished write is left (results are written whole, then renamed)."""
+
+    def line(word: str) -> str:
+        folder = getattr(args, "out", None) if args.command == "reproduce" else None
+        if folder is None:
+            return f"{word}: every result finished is kept (cached; a rerun resumes from them)"
+        path = Path(folder)
+        files = sorted(path.glob("config-*.nc")) if path.is_dir() else []
+        new = [f.name for f in files if f.stat().st_mtime >= since]
+        partial = sorted(f.name for f in path.glob(".*.tmp")) if path.is_dir() else []
+        kept = f"kept {', '.join(f.name for f in files)} in {folder}" if files else f"no result file in {folder} yet"
+        by_run = f" ({', '.join(new) if new else 'none'} written by this run)" if files else ""
+        return (f"{word}: {kept}{by_run}"
+                + ("; an unfinished write left " + ", ".join(partial) if partial else "; nothing partial written"))
+
+    return line
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .runtime import SchedulerUnreachable, stopping
+
     args = _parser().parse_args(argv)
     try:
         if args.command == "info":
             print(info(args.config))
             return 0
-        return args.run(args)
-    except (ConfigurationError, ParameterError, ValueError) as err:
+        with stopping(_kept(args, time.time())):
+            return args.run(args)
+    except (ConfigurationError, ParameterError, ValueError, SchedulerUnreachable) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 

@@ -16,7 +16,8 @@ from typing import Any, TypeVar
 
 from .pool import process_pool
 
-__all__ = ["run_map", "weight_of", "executor", "default_jobs", "in_process", "on_cluster"]
+__all__ = ["run_map", "weight_of", "executor", "default_jobs", "in_process", "on_cluster", "SchedulerUnreachable",
+           "CONNECT_TIMEOUT"]
 
 J = TypeVar("J")
 
@@ -52,9 +53,7 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
     """Where a map runs: the Dask cluster at ``scheduler``, else ``workers`` local processes
     (default: the cores this process may use), else (one worker) this process (None)."""
     if scheduler:
-        from distributed import Client
-
-        with Client(scheduler) as client:
+        with _client(scheduler) as client:
             yield client
         return
     workers = default_jobs() if workers is None else workers
@@ -65,12 +64,33 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
     yield None
 
 
+class SchedulerUnreachable(ConnectionError):
+    """No Dask scheduler answered at the address given."""
+
+
+#: seconds to wait for a scheduler (distributed's default, 30 s, was the wait for a typo)
+CONNECT_TIMEOUT = 4.0
+
+
+def _client(address: str) -> object:
+    """A Dask client of the scheduler at ``address``, or one line naming it."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as err:
+        reason = str(err).split("\n")[0].strip() or type(err).__name__
+    except Exception as err:  # something answered, not a scheduler (measured: a proxy's reply read as a size)
+        reason = f"something answered, not as one: {type(err).__name__}: {(str(err).splitlines() or [''])[0]}"
+    raise SchedulerUnreachable(f"no Dask scheduler at {address}: {reason}")
+
+
 def run_map(fn: Callable[[J], Any], jobs: Sequence[J], pool: Executor | object | None,
             done: Callable[[Any], None] | None = None, weight: Callable[[J], float] = weight_of) -> list:
     """``fn`` over ``jobs``, results in the jobs' order: in this process (``pool`` None), on a
-    process pool, or on a Dask ``Client``; ``done`` sees each result as it arrives (on Dask, once
-    all have). A pool or cluster gets the heaviest jobs first (``weight``; a search job's is its
-    muscles: the longest solves), jobs of equal weight in their order, so that no core idles at the end."""
+    process pool, or on a Dask ``Client``; ``done`` sees each result as it arrives. A pool or
+    cluster gets the heaviest jobs first (``weight``; a search job's is its muscles: the longest
+    solves), jobs of equal weight in their order, so that no core idles at the end."""
     if not jobs:
         return []
     if in_process(pool):
@@ -82,12 +102,14 @@ def run_map(fn: Callable[[J], Any], jobs: Sequence[J], pool: Executor | object |
         return out
     order = sorted(range(len(jobs)), key=lambda i: -weight(jobs[i]))
     if on_cluster(pool):
-        gathered = pool.gather(pool.map(fn, [jobs[i] for i in order], pure=False))
+        from distributed import as_completed as arrived
+
+        futures = dict(zip(pool.map(fn, [jobs[i] for i in order], pure=False), order, strict=True))
         results = [None] * len(jobs)
-        for i, r in zip(order, gathered, strict=True):
-            results[i] = r
-        for r in results if done else ():
-            done(r)
+        for f in arrived(list(futures)):
+            results[futures[f]] = f.result()
+            if done:
+                done(results[futures[f]])
         return results
     submitted = {i: pool.submit(fn, jobs[i]) for i in order}
     futures = [submitted[i] for i in range(len(jobs))]

@@ -22,10 +22,10 @@ from ..model.spec import RunSpec, Strategy, digest
 from ..model.tasks import TaskSequence
 from ..ocp.nesting import maps_into, used_muscles
 from ..results import write_json
-from ..runtime.parallel import executor, in_process, on_cluster, run_map
+from ..runtime.parallel import executor, in_process
 from ..runtime.progress import stamped, ticker
 from .groups import Contexts, Group, Slot, cached, todo
-from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, seed_job, start_job
+from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, search_map, seed_job, start_job
 from .ranking import REFINE_MAX
 from .refinement import refine_step
 from .repair import repair_step
@@ -93,7 +93,7 @@ def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
     fixed = {}
     tick = ticker(len(todo))
     done = lambda r: say(tick() + f"config {r.label} stage (c) done")  # noqa: E731
-    for i, r in zip(owner, run_map(fixed_job, todo, pool, done), strict=True):
+    for i, r in zip(owner, search_map(fixed_job, todo, pool, done), strict=True):
         if slots[i].spec.config.codesigned:
             fixed[i] = r
         else:
@@ -105,7 +105,7 @@ def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
         owner += [i] * len(plans[i])
     say(f"search: {len(todo)} starts of stage (d) on the first mesh")
     tick = ticker(len(todo))
-    for i, r in zip(owner, run_map(start_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
+    for i, r in zip(owner, search_map(start_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
         slots[i].starts.append(r)
 
 
@@ -130,7 +130,7 @@ def seed_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], 
                 owner.append(i)
     say(f"search: {len(todo)} cross-configuration seeds on the first mesh")
     tick = ticker(len(todo))
-    for i, r in zip(owner, run_map(seed_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
+    for i, r in zip(owner, search_map(seed_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
         slots[i].starts.append(r)
 
 
@@ -172,8 +172,7 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
 
     def contexts(spec: RunSpec) -> JobContext:
         g = next(g for g in groups if spec in g.specs)
-        return JobContext(spec, None if on_cluster(pool) else str(g.folder.logs), progress is not None,
-                          progress if in_process(pool) else None)
+        return JobContext(spec, str(g.folder.logs), progress is not None, progress if in_process(pool) else None)
 
     slots = [Slot(g, s) for g in groups for s in g.todo]
     if slots:

@@ -19,9 +19,11 @@ no built problems), so that it runs in this process, on local processes or on a 
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import xarray as xr
@@ -30,6 +32,7 @@ from ..model.spec import RunSpec
 from ..ocp import ipopt
 from ..ocp.problem import StageProblem, StageResult
 from ..results import PipelineResult
+from ..runtime.parallel import on_cluster, run_map
 from ..solve.stages import (
     RELEASE_ITER,
     continue_mesh,
@@ -47,7 +50,11 @@ from .embedding import embed_result, embed_solution
 from .ranking import Coarse
 from .starts import PAPER_START, StartPlan, fit_time, gamma_of
 
-__all__ = ["JobContext", "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob",
+J = TypeVar("J")
+R = TypeVar("R")
+
+__all__ = ["JobContext", "Carried", "Carrying", "search_map",
+           "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob",
            "rigid_job", "fixed_job", "start_job", "seed_job", "middle_job", "refine_job", "repair_job",
            "problem_at", "held_values"]
 
@@ -55,8 +62,8 @@ __all__ = ["JobContext", "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JobContext:
     """What every job of one configuration carries: its specification, the folder of its IPOPT
-    logs (None: no logs, as on a Dask cluster), whether it reports progress and, in this process
-    only, where to (None: the worker prints its lines)."""
+    logs (None: no logs; on a Dask cluster, the client's, ``search_map``), whether it reports
+    progress and, in this process only, where to (None: the worker prints its lines)."""
 
     spec: RunSpec
     log_dir: str | None = None
@@ -74,6 +81,56 @@ class JobContext:
             return None
         label, out = self.spec.config.label, self.progress or (lambda line: print(line, flush=True))
         return lambda line: out(f"config {label}: {line.strip()}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Carried:
+    """A job's result as a cluster worker returns it, with what it wrote there: its IPOPT logs
+    (file name -> text) for the client's ``log_dir`` and its progress lines."""
+
+    result: object
+    log_dir: str | None
+    logs: dict[str, str]
+    lines: list[str]
+
+    def deliver(self) -> object:
+        """Write the logs into the client's folder, print the lines (as a local worker prints
+        them), and give the result."""
+        if self.log_dir is not None and self.logs:
+            folder = Path(self.log_dir)
+            folder.mkdir(parents=True, exist_ok=True)
+            for name, text in self.logs.items():
+                (folder / name).write_text(text)
+        for line in self.lines:
+            print(line, flush=True)
+        return self.result
+
+
+@dataclasses.dataclass(frozen=True)
+class Carrying:
+    """``fn`` run on a cluster worker: its logs go to a folder of the worker's, its lines to a list,
+    and both come back with its result (a worker need not see the client's files or console)."""
+
+    fn: Callable
+
+    def __call__(self, job: Job) -> Carried:
+        lines: list[str] = []
+        with tempfile.TemporaryDirectory(prefix="legmodel-logs-") as tmp:
+            here = dataclasses.replace(job.context, log_dir=tmp, progress=lines.append)
+            result = self.fn(dataclasses.replace(job, context=here))
+            logs = {p.name: p.read_text(errors="replace") for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+        return Carried(result, job.context.log_dir, logs, lines)
+
+
+def search_map(fn: Callable[[J], R], jobs: Sequence[J], pool: object | None,
+               done: Callable[[R], None] | None = None) -> list[R]:
+    """``run_map`` of search jobs; on a Dask cluster each job's IPOPT logs and progress lines come
+    back with its result, into the client's log folder and onto its console (before ``done``
+    sees the result), as they do from a local worker."""
+    if not on_cluster(pool):
+        return run_map(fn, jobs, pool, done)
+    got = run_map(Carrying(fn), jobs, pool, None if done is None else lambda c: done(c.deliver()))
+    return [c.result if done is not None else c.deliver() for c in got]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

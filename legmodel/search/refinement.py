@@ -12,11 +12,10 @@ from collections.abc import Callable
 
 import xarray as xr
 
-from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 from ..solve.stages import RELEASE_ITER
 from .groups import Contexts, Slot
-from .jobs import MiddleJob, RefineJob, middle_job, refine_job
+from .jobs import MiddleJob, RefineJob, middle_job, refine_job, search_map
 from .ranking import MIDDLE_ITER, Coarse, candidates, ranking, start_records
 
 __all__ = ["middle_step", "refine_step", "refine_round", "result_objective", "passed", "better"]
@@ -37,7 +36,7 @@ def middle_step(slots: list[Slot], pool, contexts: Contexts,
     if todo:
         say(f"search: {len(todo)} candidates compared on {slots[owner[0]].spec.mesh[-2]} segments")
         tick = ticker(len(todo))
-        results = run_map(middle_job, todo, pool, lambda r: say(
+        results = search_map(middle_job, todo, pool, lambda r: say(
             tick() + f"config {r.label} candidate {r.index}: {r.last.objective:.6g} {r.last.status}"))
         for i in sorted(set(owner)):
             mine = [r for j, r in zip(owner, results, strict=True) if j == i]
@@ -90,7 +89,7 @@ def refine_round(slots: list[Slot], plan: dict[int, list[tuple[Coarse, int]]], p
         return
     say(f"search: {len(todo)} candidate(s) refined to the final mesh{label}")
     tick = ticker(len(todo))
-    results = run_map(refine_job, todo, pool, lambda ds: say(
+    results = search_map(refine_job, todo, pool, lambda ds: say(
         tick() + f"config {ds.attrs['configuration']} candidate {ds.attrs['candidate']} refined: "
         f"{result_objective(ds):.6g} {ds.attrs['status']}"))
     for i, ds in zip(owner, results, strict=True):

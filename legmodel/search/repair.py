@@ -9,10 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..ocp.nesting import violations
-from ..runtime.parallel import run_map
 from ..runtime.progress import ticker
 from .groups import Contexts, Group
-from .jobs import RepairJob, repair_job
+from .jobs import RepairJob, repair_job, search_map
 from .refinement import passed, result_objective
 
 __all__ = ["REPAIR_ROUNDS", "repair_step"]
@@ -53,7 +52,7 @@ def repair_step(groups: list[Group], pool, contexts: Contexts, say: Callable[[st
         if not todo:
             return
         tick = ticker(len(todo))
-        for g, job, ds in zip(owner, todo, run_map(repair_job, todo, pool), strict=True):
+        for g, job, ds in zip(owner, todo, search_map(repair_job, todo, pool), strict=True):
             current = g.folder.read(job.spec.config)
             keep = passed(ds) and result_objective(ds) < result_objective(current)
             say(f"  {tick()}config {job.spec.config.label} from {job.source_label}: {result_objective(ds):.6g} "

@@ -1,0 +1,78 @@
+"""A run owns its processes: a pool's server and workers die with the run, however it ends.
+
+Why: the workers of a pool are forked by the forkserver, not by the run's process, and each holds
+the server's "alive" pipe, so neither noticed the run's death (measured on 0.9.3: after SIGTERM or
+kill -9 of a run, the server and both workers went on solving, then idled for good, about 330 MB a
+run). Linux can send a process a signal when its parent dies (``PR_SET_PDEATHSIG``), and two such
+links close the chain: the server dies with the run's main thread (``start_server`` arms it as the
+server starts), each worker with the server (``worker_started``, the pools' initializer). A
+worker also ignores Ctrl-C, which the terminal sends the whole process group: the run kills it
+(``stopping``), so it prints no traceback of its own.
+
+Elsewhere than Linux the links are skipped: the workers then end only with a clean exit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from multiprocessing import forkserver
+
+__all__ = ["die_with_parent", "worker_started", "start_server"]
+
+#: set while this process starts the forkserver: its pid, so that the server knows it was meant
+_OWNER = "LEGMODEL_SERVER_OWNER"
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> bool:
+    """This process gets SIGKILL when the thread that started it ends (Linux ``prctl``);
+    False where that cannot be asked."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def worker_started() -> None:
+    """The initializer of a pool's workers: dies with the server that forked it, ignores Ctrl-C,
+    and ends at once if the run is already gone (it may have died before the link was made)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
+    run = multiprocessing.parent_process()  # the run's process, whose pipe closes when it dies
+    if run is not None and not run.is_alive():
+        os._exit(1)
+
+
+def start_server(context: multiprocessing.context.BaseContext) -> None:
+    """Start ``context``'s forkserver now, linked to this process's main thread (a server started
+    lazily by a pool's first job would be linked to whichever thread submitted it, and die with it:
+    the book's steps each run in their own thread). From another thread it starts unlinked."""
+    if context.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
+        return
+    os.environ[_OWNER] = str(os.getpid())
+    try:
+        forkserver.ensure_running()
+    finally:
+        os.environ.pop(_OWNER, None)
+
+
+def _link_server() -> None:
+    """In the forkserver (this module is its first preload): die with the run that started it."""
+    owner = os.environ.pop(_OWNER, None)
+    if owner != str(os.getppid()):
+        return  # not a server started by ``start_server`` (any other process importing this module)
+    if die_with_parent() and str(os.getppid()) != owner:
+        os._exit(1)  # the run died before the link was made
+
+
+with contextlib.suppress(Exception):
+    _link_server()
