@@ -10,7 +10,7 @@ from .ranking import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coar
 from .driver import (INFEASIBLE, coarse_step, planned_jobs, reproduce, reproduce_groups, search_once, seed_step,
                      specs_for)
 from .groups import Group, Slot, cached
-from .jobs import (Carried, Carrying, FixedJob, JobContext, MiddleJob, RefineJob, RepairJob, SeedJob, StartJob,
+from .jobs import (Carried, Carrying, FixedJob, Job, JobContext, MiddleJob, RefineJob, RepairJob, SeedJob, StartJob,
                    fixed_job, middle_job, refine_job, repair_job, rigid_job, search_map, seed_job, start_job)
 from .refinement import middle_step, refine_round, refine_step
 from .repair import REPAIR_ROUNDS, repair_step
@@ -27,8 +27,8 @@ __all__ = [
     "REFINE_WITHIN", "REFINE_MAX", "REFINE_APART", "MIDDLE_ITER", "Coarse", "candidates", "motion_apart",
     "best_candidate", "start_records",
     # jobs
-    "JobContext", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob", "rigid_job", "fixed_job",
-    "start_job", "seed_job", "middle_job", "refine_job", "repair_job", "search_map", "Carried", "Carrying",
+    "JobContext", "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob", "rigid_job",
+    "fixed_job", "start_job", "seed_job", "middle_job", "refine_job", "repair_job", "search_map", "Carried", "Carrying",
     # one configuration; results moved between configurations
     "run_pipeline", "embed_solution", "embed_result",
     # the multi-configuration driver
