@@ -264,7 +264,8 @@ def test_run_map_on_dask_returns_the_jobs_order():
     with (distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c,
           distributed.Client(c) as client):
         seen = []
-        assert run_map(label_and_weight, jobs, client, seen.append) == [("0", 0), ("4", 3), ("2", 2)] == seen
+        assert run_map(label_and_weight, jobs, client, seen.append) == [("0", 0), ("4", 3), ("2", 2)]
+    assert sorted(seen) == [("0", 0), ("2", 2), ("4", 3)]  # each as it arrived
 
 
 def test_the_executor_runs_one_worker_here_and_more_on_local_processes():
