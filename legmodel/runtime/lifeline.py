@@ -21,6 +21,7 @@ import os
 import signal
 import sys
 import threading
+from collections.abc import Callable
 from multiprocessing import forkserver
 
 __all__ = ["die_with_parent", "worker_started", "start_server"]
@@ -30,16 +31,22 @@ _OWNER = "LEGMODEL_SERVER_OWNER"
 _PR_SET_PDEATHSIG = 1
 
 
-def die_with_parent() -> bool:
-    """This process gets SIGKILL when the thread that started it ends (Linux ``prctl``);
-    False where that cannot be asked."""
+def _prctl() -> Callable[..., int] | None:
     if not sys.platform.startswith("linux"):
-        return False
+        return None
     try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):
-        return False
+        return None
+
+
+_PRCTL = _prctl()  # looked up once: ``die_with_parent`` may run between a fork and an exec
+
+
+def die_with_parent() -> bool:
+    """This process gets SIGKILL when the thread that started it ends (Linux ``prctl``); False
+    where that cannot be asked. Also a ``preexec_fn`` for a subprocess that must not outlive the run."""
+    return _PRCTL is not None and _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
 
 
 def worker_started() -> None:

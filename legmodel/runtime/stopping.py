@@ -56,10 +56,16 @@ def stopping(describe: Callable[[str], str]) -> Iterator[None]:
             signal.signal(s, handler)
 
 
-def _release_semaphores() -> None:
+def _release_semaphores(timeout: float = 0.5) -> None:
     """Run multiprocessing's exit finalizers of priority >= 0, which unlink the pools' semaphores
-    (else the resource tracker prints a warning of them after a hard exit)."""
+    (else the resource tracker prints a warning of them after a hard exit); in a thread of their
+    own, given ``timeout`` seconds: one may wait for a lock the interrupted code holds."""
     from multiprocessing import util
 
-    with contextlib.suppress(Exception):
-        util._run_finalizers(0)
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            util._run_finalizers(0)
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout)
