@@ -234,6 +234,7 @@ def test_a_run_on_a_dask_cluster_keeps_the_logs_and_lines_of_a_local_one(tmp_pat
     assert local.returncode == dask.returncode == 0, dask.stderr
     names = {w: sorted(p.name for p in (tmp_path / w / "logs").iterdir()) for w in ("local", "dask")}
     assert names["dask"] == names["local"] and len(names["dask"]) > 1  # not only the rigid stage's
+    assert all("EXIT:" in (tmp_path / "dask" / "logs" / n).read_text() for n in names["dask"])  # whole logs
     stage_lines = {w: sorted(line for line in out.stdout.splitlines() if line.startswith("config 0: ["))
                    for w, out in (("local", local), ("dask", dask))}
     assert stage_lines["dask"] and len(stage_lines["dask"]) == len(stage_lines["local"])

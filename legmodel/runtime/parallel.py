@@ -37,8 +37,8 @@ def in_process(pool: Executor | object | None) -> bool:
 
 
 def on_cluster(pool: Executor | object | None) -> bool:
-    """Whether ``pool`` is a Dask client: its workers need not share this machine's files (a job
-    then carries no log folder)."""
+    """Whether ``pool`` is a Dask client: its workers need not share this machine's files or
+    console (a search job's logs and lines then come back with its result)."""
     return hasattr(pool, "gather")
 
 

@@ -13,7 +13,9 @@ as the differences between configurations. So each configuration is searched, no
 
 Every job carries its data (specification and starting point, no file paths but the log folder,
 no built problems), so that it runs in this process, on local processes or on a Dask cluster
-(``runtime.run_map``); the records are module-level dataclasses, so they pickle.
+(``search_map``: on a cluster, whose workers need not see the client's files or console, the
+logs and progress lines come back with the result); the records are module-level dataclasses,
+so they pickle.
 """
 
 from __future__ import annotations
