@@ -68,14 +68,16 @@ class Run:
     def processes(self) -> list[int]:
         return _live(_marked(self.mark))
 
-    def wait_for_workers(self, timeout: float = 90.0) -> None:
-        """Until the pool's workers run (the run, its tracker, its server and two workers)."""
+    def wait_for(self, processes: int = 5, timeout: float = 90.0) -> None:
+        """Until the run has ``processes`` (5: the run, its tracker, its server and two workers,
+        then a second for the workers to be at their jobs; 3: the server just started, then a
+        moment for it to be at its imports)."""
         t0 = time.perf_counter()
-        while len(self.processes()) < 5:
+        while len(self.processes()) < processes:
             assert self.proc.poll() is None, self.output()
-            assert time.perf_counter() - t0 < timeout, f"no pool after {timeout} s"
-            time.sleep(0.1)
-        time.sleep(1.0)  # the workers at their jobs
+            assert time.perf_counter() - t0 < timeout, f"not {processes} processes after {timeout} s"
+            time.sleep(0.02)
+        time.sleep(1.0 if processes == 5 else 0.4)
 
     def gone_within(self, seconds: float) -> float:
         """Seconds until every process of the run has ended (fails after ``seconds``)."""
@@ -113,7 +115,7 @@ def run(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_a_stopped_run_leaves_no_process(run, sig):
     r = run("--configs", "0,2,4")
-    r.wait_for_workers()
+    r.wait_for()
     r.proc.send_signal(sig)
     seconds = r.gone_within(5.0)
     print(f"{sig.name}: every process gone {seconds:.2f} s after the signal")
@@ -126,12 +128,13 @@ def test_a_stopped_run_leaves_no_process(run, sig):
 
 
 @linux
-def test_ctrl_c_ends_the_run_within_2_s_with_one_line_of_what_it_kept(run, tmp_path):
+@pytest.mark.parametrize("processes", [5, 3], ids=["workers-solving", "server-starting"])
+def test_ctrl_c_ends_the_run_within_2_s_with_one_line_of_what_it_kept(run, tmp_path, processes):
     (tmp_path / "run0").mkdir()
     shutil.copy(DATA / "config-2.nc", tmp_path / "run0" / "config-2.nc")  # an earlier result, kept
     before = (tmp_path / "run0" / "config-2.nc").read_bytes()
     r = run("--configs", "0,4")
-    r.wait_for_workers()
+    r.wait_for(processes)  # a server at its imports ignores Ctrl-C too
     t0 = time.perf_counter()
     os.killpg(r.proc.pid, signal.SIGINT)  # what the terminal does: the whole process group
     r.proc.wait(timeout=10)

@@ -62,13 +62,17 @@ def worker_started() -> None:
 def start_server(context: multiprocessing.context.BaseContext) -> None:
     """Start ``context``'s forkserver now, linked to this process's main thread (a server started
     lazily by a pool's first job would be linked to whichever thread submitted it, and die with it:
-    the book's steps each run in their own thread). From another thread it starts unlinked."""
+    the book's steps each run in their own thread), and ignoring Ctrl-C from its first instruction
+    (it ignores it only after its imports, and its workers inherit that). From another thread it
+    starts unlinked."""
     if context.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
         return
     os.environ[_OWNER] = str(os.getpid())
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited: a Ctrl-C during its imports is ignored
     try:
         forkserver.ensure_running()
     finally:
+        signal.signal(signal.SIGINT, before)
         os.environ.pop(_OWNER, None)
 
 
