@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 import uuid
-from concurrent.futures import wait
+from concurrent.futures import ThreadPoolExecutor, wait
 from pathlib import Path
 
 import pytest
@@ -186,6 +186,16 @@ def test_a_pool_left_by_an_exception_kills_its_workers_at_once():
     while [p for p in pids if _live([p])] and time.perf_counter() < deadline:
         time.sleep(0.05)
     assert not [p for p in pids if _live([p])]
+
+
+def test_a_pool_outlives_the_threads_that_submitted_to_it():
+    """The book's steps submit from threads of their own that end before the pool: the server is
+    linked to the main thread, not to whichever thread first submitted."""
+    with process_pool(2) as pool, ThreadPoolExecutor(2) as threads:
+        first = set(threads.map(lambda i: pool.submit(_worker_pid, i).result(), range(4)))
+        threads.shutdown(wait=True)
+        time.sleep(0.5)
+        assert {pool.submit(_worker_pid, i).result() for i in range(4)} == first
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
