@@ -72,7 +72,7 @@ def start_server(context: multiprocessing.context.BaseContext) -> None:
     try:
         forkserver.ensure_running()
     finally:
-        signal.signal(signal.SIGINT, before)
+        signal.signal(signal.SIGINT, signal.default_int_handler if before is None else before)
         os.environ.pop(_OWNER, None)
 
 
