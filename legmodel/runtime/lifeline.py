@@ -22,7 +22,6 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
-from multiprocessing import forkserver
 
 __all__ = ["die_with_parent", "worker_started", "start_server"]
 
@@ -67,6 +66,7 @@ def start_server(context: multiprocessing.context.BaseContext) -> None:
     starts unlinked."""
     if context.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
         return
+    from multiprocessing import forkserver  # POSIX only
     os.environ[_OWNER] = str(os.getpid())
     before = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited: a Ctrl-C during its imports is ignored
     try:
