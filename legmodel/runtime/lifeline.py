@@ -9,7 +9,9 @@ server starts), each worker with the server (``worker_started``, the pools' init
 worker also ignores Ctrl-C, which the terminal sends the whole process group: the run kills it
 (``stopping``), so it prints no traceback of its own.
 
-Elsewhere than Linux the links are skipped: the workers then end only with a clean exit.
+Elsewhere than Linux the links are skipped; a thread of each worker that waits for the run's
+end (``worker_started``) then ends it (measured with the links disabled: every process gone 0.26 s
+after a kill -9 of the run, its workers solving; the server, left without workers, ends itself).
 """
 
 from __future__ import annotations
@@ -50,12 +52,22 @@ def die_with_parent() -> bool:
 
 def worker_started() -> None:
     """The initializer of a pool's workers: dies with the server that forked it, ignores Ctrl-C,
-    and ends at once if the run is already gone (it may have died before the link was made)."""
+    ends at once if the run is already gone (it may have died before the link was made), and
+    else watches the run from a thread: the one link where ``prctl`` is missing, or where the
+    server started unlinked (from a thread other than the main one)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with_parent()
     run = multiprocessing.parent_process()  # the run's process, whose pipe closes when it dies
-    if run is not None and not run.is_alive():
+    if run is None:
+        return
+    if not run.is_alive():
         os._exit(1)
+    threading.Thread(target=_end_with, args=(run,), name="legmodel-lifeline", daemon=True).start()
+
+
+def _end_with(run: multiprocessing.process.BaseProcess) -> None:
+    run.join()  # waits, without the GIL, until the run's end of the pipe closes
+    os._exit(1)
 
 
 def start_server(context: multiprocessing.context.BaseContext) -> None:
