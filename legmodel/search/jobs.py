@@ -85,7 +85,7 @@ class JobContext:
         return lambda line: out(f"config {label}: {line.strip()}")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Carried:
     """A job's result as a cluster worker returns it, with what it wrote there: its IPOPT logs
     (file name -> text) for the client's ``log_dir`` and its progress lines."""
@@ -108,7 +108,7 @@ class Carried:
         return self.result
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Carrying:
     """``fn`` run on a cluster worker: its logs go to a folder of the worker's, its lines to a list,
     and both come back with its result (a worker need not see the client's files or console)."""
@@ -118,7 +118,8 @@ class Carrying:
     def __call__(self, job: Job) -> Carried:
         lines: list[str] = []
         with tempfile.TemporaryDirectory(prefix="legmodel-logs-") as tmp:
-            here = dataclasses.replace(job.context, log_dir=tmp, progress=lines.append)
+            logged = tmp if job.context.log_dir is not None else None  # a job without logs stays without
+            here = dataclasses.replace(job.context, log_dir=logged, progress=lines.append)
             result = self.fn(dataclasses.replace(job, context=here))
             logs = {p.name: p.read_text(errors="replace") for p in sorted(Path(tmp).iterdir()) if p.is_file()}
         return Carried(result, job.context.log_dir, logs, lines)
