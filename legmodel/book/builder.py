@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..runtime.lifeline import die_with_parent
+from ..runtime.lifeline import owned_by_run
 from ..runtime.progress import account, clock, phase, ticker
 from .assets import source_archive, vendor
 from .notebooks import GENERATED, NOTEBOOKS, execute
@@ -58,7 +58,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
         if jb:
             cmd = [jb, "build", str(ROOT), "--all", "-W", "-n", "--keep-going"]
         print(f"book: the HTML (jupyter-book; ~{clock(acc.left())} to go)")
-        status = subprocess.call(cmd, cwd=ROOT, preexec_fn=die_with_parent)  # ends with the build
+        status = subprocess.call(cmd, cwd=ROOT, preexec_fn=owned_by_run)  # ends with the build
         steps = acc.record()
     total = time.perf_counter() - t0
     print(f"book: built in {clock(total)} (jupyter-book exit {status})")

@@ -3,7 +3,7 @@ pools it uses (whose processes end with the run), how a run stops on a signal, a
 lines. Knows nothing of the leg: every layer above may use it.
 """
 
-from .lifeline import die_with_parent, start_server, worker_started
+from .lifeline import die_with_parent, owned_by_run, start_server, worker_started
 from .parallel import (
     CONNECT_TIMEOUT,
     SchedulerUnreachable,
@@ -19,5 +19,6 @@ from .progress import Account, account, clock, phase, phase_over, stamped, ticke
 from .stopping import EXIT_STATUS, stopping
 
 __all__ = ["run_map", "weight_of", "executor", "default_jobs", "in_process", "on_cluster", "SchedulerUnreachable",
-           "CONNECT_TIMEOUT", "process_pool", "kill_workers", "die_with_parent", "worker_started", "start_server",
-           "stopping", "EXIT_STATUS", "Account", "account", "clock", "phase", "phase_over", "stamped", "ticker"]
+           "CONNECT_TIMEOUT", "process_pool", "kill_workers", "die_with_parent", "owned_by_run", "worker_started",
+           "start_server", "stopping", "EXIT_STATUS", "Account", "account", "clock", "phase", "phase_over", "stamped",
+           "ticker"]

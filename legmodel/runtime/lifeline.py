@@ -25,7 +25,7 @@ import sys
 import threading
 from collections.abc import Callable
 
-__all__ = ["die_with_parent", "worker_started", "start_server"]
+__all__ = ["die_with_parent", "owned_by_run", "worker_started", "start_server"]
 
 #: set while this process starts the forkserver: its pid, so that the server knows it was meant
 _OWNER = "LEGMODEL_SERVER_OWNER"
@@ -46,8 +46,15 @@ _PRCTL = _prctl()  # looked up once: ``die_with_parent`` may run between a fork 
 
 def die_with_parent() -> bool:
     """This process gets SIGKILL when the thread that started it ends (Linux ``prctl``); False
-    where that cannot be asked. Also a ``preexec_fn`` for a subprocess that must not outlive the run."""
+    where that cannot be asked."""
     return _PRCTL is not None and _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+
+
+def owned_by_run() -> None:
+    """A ``preexec_fn`` for a subprocess of the run (jupyter-book): it dies with the thread that
+    started it, and leaves Ctrl-C to the run (else it printed its own traceback as the run ended)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
 
 
 def worker_started() -> None:
