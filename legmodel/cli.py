@@ -71,9 +71,11 @@ def _kept(args: argparse.Namespace, since: float) -> Callable[[str], str]:
     wrote, and whether an unfinished write is left (results are written whole, then renamed)."""
 
     def line(word: str) -> str:
+        if args.command == "notebook":
+            return f"{word}: the executed copy of {args.name} is incomplete (papermill writes it as it runs)"
         folder = getattr(args, "out", None) if args.command == "reproduce" else None
         if folder is None:
-            return f"{word}: every result finished is kept (cached; a rerun resumes from them)"
+            return f"{word}: every result finished is kept (each written whole; a rerun resumes from them)"
         path = Path(folder)
         files = sorted(path.glob("config-*.nc")) if path.is_dir() else []
         new = [f.name for f in files if f.stat().st_mtime >= since]
