@@ -51,7 +51,7 @@ def test_the_packaged_calibrated_sequence_is_the_paper_scaled_and_valid():
 def test_a_bad_reading_is_refused_naming_the_file(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"waypoints": [[-0.3, 0.6], [0.0, 0.0]], "reading": {"w_time": 2}}))
-    with pytest.raises(TaskError, match="bad: 'reading' must map SECTION.FIELD"):
+    with pytest.raises(TaskError, match="bad.json: 'reading' must map SECTION.FIELD"):
         load_tasks(bad)
     bad.write_text(json.dumps({"waypoints": [[-0.3, 0.6], [0.0, 0.0]], "reading": {"weights.w_tme": 2}}))
     with pytest.raises(ParameterError, match="tasks bad: its reading: Weights: unknown field"):

@@ -158,7 +158,8 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
         ok = (i == 1 and budget == RELEASE_ITER) if both else i != 1
         status = "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded"
         stages = [{"stage": "codesign", "objective": 9.0 + i, "status": status}]
-        return xr.Dataset(attrs={"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
+        design = {"k": ("actuator", [1.0]), "n": ("actuator", [1.0])}  # what every result file holds
+        return xr.Dataset(design, coords={"actuator": ["GAS"]}, attrs={"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
                                  "stages": json.dumps(stages), "verification": json.dumps({"passed": ok}),
                                  "starts": json.dumps([{"index": j} for j in range(3)])})
 
