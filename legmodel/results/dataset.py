@@ -132,8 +132,7 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
             path = path.with_suffix(".unconverged.nc")
     ds = ds.assign_attrs(checksums(ds))
 
-    # made in memory, so that a full disk is the OSError of a plain write, not a crash inside HDF5
-    data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
+    data = _serialised(ds)
 
     def write(tmp: str) -> None:
         Path(tmp).write_bytes(data)
@@ -141,6 +140,17 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
 
     atomic(path, write)
     return path
+
+def _serialised(ds: xr.Dataset) -> bytes:
+    """The file's bytes, made in memory: a full disk is then the OSError of a plain write, not a
+    crash inside HDF5. Under a Dask client xarray would guard the write with a cluster-wide lock
+    named for its target, which an in-memory buffer cannot name; this process's lock is the right one."""
+    try:
+        import dask
+    except ImportError:
+        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
+    with dask.config.set(scheduler="synchronous"):
+        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
 
 def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
     """The file's Dataset (its arrays read, so checked, when ``load``) and its JSON attributes decoded."""
