@@ -159,9 +159,10 @@ def test_the_runner_up_is_refined_when_the_best_does_not_converge(tmp_path, monk
         status = "Solve_Succeeded" if ok else "Maximum_Iterations_Exceeded"
         stages = [{"stage": "codesign", "objective": 9.0 + i, "status": status}]
         design = {"k": ("actuator", [1.0]), "n": ("actuator", [1.0])}  # what every result file holds
-        return xr.Dataset(design, coords={"actuator": ["GAS"]}, attrs={"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
-                                 "stages": json.dumps(stages), "verification": json.dumps({"passed": ok}),
-                                 "starts": json.dumps([{"index": j} for j in range(3)])})
+        attrs = {"configuration": "2", "candidate": i, "converged": int(ok), "status": status,
+                 "stages": json.dumps(stages), "verification": json.dumps({"passed": ok}),
+                 "starts": json.dumps([{"index": j} for j in range(3)])}
+        return xr.Dataset(design, coords={"actuator": ["GAS"]}, attrs=attrs)
 
     monkeypatch.setattr(refinement, "middle_job", middle)
     monkeypatch.setattr(refinement, "refine_job", final)
