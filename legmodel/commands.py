@@ -80,6 +80,11 @@ def _reproduce(args: argparse.Namespace) -> int:
               + ", ".join(f"{k}={v}" for k, v in specs[0].tasks.reading) + " (change it with --set)", file=sys.stderr)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler)
     status = 0
+    missing = [s.config.label for s in specs if s.config.label not in summary]
+    if missing:  # a result set aside as damaged as the summary was made
+        print(f"NO RESULT: configuration(s) {', '.join(missing)} (see the lines above); rerun to solve them",
+              file=sys.stderr)
+        status = 1
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
         print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",

@@ -257,7 +257,15 @@ def test_a_file_that_claims_a_paper_number_must_be_that_configuration(tmp_path):
     assert configuration(str(path)) == configuration(2)
     other = {"VAS": [0, 0.05, 0], "GAS": [-0.075, -0.035, 0]}
     path.write_text(json.dumps({**configuration(2).to_dict(), "muscles": other}))
-    with pytest.raises(ConfigurationError, match="'number' 2 names one of the paper's configurations"):
+    with pytest.raises(ConfigurationError, match="'number' 2 names the paper's configuration 2"):
+        configuration(str(path))
+    untitled = {k: v for k, v in configuration(2).to_dict().items() if k != "title"}
+    path.write_text(json.dumps(untitled))  # the title is no part of what it computes
+    assert configuration(str(path)).muscles == configuration(2).muscles
+    path.write_text(json.dumps({**untitled, "number": 7}))  # not one of the paper's: labelled by it, as before
+    assert configuration(str(path)).label == "7"
+    path.write_text(json.dumps({**untitled, "number": True}))
+    with pytest.raises(ConfigurationError, match="'number' True must be a whole number"):
         configuration(str(path))
 
 

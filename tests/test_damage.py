@@ -8,8 +8,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -223,6 +225,8 @@ def test_temporary_files_of_dead_writers_are_removed_and_live_ones_kept(folder, 
     for p in (old, young):
         p.write_bytes(b"partial")
     os.utime(old, (time.time() - 3600, time.time() - 3600))
+    for p in (dead_tmp, live_tmp):  # older than a write takes, younger than STALE_AFTER_S
+        os.utime(p, (time.time() - 120, time.time() - 120))
     good = {name: sha(folder / name) for name in ("config-0.nc", "config-2.nc")}
     try:
         code, text = rerun("0", folder, capsys)
@@ -236,6 +240,10 @@ def test_temporary_files_of_dead_writers_are_removed_and_live_ones_kept(folder, 
         live.kill()
         live.wait()
     assert remove_stale_temps(folder) == [live_tmp]  # its writer has ended now
+    host = re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())  # as the writer names itself
+    fresh = folder / f".config-0.nc.{host}_{live.pid}_0123abcd.tmp"
+    fresh.write_bytes(b"partial")  # a dead pid's file younger than a minute: maybe another container's
+    assert remove_stale_temps(folder) == [] and fresh.exists()
     assert {name: sha(folder / name) for name in good} == good
 
 
@@ -290,3 +298,28 @@ def test_a_damaged_search_record_is_said_and_searched_again(folder, capsys):
     assert search_once(Group(specs, folder), progress=None).keys() == {"0", "2"}
     assert "searched.json (JSON but not an object)" in capsys.readouterr().err
     assert json.loads((folder / "searched.json").read_text())["key"]
+
+
+LOCKER = """
+import sys, time
+import h5py
+with h5py.File(sys.argv[1], "r+"):  # HDF5's lock, as a writer elsewhere holds it
+    print("locked", flush=True)
+    sys.stdin.read()  # until the test lets go
+"""
+
+
+def test_a_good_file_locked_by_another_process_is_not_set_aside(folder, capsys):
+    """Locked is not damaged: the read fails as the system's error and the file stays in place."""
+    path = folder / "config-2.nc"
+    locker = subprocess.Popen([sys.executable, "-c", LOCKER, str(path)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert locker.stdout.readline().strip() == "locked"
+        with pytest.raises(OSError, match="lock") as caught:
+            ResultsFolder(folder).checked(2)
+        assert not isinstance(caught.value, DamagedResult)
+    finally:
+        locker.communicate(timeout=30)  # closes its file
+    assert "damaged" not in capsys.readouterr().err and not aside(folder, "config-2.nc")
+    assert ResultsFolder(folder).checked(2) is not None  # in place, and good

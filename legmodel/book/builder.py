@@ -36,7 +36,7 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     source_archive()
     params = defaults(quick)
     times = Path(params["results"]) / "build-times.json"
-    last = json.loads(times.read_text()) if times.exists() else None
+    last = _last_build(times)
     plan = planned_jobs(params)
     print(f"book: {'quick' if quick else 'full'} build in three parts: the solves (about "
           f"{sum(plan.values()) - plan['notebooks']} jobs, fewer where results are cached), {len(NOTEBOOKS)} "
@@ -89,3 +89,20 @@ def _notebook_job(name: str, quick: bool) -> str:
     execute(name, quick=quick, reuse=True)
     kept = stamp == out.stat().st_mtime_ns
     return f"{name}: inputs unchanged, kept" if kept else f"executed {name} in {time.perf_counter() - t:.0f} s"
+
+
+def _last_build(path: Path) -> dict | None:
+    """The times of the last full build, which only pace the progress lines: a damaged file counts as
+    none (said in one line; the build writes it anew)."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as err:
+        print(f"book: {path} is damaged ({type(err).__name__}); the progress lines go unpaced", file=sys.stderr)
+        return None
+    if (isinstance(data, dict) and all(isinstance(data.get(k), int | float) for k in ("total_s", "solves_s"))
+            and isinstance(data.get("steps", {}), dict)):
+        return data
+    print(f"book: {path} is not a build's times; the progress lines go unpaced", file=sys.stderr)
+    return None

@@ -148,7 +148,7 @@ def _stored_key(path: Path) -> str | None:
         return None
     try:
         return json.loads(path.read_text()).get("metadata", {}).get("legmodel", {}).get("inputs")
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError):  # damaged, or JSON of another shape: executed again
         return None
 
 

@@ -236,10 +236,14 @@ def _from_dict(data: dict, source: str, file: bool = False) -> Configuration:
                               data.get("title", "") or "", tuple(data.get("free_radii", ())))
     except (ParameterError, TypeError, ValueError) as err:
         raise ConfigurationError(f"{source}: {err}") from None
-    paper = next((c for c in CONFIGURATIONS if c.number == found.number), None)
-    if file and found.number is not None and found != paper:  # its results would replace the paper's
-        raise ConfigurationError(f"{source}: 'number' {found.number!r} names one of the paper's configurations, "
-                                 "which this one is not; remove it (your configuration is labelled by its name)")
+    number = found.number
+    if number is not None and not (isinstance(number, int) and not isinstance(number, bool)):
+        raise ConfigurationError(f"{source}: 'number' {number!r} must be a whole number (0-4 are the paper's)")
+    paper = next((c for c in CONFIGURATIONS if c.number == number), None)
+    same = lambda a, b: (a.muscles, a.params, a.free_radii) == (b.muscles, b.params, b.free_radii)  # noqa: E731
+    if file and paper is not None and not same(found, paper):  # its results would replace the paper's
+        raise ConfigurationError(f"{source}: 'number' {number} names the paper's configuration {number} "
+                                 f"({paper.name}), which this one is not; remove it (yours is labelled by its name)")
     return found
 
 

@@ -7,6 +7,7 @@ failed solve never replaces a converged result.
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
 from pathlib import Path
 
@@ -141,6 +142,10 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
     atomic(path, write)
     return path
 
+#: errors of the system, not of the file: HDF5's lock held elsewhere, no file handles or memory left
+TRANSIENT = frozenset({errno.EAGAIN, errno.EWOULDBLOCK, errno.EMFILE, errno.ENFILE, errno.ENOMEM, errno.EINTR})
+
+
 def _serialised(ds: xr.Dataset) -> bytes:
     """The file's bytes, made in memory: a full disk is then the OSError of a plain write, not a
     crash inside HDF5. Under a Dask client xarray would guard the write with a cluster-wide lock
@@ -158,8 +163,14 @@ def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             ds = ds.load() if load else ds
             return ds, checked(ds, path, load)
-    except (FileNotFoundError, PermissionError, DamagedResult):  # not damage, or said already
+    except (FileNotFoundError, PermissionError, DamagedResult, MemoryError):  # not damage, or said already
         raise
+    except OSError as e:
+        if e.errno in TRANSIENT:  # a good file locked by another reader, too many open files: not damage
+            raise
+        reason = damage_of(e)
+        discard_quietly(e)
+        raise DamagedResult(path, reason) from None
     except Exception as e:  # damage reaches h5py as OSError, KeyError, RuntimeError, TypeError ...
         reason = damage_of(e)
         discard_quietly(e)

@@ -16,6 +16,7 @@ import gc
 import hashlib
 import json
 import sys
+import threading
 import traceback
 from pathlib import Path
 
@@ -32,6 +33,9 @@ JSON_ATTRS = ("stages", "verification", "weights", "settings", "tasks", "starts"
 #: What every reader of a result needs: the summary entry is made of these.
 REQUIRED_ATTRS = ("configuration", "converged", "status", "stages", "verification")
 REQUIRED_VARIABLES = ("k", "n", "actuator")
+
+
+_QUIET = threading.Lock()
 
 
 class DamagedResult(ValueError):
@@ -83,14 +87,15 @@ def damage_of(error: BaseException) -> str:
 def discard_quietly(error: BaseException) -> None:
     """Free what a failed open left in ``error``'s frames without a word: h5netcdf's half-made
     File cannot close when collected, and says so as an "Exception ignored" traceback on stderr."""
-    hook = sys.unraisablehook
-    sys.unraisablehook = lambda _: None
-    try:
-        traceback.clear_frames(error.__traceback__)
-        error.__traceback__ = None
-        gc.collect()
-    finally:
-        sys.unraisablehook = hook
+    with _QUIET:  # one swap at a time: two threads interleaved could leave the silent hook in place
+        hook = sys.unraisablehook
+        sys.unraisablehook = lambda _: None
+        try:
+            traceback.clear_frames(error.__traceback__)
+            error.__traceback__ = None
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
 
 def arrays_checksum(ds: xr.Dataset) -> str:
     """SHA-256 of every numeric variable's name, type, shape and values (little-endian; one NaN

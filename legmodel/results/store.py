@@ -93,7 +93,8 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
         except OSError:
             continue
         m = _TEMP.search(tmp.name)
-        dead = m is not None and m["host"] == _host() and not _alive(int(m["pid"]))
+        # and a minute old: a container sharing this host's name but not its processes may be writing it
+        dead = m is not None and m["host"] == _host() and not _alive(int(m["pid"])) and age > 60
         if not (dead or age > STALE_AFTER_S):
             continue
         try:

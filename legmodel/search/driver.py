@@ -198,6 +198,10 @@ def search_once(group: Group, pool: Executor | object | None = None,
         reproduce_groups([group], pool, progress)
         write_json({"key": key, "wall_s": time.perf_counter() - t0}, done)
     summary = group.folder.summary()
+    missing = [s.config.label for s in group.specs if s.config.label not in summary]
+    if missing:  # set aside as damaged after its search: the next call searches it again
+        raise FileNotFoundError(f"no result for configuration(s) {', '.join(missing)} in {group.out} after the search "
+                                "(see the lines above); run again to solve them")
     return {s.config.label: summary[s.config.label] for s in group.specs}
 
 

@@ -14,7 +14,6 @@ once, before the first cycle, is not counted.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from ..model.spec import RunSpec
-from ..results import ResultsFolder, elongation, muscles, result_attrs, summary_entry
+from ..results import ResultsFolder, elongation, muscles, spec_of, summary_entry
 from ..search import JobContext, RepairJob
 from .protocol import SEARCH, Setting, Study
 
@@ -45,17 +44,16 @@ def jobs(base: ResultsFolder, out: ResultsFolder, configs: list[str]) -> list[Re
     from the files' attributes; a result is loaded only for a job)."""
     todo = []
     for c in configs:
-        if not base.exists(c):
+        ds = base.checked(c)  # None: missing, or damaged (said, set aside)
+        if ds is None:
             continue
-        attrs = result_attrs(base.file(c))
-        spec = periodic_spec(RunSpec.from_dict(json.loads(attrs["spec"])))
+        spec = periodic_spec(spec_of(ds))
         if not spec.config.codesigned:
             continue
-        if out.exists(c):
-            kept = result_attrs(out.file(c))  # a failed solve is kept too, not tried again on every build
-            if kept.get("cache_key") == spec.key() and kept.get("pretension_from") == attrs["cache_key"]:
-                continue
-        ds = base.read(c)
+        kept = out.checked(c)  # a failed solve is kept too, not tried again on every build
+        if (kept is not None and kept.attrs.get("cache_key") == spec.key()
+                and kept.attrs.get("pretension_from") == ds.attrs["cache_key"]):
+            continue
         todo.append(RepairJob(JobContext(spec, str(out.logs)), ds, f"{spec.config.label} without pretension",
                               summary_entry(ds)["objective"], []))
     return todo
@@ -114,8 +112,8 @@ def pairs(zero: ResultsFolder, periodic: ResultsFolder, configs: list[str]) -> d
     each loaded once."""
     out = {}
     for c in configs:
-        if zero.exists(c) and muscles(ds := zero.read(c)):
-            out[c] = (ds, periodic.read(c) if periodic.exists(c) else None)
+        if (ds := zero.checked(c)) is not None and muscles(ds):
+            out[c] = (ds, periodic.checked(c))
     return out
 
 
