@@ -57,14 +57,14 @@ def _strategy(args: argparse.Namespace) -> Strategy:
     return Strategy(mesh=mesh, starts=args.starts, seed=args.seed)
 
 
-@_one_line
-def _reproduce(args: argparse.Namespace) -> int:
+def _specs(args: argparse.Namespace) -> list:
+    """The run specifications of ``reproduce``'s and ``search``'s options, every value checked, and
+    the output folder (before any solve)."""
     from .model.configurations import distinct
     from .model.params import Method
     from .results.preflight import LOG_BYTES, check_out, result_bytes
-    from .search.driver import reproduce, specs_for
+    from .search.driver import specs_for
 
-    jobs = _jobs(args)
     weights = Weights(w_power=args.w_power, w_time=args.w_time, w_delta_sea=args.w_delta_sea,
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
@@ -78,6 +78,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     if specs[0].tasks.reading:  # it replaces the weights and method given above; only --set beats it
         print(f"tasks {specs[0].tasks.name}: its reading applies: "
               + ", ".join(f"{k}={v}" for k, v in specs[0].tasks.reading) + " (change it with --set)", file=sys.stderr)
+    return specs
+
+
+@_one_line
+def _reproduce(args: argparse.Namespace) -> int:
+    from .search.driver import reproduce
+
+    jobs = _jobs(args)
+    specs = _specs(args)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler)
     status = 0
     failed = [c for c, e in summary.items() if not e["converged"]]
@@ -93,10 +102,26 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if broken else status
 
 
-def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Register the solve commands."""
+@_one_line
+def _search(args: argparse.Namespace) -> int:
+    from .search.deep import DEFAULT_STARTS, deep_search, ranking_level
+
+    jobs = _jobs(args)
+    args.starts = DEFAULT_STARTS if args.starts is None else args.starts
+    specs = _specs(args)
+    for s in specs:
+        ranking_level(s, args.level)  # refused before any solve
+    summary = deep_search(specs, args.out, level=args.level, jobs=jobs, scheduler=args.scheduler)
+    failed = [c for c, e in summary.items() if not e["converged"]]
+    if failed:
+        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
+              file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _solve_options(p: argparse.ArgumentParser) -> None:
+    """The options ``reproduce`` and ``search`` share: what to solve, how, and where to."""
     w, s = Weights(), ProblemSettings()
-    p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
     p.add_argument("--configs", default="0,1,2,3,4",
                    help="comma-separated numbers, names or configuration files (JSON); default all five")
     p.add_argument("--tasks", default="paper",
@@ -121,9 +146,22 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                    help="override any parameter, e.g. --set actuators.sea_k=800 --set leg.m4=12 "
                         "(sections: actuators, leg, weights, settings, method, strategy)")
-    p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
     p.add_argument("--jobs", type=int, default=None, help="configurations solved in parallel (default: the cores)")
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register the solve commands."""
+    p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
+    _solve_options(p)
+    p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
     p.set_defaults(run=_reproduce)
+
+    q = sub.add_parser("search", help="the global search, deeply and resumably, into an archive (DIR/archive/)")
+    _solve_options(q)
+    q.add_argument("--level", type=int, default=None,
+                   help="mesh size every converged coarse optimum is carried to and ranked on (default: the one "
+                        "before the last of --mesh, e.g. 25 of 10,25,50)")
+    q.set_defaults(run=_search, starts=None)  # None: deep.DEFAULT_STARTS
 
     lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
     lp.add_argument("--results", required=True, help="results folder of a reproduction")

@@ -14,12 +14,14 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
+from typing import Protocol
 
 from ..model.configurations import Configuration, distinct
 from ..model.params import LegParams, Method, ParameterError, ProblemSettings, Weights
 from ..model.spec import RunSpec, Strategy, digest
 from ..model.tasks import TaskSequence
 from ..ocp.nesting import maps_into, used_muscles
+from ..ocp.problem import StageResult
 from ..results import cached_json, write_json
 from ..runtime.parallel import executor, in_process
 from ..runtime.progress import stamped, ticker
@@ -31,7 +33,7 @@ from .repair import repair_step
 from .starts import start_plan
 
 __all__ = ["reproduce", "reproduce_groups", "Group", "cached", "specs_for", "planned_jobs", "INFEASIBLE",
-           "search_once", "coarse_step", "seed_step"]
+           "search_once", "coarse_step", "seed_step", "Units"]
 
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 
@@ -71,18 +73,30 @@ def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
     return n
 
 
+class Units(Protocol):
+    """Where the search's solves are kept as they finish (``search.archive.UnitStore``): ``map`` is
+    ``search_map`` that takes the jobs it holds from its files, ``rigid`` is ``rigid_job`` so."""
+
+    def map(self, fn: Callable, jobs: Sequence, pool: object | None, done: Callable | None = None) -> list: ...
+
+    def rigid(self, spec: RunSpec, log_dir: str | None = None) -> StageResult: ...
+
+
 def _rigid_key(spec: RunSpec) -> str:
     """What stage (a) depends on: all but the muscles."""
     return spec.replace(config=Configuration("rigid", (), spec.config.params)).key()
 
 
-def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], None]) -> None:
-    """Stages (a)-(c) and every start of stage (d) on the first mesh."""
+def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], None],
+                units: Units | None = None) -> None:
+    """Stages (a)-(c) and every start of stage (d) on the first mesh; ``units`` (the ``search``
+    command's archive): each solve taken from it where it holds one, else run and saved there."""
+    run, solo = (search_map, rigid_job) if units is None else (units.map, units.rigid)
     rigid: dict[str, object] = {}
     for sl in slots:
         key = _rigid_key(sl.spec)
         if key not in rigid:
-            rigid[key] = rigid_job(sl.spec, str(sl.group.folder.logs))
+            rigid[key] = solo(sl.spec, str(sl.group.folder.logs))
     plans = [start_plan(sl.spec) for sl in slots]
     todo, owner = [], []
     for i, sl in enumerate(slots):
@@ -93,7 +107,7 @@ def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
     fixed = {}
     tick = ticker(len(todo))
     done = lambda r: say(tick() + f"config {r.label} stage (c) done")  # noqa: E731
-    for i, r in zip(owner, search_map(fixed_job, todo, pool, done), strict=True):
+    for i, r in zip(owner, run(fixed_job, todo, pool, done), strict=True):
         if slots[i].spec.config.codesigned:
             fixed[i] = r
         else:
@@ -105,12 +119,15 @@ def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
         owner += [i] * len(plans[i])
     say(f"search: {len(todo)} starts of stage (d) on the first mesh")
     tick = ticker(len(todo))
-    for i, r in zip(owner, search_map(start_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
+    for i, r in zip(owner, run(start_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
         slots[i].starts.append(r)
 
 
-def seed_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], None]) -> None:
-    """Every configuration from each other's best coarse optimum, where that is a point of it."""
+def seed_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], None],
+              units: Units | None = None) -> None:
+    """Every configuration from each other's best coarse optimum, where that is a point of it
+    (``units``: as ``coarse_step``'s)."""
+    run = search_map if units is None else units.map
     todo, owner = [], []
     best = [sl.best() for sl in slots]
     for a, ra in zip(slots, best, strict=True):
@@ -130,7 +147,7 @@ def seed_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], 
                 owner.append(i)
     say(f"search: {len(todo)} cross-configuration seeds on the first mesh")
     tick = ticker(len(todo))
-    for i, r in zip(owner, search_map(seed_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
+    for i, r in zip(owner, run(seed_job, todo, pool, lambda r: say(tick() + r.line())), strict=True):
         slots[i].starts.append(r)
 
 

@@ -257,10 +257,12 @@ def held_values(problem: StageProblem, last: StageResult) -> dict[str, tuple[flo
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class MiddleJob(Job):
-    """``candidate`` through the middle mesh sizes, within ``max_iter`` (None: the settings')."""
+    """``candidate`` through the middle mesh sizes up to ``upto`` (None: the one before the last),
+    within ``max_iter`` (None: the settings')."""
 
     candidate: Coarse
     max_iter: int | None = None
+    upto: int | None = None
 
 
 def middle_job(job: MiddleJob) -> Coarse:
@@ -271,7 +273,8 @@ def middle_job(job: MiddleJob) -> Coarse:
     if job.max_iter:
         spec = spec.replace(settings=dataclasses.replace(spec.settings, max_iter=job.max_iter))
     last = cand.last
-    _, more = continue_mesh(spec, problem_at(spec, last), last, job.context.log, job.context.say(), upto=spec.mesh[-2])
+    _, more = continue_mesh(spec, problem_at(spec, last), last, job.context.log, job.context.say(),
+                            upto=spec.mesh[-2] if job.upto is None else job.upto)
     return dataclasses.replace(cand, stages=[*cand.stages, *more])
 
 

@@ -18,7 +18,7 @@ from .groups import Contexts, Slot
 from .jobs import MiddleJob, RefineJob, middle_job, refine_job, search_map
 from .ranking import MIDDLE_ITER, Coarse, candidates, ranking, start_records
 
-__all__ = ["middle_step", "refine_step", "refine_round", "result_objective", "passed", "better"]
+__all__ = ["middle_step", "refine_step", "refine_chosen", "refine_round", "result_objective", "passed", "better"]
 
 
 def middle_step(slots: list[Slot], pool, contexts: Contexts,
@@ -55,10 +55,19 @@ def refine_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
     converged lower in 46 s. Where the runner-up fails too, the best is refined again in full.
     """
     chosen, middle = middle_step(slots, pool, contexts, say)
+    for i, best in refine_chosen(slots, chosen, middle, pool, contexts, say).items():
+        slots[i].group.folder.write(best)
+
+
+def refine_chosen(slots: list[Slot], chosen: dict[int, list[Coarse]], middle: dict[int, dict[int, float]], pool,
+                  contexts: Contexts, say: Callable[[str], None]) -> dict[int, xr.Dataset]:
+    """``refine_step`` after the middle mesh: ``chosen``, each slot's candidates (by slot index; ranked
+    on the middle mesh where ``middle`` has the slot's objectives there, by start index). Returns each
+    slot's best refined result, its start records completed, in the slots' order (not written)."""
     ranked = {i: chosen[i][1:] for i in chosen if i in middle and chosen[i][1:]}  # the middle mesh's runners-up
     handed = {i for i, r in ranked.items() if r[0].last.success}
     first = {i: c[:1] if i in middle else c for i, c in chosen.items()}
-    done: dict[int, list] = {i: [] for i in range(len(slots))}
+    done: dict[int, list] = {i: [] for i in chosen}
     failed = lambda: {i for i in done if not any(d.attrs["converged"] for d in done[i])}  # noqa: E731
     plan = {i: [(c, 0 if i in handed else RELEASE_ITER) for c in cands] for i, cands in first.items()}
     refine_round(slots, plan, pool, contexts, say, "", done)
@@ -66,13 +75,15 @@ def refine_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
     refine_round(slots, plan, pool, contexts, say, " (runners-up)", done)
     plan = {i: [(first[i][0], RELEASE_ITER)] for i in handed if i in failed()}  # its runner-up failed too
     refine_round(slots, plan, pool, contexts, say, " (in full, the runners-up failed)", done)
-    for i, sl in enumerate(slots):
+    out = {}
+    for i in sorted(chosen):
         mine = done[i]
         best = mine[0]
         for ds in mine[1:]:
             best = ds if better(ds, best) else best
         _record_refined(best, {int(d.attrs["candidate"]): d for d in mine}, middle.get(i, {}))
-        sl.group.folder.write(best)
+        out[i] = best
+    return out
 
 
 def refine_round(slots: list[Slot], plan: dict[int, list[tuple[Coarse, int]]], pool, contexts: Contexts,

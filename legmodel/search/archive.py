@@ -1,0 +1,357 @@
+"""The ``search`` command's archive: every finished solve of the search kept as a unit file, so that
+a rerun takes it from there (``UnitStore``), and the index of every start (``archive.json``).
+
+A unit is one job's answer, a ``Coarse`` (a start's stages so far: its coarse optimum, or that
+optimum carried to the ranking level), stored as a small netCDF file (h5netcdf, as the result
+files): each stage's trajectory (``Guess``: T, S, V, U, UC, gamma, A, mid) as variables, each
+stage's ``StageResult`` figures and the start's record as JSON attributes, with the checksums of
+``results.integrity``. A unit is found by its key (``unit_key``): the run specification's key with
+the number of starts left out (``search_key``; start j is the same start whatever their number,
+as ``start_plan`` draws them in order, so a rerun with more starts solves only the new ones) and
+the unit's name (``rigid``, ``fixed``, ``start-J``, a seed's source, the level it was carried to).
+A unit file that does not read is named in one line, set aside and solved again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from ..model.configurations import Configuration
+from ..model.design import Design
+from ..model.spec import RunSpec, digest
+from ..ocp.layout import Guess
+from ..ocp.problem import StageResult
+from ..results.integrity import arrays_checksum, checksums, damage_of, discard_quietly, metadata_checksum
+from ..results.store import atomic, git_commit, report, set_aside, write_json
+from .jobs import FixedJob, MiddleJob, SeedJob, StartJob, rigid_job, search_map
+from .ranking import Coarse, start_records
+from .starts import StartPlan
+
+__all__ = ["UNIT_FORMAT", "UNIT_FIELDS", "GUESS_ARRAYS", "search_key", "unit_key", "write_unit", "read_unit",
+           "UnitStore",
+           "kendall_tau", "DamagedUnit", "candidate_files", "archive_index"]
+
+#: The figures of a ``StageResult`` a unit file keeps (its ``solution`` is stored as arrays).
+UNIT_FIELDS = ("stage", "status", "success", "iterations", "wall_s", "objective", "infeasibility",
+               "dual_infeasibility", "t_function_s", "log_file", "segments", "build_s", "held", "held_gradient")
+#: The version of the unit file's layout (a file of another is set aside and solved again).
+UNIT_FORMAT = 1
+#: The arrays of a ``Guess`` (``mid`` as three: mid_s, mid_v, mid_a).
+GUESS_ARRAYS = ("T", "S", "V", "U", "UC", "gamma", "A", "mid_s", "mid_v", "mid_a")
+
+
+class DamagedUnit(ValueError):
+    """A unit file that cannot be trusted (``reason``, a few words)."""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path, self.reason = Path(path), reason
+        super().__init__(f"damaged unit {self.path} ({reason})")
+
+
+def search_key(spec: RunSpec) -> str:
+    """The run specification's key but for its number of starts (see the module's docstring)."""
+    return spec.replace(strategy=dataclasses.replace(spec.strategy, starts=1)).key()
+
+
+def unit_key(spec: RunSpec, name: str) -> str:
+    """The key of the unit ``name`` of a configuration's search."""
+    return digest({"search": search_key(spec), "unit": name})
+
+
+def _arrays(g: Guess) -> dict[str, np.ndarray | None]:
+    mid = (None, None, None) if g.mid is None else g.mid
+    return dict(zip(GUESS_ARRAYS, (g.T, g.S, g.V, g.U, g.UC, g.gamma, g.A, *mid), strict=True))
+
+
+def _dataset(unit: Coarse, key: str, name: str) -> xr.Dataset:
+    """One variable per array of a ``Guess``, every stage's values one after another (its attribute
+    ``shapes``: each stage's shape, null where the stage has none): few HDF5 objects, a small file."""
+    from .. import __version__
+
+    data = {}
+    arrays = [_arrays(st.solution) for st in unit.stages]
+    for a in GUESS_ARRAYS:
+        values = [None if g[a] is None else np.asarray(g[a], float) for g in arrays]
+        if any(v is not None for v in values):
+            flat = np.concatenate([v.ravel() for v in values if v is not None])
+            shapes = [None if v is None else list(v.shape) for v in values]
+            data[a] = ((f"{a}_values",), flat, {"shapes": json.dumps(shapes)})
+    stages = [{f: (list(getattr(st, f)) if f == "held" else getattr(st, f)) for f in UNIT_FIELDS}
+              for st in unit.stages]
+    record = {"key": key, "name": name, "label": unit.label, "index": unit.index, "E_total": unit.E_total,
+              "start": dataclasses.asdict(unit.start)}
+    attrs = {"unit_format": UNIT_FORMAT, "unit": json.dumps(record), "stages": json.dumps(stages),
+             "package_version": __version__}
+    ds = xr.Dataset(data, attrs=attrs)
+    return ds.assign_attrs(checksums(ds))
+
+
+def write_unit(unit: Coarse, key: str, name: str, path: str | Path) -> Path:
+    """Write a unit file atomically (``results.store.atomic``), compressed, with its checksums."""
+    ds = _dataset(unit, key, name)
+    enc = {v: {"zlib": True, "complevel": 4, "fletcher32": True} for v in ds.data_vars}
+    data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=enc))
+    path = Path(path)
+    atomic(path, lambda tmp: Path(tmp).write_bytes(data))
+    return path
+
+
+def _guesses(ds: xr.Dataset, count: int) -> list[Guess]:
+    """Each stage's ``Guess``, cut from the variables ``_dataset`` wrote."""
+    per: list[dict] = [{} for _ in range(count)]
+    for a in GUESS_ARRAYS:
+        if a not in ds:
+            continue
+        flat, at = ds[a].values, 0
+        for i, shape in enumerate(json.loads(ds[a].attrs["shapes"])):
+            if shape is not None:
+                size = int(np.prod(shape))
+                per[i][a] = flat[at:at + size].reshape(shape).copy()
+                at += size
+    out = []
+    for g in per:
+        if any(a not in g for a in ("T", "S", "V", "U", "UC")):
+            raise KeyError("a stage's trajectory")
+        mid = tuple(g.get(a) for a in ("mid_s", "mid_v", "mid_a"))
+        out.append(Guess(*(g.get(a) for a in GUESS_ARRAYS[:7]), None if mid[0] is None else mid))
+    return out
+
+
+def read_unit(path: str | Path) -> tuple[Coarse, str]:
+    """A unit file's start (``Coarse``, every stage with its trajectory) and its key; ``DamagedUnit``
+    when it cannot be opened or fails a checksum; FileNotFoundError when it is not there."""
+    path = Path(path)
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            ds = ds.load()
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # damage reaches h5py as OSError, KeyError, RuntimeError ...
+        reason = damage_of(e)
+        discard_quietly(e)
+        raise DamagedUnit(path, reason) from None
+    if ds.attrs.get("checksum_metadata") != metadata_checksum(ds):
+        raise DamagedUnit(path, "checksum of its metadata failed")
+    if ds.attrs.get("checksum_arrays") != arrays_checksum(ds):
+        raise DamagedUnit(path, "checksum of its arrays failed")
+    if ds.attrs.get("unit_format") != UNIT_FORMAT:
+        raise DamagedUnit(path, f"unit format {ds.attrs.get('unit_format')}, not {UNIT_FORMAT}")
+    try:
+        record, stages = json.loads(ds.attrs["unit"]), json.loads(ds.attrs["stages"])
+        results = [StageResult(solution=g, **{**s, "held": tuple(s["held"])})
+                   for g, s in zip(_guesses(ds, len(stages)), stages, strict=True)]
+        plan = record["start"]
+        start = StartPlan(**{**plan, "design0": {m: tuple(kn) for m, kn in plan["design0"].items()}})
+    except (KeyError, TypeError, ValueError) as e:
+        raise DamagedUnit(path, f"lacks a field: {type(e).__name__} {e}") from None
+    return Coarse(record["label"], int(record["index"]), start, results, record["E_total"]), record["key"]
+
+
+class UnitStore:
+    """The units of one search under ``folder`` (``DIR/archive/units``): ``map`` and ``rigid`` run
+    what it does not hold and save each answer as it comes (the ``driver.Units`` of ``coarse_step``
+    and ``seed_step``); ``found`` and ``solved`` count the units taken and solved."""
+
+    def __init__(self, folder: str | Path, say: Callable[[str], None]) -> None:
+        self.folder, self.say = Path(folder), say
+        self.found = self.solved = 0
+        self.names: dict[Coarse, tuple[str, str]] = {}  # every unit at hand -> (key, file name)
+
+    def path(self, label: str, name: str) -> Path:
+        return self.folder / f"config-{label}" / f"{name}.nc"
+
+    def load(self, label: str, name: str, key: str) -> Coarse | None:
+        """The unit saved under ``name`` with ``key``; None when missing, for another key or damaged
+        (said in one line and set aside as ``NAME.damaged-TIMESTAMP``)."""
+        path = self.path(label, name)
+        try:
+            unit, stored = read_unit(path)
+        except FileNotFoundError:
+            return None
+        except DamagedUnit as e:
+            new = set_aside(path)
+            report(f"{e}: set aside as {new.name if new else '(gone)'}; solved again")
+            return None
+        if stored != key:
+            return None
+        self.names[unit] = (key, name)
+        return unit
+
+    def save(self, unit: Coarse, label: str, name: str, key: str) -> None:
+        write_unit(unit, key, name, self.path(label, name))
+        self.names[unit] = (key, name)
+
+    def rigid(self, spec: RunSpec, log_dir: str | None = None) -> StageResult:
+        """Stage (a) (``jobs.rigid_job``), shared by the configurations that differ in muscles only."""
+        key = search_key(spec.replace(config=Configuration("rigid", (), spec.config.params)))
+        name = f"rigid-{key}"
+        got = self.load("shared", name, key)
+        if got is not None:
+            self.found += 1
+            return got.last
+        r = rigid_job(spec, log_dir)
+        self.solved += 1
+        self.save(Coarse("rigid", -1, StartPlan("paper"), [r]), "shared", name, key)
+        return r
+
+    def unit_of(self, job: object) -> tuple[str, str]:
+        """A job's unit: (name, key)."""
+        spec = job.spec
+        if isinstance(job, FixedJob):
+            name = "fixed" if spec.config.codesigned else f"start-{job.index:03d}"
+        elif isinstance(job, StartJob):
+            name = f"start-{job.index:03d}"
+        elif isinstance(job, SeedJob):
+            source = digest({"spec": search_key(job.source_spec), "objective": repr(job.source.objective),
+                             "gamma": np.asarray(job.source.solution.gamma, float).tolist()})
+            name = f"seed-from-{job.source_label}-{source[:8]}"
+        elif isinstance(job, MiddleJob):
+            key, below = self.names[job.candidate]
+            return f"{below}-L{job.upto}", digest({"from": key, "upto": job.upto, "max_iter": job.max_iter})
+        else:
+            raise TypeError(f"no unit for a {type(job).__name__}")
+        return name, unit_key(spec, name)
+
+    def _renumbered(self, unit: Coarse, index: int) -> Coarse:
+        out = dataclasses.replace(unit, index=index)
+        self.names[out] = self.names[unit]
+        return out
+
+    def map(self, fn: Callable, jobs: Sequence, pool: object | None, done: Callable | None = None) -> list:
+        """``search_map`` of ``jobs``, those whose units are saved taken from their files (``done`` sees
+        them first), the others saved as each finishes; one line says how many were found."""
+        units = [self.unit_of(j) for j in jobs]
+        got = [self.load(j.spec.config.label, name, key) for j, (name, key) in zip(jobs, units, strict=True)]
+        got = [g if g is None or g.index == _index(j)[1] else self._renumbered(g, _index(j)[1])
+               for j, g in zip(jobs, got, strict=True)]  # a seed's index is its place among the starts
+        left = [i for i, g in enumerate(got) if g is None]
+        self.found += len(jobs) - len(left)
+        if jobs:
+            self.say(f"archive: {len(jobs) - len(left)} of {len(jobs)} found in {self.folder}, {len(left)} to solve")
+        for g in got:
+            if g is not None and done is not None:
+                done(g)
+        if left:
+            where = {_index(jobs[i]): i for i in left}
+
+            def finished(r: Coarse) -> None:  # answers come as they finish, in any order
+                i = where[(r.label, r.index)]
+                got[i] = r
+                self.save(r, r.label, *units[i])
+                self.solved += 1
+                if done is not None:
+                    done(r)
+
+            search_map(fn, [jobs[i] for i in left], pool, finished)
+        return got
+
+
+def _index(job: object) -> tuple[str, int]:
+    """The (label, start index) of a job's answer: one answer per pair in each map of the search."""
+    c = getattr(job, "candidate", None)
+    return job.spec.config.label, int(c.index if c is not None else job.index)
+
+
+def kendall_tau(a: Sequence[float], b: Sequence[float]) -> float | None:
+    """Kendall's tau (b) between two rankings of the same starts: 1 when they agree, -1 when
+    reversed; None with fewer than two starts or no order to compare."""
+    if len(a) < 2:
+        return None
+    from scipy.stats import kendalltau
+
+    tau = kendalltau(a, b).statistic
+    return None if not np.isfinite(tau) else float(tau)
+
+
+def candidate_files(store: UnitStore, slots: Sequence, chosen: dict[int, list[Coarse]], folder: Path) -> dict:
+    """The candidates' unit files copied to ``folder/candidates/config-LABEL/`` (the part of the
+    archive to ship; ``units/`` is the rerun's, and stays whole), those of earlier runs removed;
+    by label, the paths relative to ``folder``."""
+    out = {}
+    for i, sl in enumerate(slots):
+        where = folder / "candidates" / f"config-{sl.label}"
+        where.mkdir(parents=True, exist_ok=True)
+        keep = []
+        for c in chosen.get(i, []):
+            if c not in store.names:  # the first mesh's own optimum (the level is the first mesh)
+                continue
+            _, name = store.names[c]
+            data = store.path(sl.label, name).read_bytes()
+            atomic(where / f"{name}.nc", lambda tmp, data=data: Path(tmp).write_bytes(data))
+            keep.append(where / f"{name}.nc")
+        for old in where.glob("*.nc"):
+            if old not in keep:
+                old.unlink()
+        out[sl.label] = [str(p.relative_to(folder)) for p in keep]
+    return out
+
+
+def _level(c: Coarse, i: int = -1) -> dict:
+    r = c.stages[i]
+    return {"objective": r.objective, "status": r.status, "converged": r.success, "iterations": r.iterations,
+            "wall_s": r.wall_s + r.build_s}
+
+
+def _records(sl, carried: list[Coarse], refined: dict[int, dict], candidates: set[int]) -> list[dict]:
+    """Every start's record: ``ranking.start_records`` (kind, starting design, the first mesh's
+    objective, status, E_total, T_total, durations, k, n, wall time) and per level its figures."""
+    at = {c.index: c for c in carried}
+    out = []
+    for s, rec in zip(sl.starts, start_records(sl.starts, {}, -1, sl.spec.config.muscles), strict=True):
+        rec.pop("chosen")
+        rec.update(source=s.start.source, levels={str(sl.spec.mesh[0]): _level(s)}, candidate=s.index in candidates)
+        if s.index in at and at[s.index] is not s:
+            c = at[s.index]
+            k, n = Design.from_vector(sl.spec.config.muscles, c.last.solution.gamma).lists()
+            rec["levels"][str(c.last.segments)] = {**_level(c), "T_task": np.asarray(c.last.solution.T).tolist(),
+                                                   "T_total": float(np.sum(c.last.solution.T)), "k": k, "n": n}
+            rec["wall_s"] += sum(st.wall_s + st.build_s for st in c.stages[len(s.stages):])
+        f = refined.get(s.index)
+        if f is not None and "refined_objective" in f:
+            rec["levels"][str(sl.spec.mesh[-1])] = {"objective": f["refined_objective"],
+                                                    "converged": f["refined_converged"], "chosen": f["chosen"]}
+        out.append(rec)
+    return out
+
+
+def archive_index(slots: Sequence, carried: dict[int, list[Coarse]], chosen: dict[int, list[Coarse]],
+                  files: dict[str, list[str]], level: int, summary: dict, keys: dict[str, str], wall_s: float,
+                  argv: list[str]) -> dict:
+    """``archive.json``, written beside ``units/`` and ``candidates/``: the run (its specification's
+    key, the package version, commit, command, seed, starts, level, wall time) and per configuration
+    every start's record, the rank agreement between the first mesh and the level (Kendall's tau over
+    the starts carried there that converged on both) and the candidates' files."""
+    from .. import __version__
+
+    folder = slots[0].group.folder
+    configs = {}
+    for i, sl in enumerate(slots):
+        mine = carried.get(i, [])
+        ds = folder.checked(sl.spec.config)
+        refined = {} if ds is None else {r["index"]: r for r in ds.attrs["starts"]}
+        cands = {c.index for c in chosen.get(i, [])}
+        both = [(s, c) for s in sl.starts for c in mine if c.index == s.index and c.last.success and s.last.success]
+        ok = [c for c in mine if c.last.success]
+        configs[sl.label] = {
+            "key": sl.spec.key(), "search_key": search_key(sl.spec), "refined_key": keys[sl.label],
+            "mesh": list(sl.spec.mesh), "starts": len(sl.starts), "carried": len(mine),
+            "kendall_tau": kendall_tau([s.last.objective for s, _ in both], [c.last.objective for _, c in both]),
+            "best_level": min((c.last.objective for c in ok), default=float("nan")),
+            "final": summary.get(sl.label, {}).get("objective", float("nan")),
+            "converged": bool(summary.get(sl.label, {}).get("converged")),
+            "result": folder.file(sl.spec.config).name, "candidates": files.get(sl.label, []),
+            "records": _records(sl, mine, refined, cands)}
+    spec = slots[0].spec
+    index = {"package_version": __version__, "git_commit": git_commit(), "command": argv,
+             "seed": spec.strategy.seed, "starts": spec.strategy.starts, "level": level, "wall_s": wall_s,
+             "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "units": "units",
+             "configurations": configs}
+    write_json(index, folder.path / "archive" / "archive.json")
+    return index
