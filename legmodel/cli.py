@@ -1,4 +1,4 @@
-"""Command line: ``python -m legmodel info | reproduce | landscape | notebook | book``."""
+"""Command line: ``python -m legmodel info | reproduce | search | landscape | notebook | book``."""
 
 from __future__ import annotations
 
@@ -73,6 +73,10 @@ def _kept(args: argparse.Namespace, since: float) -> Callable[[str], str]:
     def line(word: str) -> str:
         if args.command == "notebook":
             return f"{word}: the executed copy of {args.name} is incomplete (papermill writes it as it runs)"
+        if args.command == "search":
+            units = Path(args.out) / "archive" / "units"
+            n = sum(1 for _ in units.rglob("*.nc")) if units.is_dir() else 0
+            return f"{word}: {n} unit file(s) of the search kept in {units}; the same command resumes from them"
         folder = getattr(args, "out", None) if args.command == "reproduce" else None
         if folder is None:
             return f"{word}: every result finished is kept (each written whole; a rerun resumes from them)"

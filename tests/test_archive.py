@@ -15,8 +15,8 @@ from legmodel.ocp.layout import Guess
 from legmodel.ocp.problem import StageResult
 from legmodel.search import Coarse, Group, Slot, StartPlan
 from legmodel.search.archive import (
-    DamagedUnit,
     UNIT_FIELDS,
+    DamagedUnit,
     UnitStore,
     archive_index,
     kendall_tau,
@@ -25,7 +25,7 @@ from legmodel.search.archive import (
     unit_key,
     write_unit,
 )
-from legmodel.search.deep import distinct, ranking_level
+from legmodel.search.deep import distinct_optima, ranking_level
 
 
 def spec(config=2, starts=3, seed=0, mesh=(4, 6, 8)):
@@ -120,7 +120,7 @@ def test_distinct_optima_are_converged_and_one_per_objective():
     a, b, c = coarse(0, 4.5), coarse(1, 4.5 + 1e-7), coarse(2, 4.0)
     failed = coarse(3, 1.0)
     failed.stages[-1].success = False
-    assert [s.index for s in distinct([a, b, c, failed])] == [2, 0]
+    assert [s.index for s in distinct_optima([a, b, c, failed])] == [2, 0]
 
 
 def test_the_archive_index_records_every_start(tmp_path):

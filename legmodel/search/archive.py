@@ -35,8 +35,7 @@ from .ranking import Coarse, start_records
 from .starts import StartPlan
 
 __all__ = ["UNIT_FORMAT", "UNIT_FIELDS", "GUESS_ARRAYS", "search_key", "unit_key", "write_unit", "read_unit",
-           "UnitStore",
-           "kendall_tau", "DamagedUnit", "candidate_files", "archive_index"]
+           "UnitStore", "kendall_tau", "DamagedUnit", "candidate_files", "archive_index"]
 
 #: The figures of a ``StageResult`` a unit file keeps (its ``solution`` is stored as arrays).
 UNIT_FIELDS = ("stage", "status", "success", "iterations", "wall_s", "objective", "infeasibility",
@@ -210,7 +209,8 @@ class UnitStore:
             name = f"start-{job.index:03d}"
         elif isinstance(job, SeedJob):
             source = digest({"spec": search_key(job.source_spec), "objective": repr(job.source.objective),
-                             "gamma": np.asarray(job.source.solution.gamma, float).tolist()})
+                             "gamma": None if job.source.solution.gamma is None
+                             else np.asarray(job.source.solution.gamma, float).tolist()})
             name = f"seed-from-{job.source_label}-{source[:8]}"
         elif isinstance(job, MiddleJob):
             key, below = self.names[job.candidate]
@@ -315,8 +315,8 @@ def _records(sl, carried: list[Coarse], refined: dict[int, dict], candidates: se
             rec["wall_s"] += sum(st.wall_s + st.build_s for st in c.stages[len(s.stages):])
         f = refined.get(s.index)
         if f is not None and "refined_objective" in f:
-            rec["levels"][str(sl.spec.mesh[-1])] = {"objective": f["refined_objective"],
-                                                    "converged": f["refined_converged"], "chosen": f["chosen"]}
+            rec["levels"].setdefault(str(sl.spec.mesh[-1]), {}).update(
+                objective=f["refined_objective"], converged=f["refined_converged"], chosen=f["chosen"])
         out.append(rec)
     return out
 
@@ -342,7 +342,8 @@ def archive_index(slots: Sequence, carried: dict[int, list[Coarse]], chosen: dic
         configs[sl.label] = {
             "key": sl.spec.key(), "search_key": search_key(sl.spec), "refined_key": keys[sl.label],
             "mesh": list(sl.spec.mesh), "starts": len(sl.starts), "carried": len(mine),
-            "kendall_tau": kendall_tau([s.last.objective for s, _ in both], [c.last.objective for _, c in both]),
+            "kendall_tau": None if level == sl.spec.mesh[0] else kendall_tau([s.last.objective for s, _ in both],
+                                                                             [c.last.objective for _, c in both]),
             "best_level": min((c.last.objective for c in ok), default=float("nan")),
             "final": summary.get(sl.label, {}).get("objective", float("nan")),
             "converged": bool(summary.get(sl.label, {}).get("converged")),

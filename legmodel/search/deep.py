@@ -30,7 +30,7 @@ from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, ranking
 from .refinement import refine_chosen
 from .repair import repair_step
 
-__all__ = ["DEFAULT_STARTS", "ranking_level", "distinct", "level_step", "deep_search"]
+__all__ = ["DEFAULT_STARTS", "ranking_level", "distinct_optima", "level_step", "deep_search"]
 
 #: Starts per configuration of ``legmodel search`` (``reproduce``: ``Strategy().starts``).
 DEFAULT_STARTS = 24
@@ -50,7 +50,7 @@ def ranking_level(spec: RunSpec, level: int | None = None) -> int:
     return level
 
 
-def distinct(starts: Sequence[Coarse]) -> list[Coarse]:
+def distinct_optima(starts: Sequence[Coarse]) -> list[Coarse]:
     """The converged starts, best first, one of each objective (within 1e-4 of the best, as
     ``ranking.candidates`` tells them apart)."""
     ok = sorted((s for s in starts if s.last.success), key=lambda s: s.last.objective)
@@ -68,7 +68,7 @@ def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str
     carried: dict[int, list[Coarse]] = {}
     todo, owner = [], []
     for i, sl in enumerate(slots):
-        mine = distinct(sl.starts) or sorted(sl.starts, key=ranking)[:1]  # none converged: the best end
+        mine = distinct_optima(sl.starts) or sorted(sl.starts, key=ranking)[:1]  # none converged: the best end
         if level == sl.spec.mesh[0]:
             carried[i] = mine
             continue
@@ -87,7 +87,7 @@ def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str
 def _chosen(carried: list[Coarse]) -> list[Coarse]:
     """The candidates on the ranking level: the ``REFINE_MAX`` best distinct ones, converged first."""
     ranked = sorted(carried, key=ranking)
-    return (distinct(ranked) or ranked)[:REFINE_MAX]
+    return (distinct_optima(ranked) or ranked)[:REFINE_MAX]
 
 
 def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> set[str]:
