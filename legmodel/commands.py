@@ -111,7 +111,8 @@ def _search(args: argparse.Namespace) -> int:
     specs = _specs(args)
     for s in specs:
         ranking_level(s, args.level)  # refused before any solve
-    summary = deep_search(specs, args.out, level=args.level, jobs=jobs, scheduler=args.scheduler)
+    command = ["python", "-m", "legmodel", *sys.argv[1:]]  # as typed, not __main__.py's path
+    summary = deep_search(specs, args.out, level=args.level, jobs=jobs, scheduler=args.scheduler, argv=command)
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
         print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
