@@ -177,3 +177,20 @@ def test_the_search_writes_an_archive_and_resumes(tmp_path, capsys):
     objectives = lambda e: [(r["index"], r["objective"]) for r in e["configurations"]["2"]["records"]]  # noqa: E731
     assert objectives(json.loads((out / "archive" / "archive.json").read_text())) == objectives(index)
     print(f"rerun {rerun_s:.1f} s")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--configs", "7"], "valid configurations"),
+        (["--w-zmp", "-1"], "w_zmp"),
+        (["--starts", "0"], "starts"),
+        (["--tasks", "short", "--segments", "8", "--mesh", "4,6,8", "--level", "8"], "--level 8"),
+        (["--tasks", "short", "--segments", "8", "--mesh", "4,6,8", "--level", "5"], "--level 5"),
+    ],
+)
+def test_search_refuses_bad_input_before_solving(argv, message, capsys, tmp_path):
+    assert main(["search", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "logs").exists() and not (tmp_path / "archive").exists()  # no solve started
