@@ -88,6 +88,12 @@ def _reproduce(args: argparse.Namespace) -> int:
     jobs = _jobs(args)
     specs = _specs(args)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler)
+    return _verdict(specs, summary, args.out)
+
+
+def _verdict(specs: list, summary: dict, out: str) -> int:
+    """The exit status of a run that wrote ``summary``: 1, with a line each, where a configuration has
+    no result, did not converge or fails the nesting certificate."""
     status = 0
     missing = [s.config.label for s in specs if s.config.label not in summary]
     if missing:  # a result set aside as damaged as the summary was made
@@ -96,8 +102,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         status = 1
     failed = [c for c, e in summary.items() if not e["converged"]]
     if failed:
-        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
-              file=sys.stderr)
+        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {out}/logs", file=sys.stderr)
         status = 1
     broken = [p for e in summary.values() for p in e.get("nesting", []) if not p["holds"]]
     for p in broken:
@@ -118,11 +123,7 @@ def _search(args: argparse.Namespace) -> int:
         ranking_level(s, args.level)  # refused before any solve
     command = ["python", "-m", "legmodel", *sys.argv[1:]]  # as typed, not __main__.py's path
     summary = deep_search(specs, args.out, level=args.level, jobs=jobs, scheduler=args.scheduler, argv=command)
-    failed = [c for c, e in summary.items() if not e["converged"]]
-    if failed:
-        print(f"NOT CONVERGED: configuration(s) {', '.join(map(str, failed))}; see {args.out}/logs",
-              file=sys.stderr)
-    return 1 if failed else 0
+    return _verdict(specs, summary, args.out)
 
 
 def _solve_options(p: argparse.ArgumentParser) -> None:

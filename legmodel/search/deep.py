@@ -160,4 +160,4 @@ def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = N
             f"({'converged' if e['converged'] else 'NOT CONVERGED'}); rank agreement of the first mesh "
             f"and {lvl} segments over {e['carried']} starts: Kendall's tau {tau}")
     say(f"search: {store.found} units found in the archive, {store.solved} solved; {wall:.0f} s")
-    return {s.config.label: summary[s.config.label] for s in specs}
+    return {s.config.label: summary[s.config.label] for s in specs if s.config.label in summary}  # missing: said
