@@ -1,5 +1,6 @@
 """The Fig. 5 pipeline and one configuration's search: starting designs, starts, mesh continuation."""
 
+import numpy as np
 import pytest
 
 from legmodel.model.params import ActuatorParams, ProblemSettings
@@ -173,3 +174,26 @@ def test_a_release_without_budget_stops_after_its_polish(monkeypatch):
     stopped = pipeline.release(Problem(), held, 1.0, lambda tag: None, lines.append, budget=0)
     assert not stopped.success and loops == [] and "next candidate" in lines[-1]
     assert pipeline.release(Problem(), held, 1.0, lambda tag: None).success and loops == [pipeline.RELEASE_ITER]
+
+
+@pytest.mark.slow
+def test_a_joint_limit_broken_between_the_points_is_held_there_and_solved_again(monkeypatch):
+    """``limits_step``: nothing when the fine grid finds the limits kept; else the final solve again
+    with eq. (43) between the points, converged, its rows in the NLP."""
+    from legmodel.ocp import verify
+    from legmodel.ocp.path import LIMIT_HULL_RAD
+    from legmodel.solve.stages import limits_step
+
+    s = spec(0, ProblemSettings(segments=6, T_max=9.0))
+    result = run_pipeline(s, progress=None)
+    problem, r = result.problem, result.final
+    assert r.success and not problem.limits_between
+    same, none = limits_step(s, problem, r, lambda tag: None, None)
+    assert same is problem and none == [] and verify.limits_broken(problem, r.solution) <= 1e-3
+    monkeypatch.setattr(verify, "limits_broken", lambda p, sol: 3.1e-3)  # as config 4's on the paper's tasks
+    lines = []
+    strict, more = limits_step(s, problem, r, lambda tag: None, lines.append)
+    assert strict.limits_between and len(more) == 1 and more[0].success
+    assert np.sum(strict.nlp.lbg == -LIMIT_HULL_RAD) > 0
+    assert "solved again with eq. (43) held there" in lines[0]
+    assert more[0].objective >= r.objective - 1e-6 * abs(r.objective)  # more constraints: not lower

@@ -265,3 +265,39 @@ def test_the_weights_are_read_by_name_from_the_nlp_parameters():
     assert cost.named(cost.weights_in(p)) == {name: getattr(w, name) for name in cost.WEIGHTS}
     assert cost.fixed_design(p).tolist() == [7.0, 8.0]
     assert cost.shaping(w) == Weights(beta_zmp=50.0) and cost.shaping(Weights(w_time=9.0)) == Weights()
+
+
+def test_joint_limits_between_points_are_rows_only_where_asked_for():
+    """Eq. (43) between the points: the inner Bernstein coefficients of each finite limit per segment."""
+    from legmodel.ocp.path import LIMIT_HULL_RAD, SLACK_HULL
+
+    kw = dict(settings=ProblemSettings(segments=4, T_max=9.0), gamma_fixed=np.zeros(0))
+    plain, strict = (StageProblem("fixed", 0, short_tasks(), limits_between=b, **kw) for b in (False, True))
+    q_lo, q_hi = strict.q_bounds
+    finite = int(np.isfinite(q_lo).sum() + np.isfinite(q_hi).sum())
+    assert finite >= 3
+    assert strict.nlp.lbg.size - plain.nlp.lbg.size == finite * len(SLACK_HULL) * strict.K
+    assert np.sum(strict.nlp.lbg == -LIMIT_HULL_RAD) == finite * len(SLACK_HULL) * strict.K
+    assert not np.any(plain.nlp.lbg == -LIMIT_HULL_RAD)
+
+
+def test_a_joint_bulging_past_its_limit_between_the_points_violates_a_row():
+    """Knots and midpoint at the lower limit, the midpoint acceleration pushing below it: only the
+    rows between the points see it."""
+    from legmodel.ocp.path import LIMIT_HULL_RAD
+
+    p = StageProblem("fixed", 0, short_tasks(), settings=ProblemSettings(segments=4, T_max=9.0),
+                     gamma_fixed=np.zeros(0), limits_between=True)
+    g = lambda x: ca.Function("g", [p.nlp.x, p.nlp.p], [p.nlp.g])(x, p.parameters())  # noqa: E731
+    lbg = p.nlp.lbg
+    rows = lbg == -LIMIT_HULL_RAD
+    q_lo = p.q_bounds[0]
+    values = p.layout.unpack(np.zeros(p.layout.size))
+    values["h"][:] = 0.2
+    values["S"][0, :] = q_lo[0]
+    values["SC"][0, :] = q_lo[0]
+    assert np.all(np.array(g(p.layout.pack(values))).ravel()[rows] >= -1e-12)  # at the limit, exactly
+    values["AC"][0, 2] = -50.0
+    bulged = np.array(g(p.layout.pack(values))).ravel()
+    violated = rows & (bulged < lbg - 1e-9)
+    assert 1 <= np.sum(violated) <= 3

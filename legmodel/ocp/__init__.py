@@ -13,10 +13,11 @@ from .mesh import resample
 from .nesting import (ENTRY_SLACK_M, NESTING_RTOL, OFF_K_FACTOR, certificate, embed, fits, maps_into, used_muscles,
                       violations)
 from .nlp import Piece, SeparableNLP
-from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SAMPLES, SLACK_SCALE_M, PathFunctions, Scales, slack_hull
+from .path import (LIMIT_HULL_RAD, SLACK_HULL, SLACK_HULL_M, SLACK_SAMPLES, SLACK_SCALE_M, PathFunctions, Scales,
+                   limits_between, slack_hull)
 from .problem import SolveError, Stage, StageProblem, StageResult, held_bounds, held_gradient, periodic_rows
 from .transcription import TRANSCRIPTIONS, Compressed, Gather, Rows, Separated, TranscriptionInput, linear_rows
-from .verify import VerifiedSolve, energies, failures, fine_grid, resimulate, simpson, verified_solve
+from .verify import VerifiedSolve, energies, failures, fine_grid, limits_broken, resimulate, simpson, verified_solve
 
 __all__ = [
     "ENTRY_SLACK_M", "NESTING_RTOL", "OFF_K_FACTOR", "SLACK_HULL", "SLACK_HULL_M", "SLACK_SAMPLES", "SLACK_SCALE_M",
@@ -26,5 +27,5 @@ __all__ = [
     "convergence_study", "cost", "embed", "energies", "failures", "fine_grid", "fits", "guesses", "held_bounds",
     "held_gradient", "integrate", "ipopt", "linear_rows", "maps_into", "periodic_rows", "quadratic_inputs", "resample",
     "resimulate", "scheme", "simpson", "slack_hull", "step", "used_muscles", "verified_solve", "violations",
-    "weight_vector",
+    "weight_vector", "LIMIT_HULL_RAD", "limits_between", "limits_broken",
 ]

@@ -19,7 +19,8 @@ from ..model.params import ActuatorParams, LegParams, ProblemSettings, Weights
 from ..model.system import ActuatedSystem, RigidSystem
 from .cost import WEIGHTS, PathCost, named
 
-__all__ = ["Scales", "PathFunctions", "SLACK_SCALE_M", "SLACK_SAMPLES", "SLACK_HULL", "SLACK_HULL_M", "slack_hull"]
+__all__ = ["Scales", "PathFunctions", "SLACK_SCALE_M", "SLACK_SAMPLES", "SLACK_HULL", "SLACK_HULL_M", "slack_hull",
+           "LIMIT_HULL_RAD", "limits_between"]
 
 #: Eq. (44) rows are in cm: the muscle elongation divided by this [m].
 SLACK_SCALE_M = 0.01
@@ -50,6 +51,26 @@ def slack_hull(samples: list) -> list:
     """Inner Bernstein coefficients [m] of a segment's elongation quartic (eq. 44 between the
     points) from its values [m] at ``SLACK_SAMPLES``; CasADi or numpy."""
     return [sum(float(c) * x for c, x in zip(row, samples, strict=True)) for row in SLACK_HULL]
+
+
+#: How far past a joint limit the inner coefficients of eq. (43) between the points may go [rad]:
+#: a tenth of the check's tolerance (``verify.TOLERANCES``), as ``SLACK_HULL_M`` is of eq. (44)'s.
+LIMIT_HULL_RAD = 1e-4
+
+
+def limits_between(method, n_s: int, q_lo: np.ndarray, q_hi: np.ndarray) -> ca.Function | None:
+    """Eq. (43) between the points for one segment, as eq. (44) is held there: (h [s], s0, v0, a0,
+    s1, v1, a1, ac) -> the inner Bernstein coefficients of q - q_lo and q_hi - q [rad] of each joint
+    with a finite limit (each joint angle is a quartic on the segment); None when no limit is finite."""
+    h = ca.SX.sym("h")
+    s0, v0, a0, s1, v1, a1, ac = (ca.SX.sym(nm, n_s) for nm in ("s0", "v0", "a0", "s1", "v1", "a1", "ac"))
+    q = [method.dense(h, s0, v0, a0, s1, v1, a1, ac, sigma)[0][:len(q_lo)] for sigma in SLACK_SAMPLES]
+    rows = [[qs[j] - q_lo[j] for qs in q] for j in range(len(q_lo)) if np.isfinite(q_lo[j])]
+    rows += [[q_hi[j] - qs[j] for qs in q] for j in range(len(q_hi)) if np.isfinite(q_hi[j])]
+    if not rows:
+        return None
+    return ca.Function("limits_between", [h, s0, v0, a0, s1, v1, a1, ac],
+                       [ca.vertcat(*(c for r in rows for c in slack_hull(r)))])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -86,14 +86,16 @@ class StageProblem:
     physical units; held: muscles of a ``"codesign"`` stage whose design is held at the given
     (k [N/m], n [rad/m]) while the others stay free (``solve.stages.switched_off``);
     slack_between: also hold eq. (44) between the points (``path.SLACK_HULL``); the pipeline drops
-    it on the coarse mesh of a continuation, where it only slows the search for a basin.
+    it on the coarse mesh of a continuation, where it only slows the search for a basin;
+    limits_between: also hold eq. (43) between the points (``path.limits_between``); off unless the
+    check on the fine grid finds a limit broken there (``solve.stages.limits_step``).
     """
 
     def __init__(self, stage: Stage, config: Configuration | int | str, tasks: TaskSequence,
                  weights: Weights | None = None, settings: ProblemSettings | None = None,
                  leg_params: LegParams | None = None, method: Method | None = None,
                  gamma_fixed: np.ndarray | None = None, held: dict[str, tuple[float, float]] | None = None,
-                 slack_between: bool = True) -> None:
+                 slack_between: bool = True, limits_between: bool = False) -> None:
         if stage not in ("rigid", "fixed", "codesign"):
             raise SolveError(f"unknown stage {stage!r}; choose rigid, fixed or codesign")
         self.stage, self.tasks = stage, tasks
@@ -103,6 +105,7 @@ class StageProblem:
         self.method = get_scheme(self.method_options.scheme)
         self.model = self.method_options.model
         self.slack_between = slack_between and stage != "rigid"
+        self.limits_between = limits_between
         st = self.settings
         if tasks.holds:  # a sequence built in Python may not have been through load_tasks
             validate_tasks(tasks, self.leg_params, st.theta2_min)
@@ -211,7 +214,7 @@ class StageProblem:
     def _assemble(self) -> SeparableNLP:
         given = TranscriptionInput(self.layout, self.path, self.method, self.N, self.K, self.n_p, self.system.n_u,
                                    self.stage == "codesign", tuple(self.free_midpoint_rows), self.slack_between,
-                                   self.method_options.path_cost == "sum", self.q_bounds)
+                                   self.method_options.path_cost == "sum", self.q_bounds, self.limits_between)
         method = transcription(self.method_options.formulation)(given)
         A, lo, hi = linear_rows(self.layout, self.N, self.tasks.moves, self.settings.T_max, self.periodic_rows)
         return SeparableNLP(self.layout.size, self.n_p, method.pieces(), A, lo, hi, method.order)

@@ -23,7 +23,7 @@ from .collocation import HermiteSimpson, Trapezoidal
 from .cost import Shares, fixed_design, named, weights_in
 from .layout import Layout
 from .nlp import Piece
-from .path import SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, PathFunctions
+from .path import LIMIT_HULL_RAD, SLACK_HULL, SLACK_HULL_M, SLACK_SCALE_M, PathFunctions, limits_between
 
 __all__ = ["Separated", "Compressed", "TRANSCRIPTIONS", "TranscriptionInput", "transcription", "Gather", "Rows",
            "linear_rows"]
@@ -84,7 +84,8 @@ class TranscriptionInput:
     n_u: inputs per point; codesign: the design is a decision (``log_gamma``), else an NLP parameter;
     free_midpoint_rows: inputs whose midpoint value is a variable (``StageProblem.free_midpoint_rows``);
     slack_between: eq. (44) between the points too; summed: the path cost summed over the points
-    (``Method.path_cost``); q_bounds: joint limits of eq. (43) on the trajectory [rad].
+    (``Method.path_cost``); q_bounds: joint limits of eq. (43) on the trajectory [rad];
+    limits_between: eq. (43) between the points too (``path.limits_between``).
     """
 
     layout: Layout
@@ -99,6 +100,7 @@ class TranscriptionInput:
     slack_between: bool
     summed: bool
     q_bounds: tuple[np.ndarray, np.ndarray]
+    limits_between: bool = False
 
 
 class _Transcription:
@@ -200,6 +202,14 @@ class _Transcription:
         n = rows.shape[0] // len(SLACK_HULL)
         return [Rows(f"slack{j}", rows[j * n:(j + 1) * n], lo, np.inf) for j in range(len(SLACK_HULL))]
 
+    def _limit_rows(self, v: dict, a0, a1, ac) -> list[Rows]:
+        """Eq. (43) between the points (``path.limits_between``), where asked for."""
+        inp = self.inp
+        fn = limits_between(inp.scheme, v["S0"].shape[0], *inp.q_bounds) if inp.limits_between else None
+        if fn is None:
+            return []
+        return [Rows("qlim", fn(v["h"], v["S0"], v["V0"], a0, v["S1"], v["V1"], a1, ac), -LIMIT_HULL_RAD, np.inf)]
+
     def pieces(self) -> list[Piece]:
         return [self._knot_piece(), self._segment_piece()]
 
@@ -214,7 +224,7 @@ class Separated(_Transcription):
     implicit = True
     #: the rows in the order of the whole-NLP build before 0.5.0 (same KKT structure, so the same
     #: pivoting in MUMPS: with rows in piece order the multi-start fell into other basins)
-    order = ("R", "SCdef", "VCdef", "Rc", "ds", "dv", "C", "Cc", "slack0", "slack1", "slack2")
+    order = ("R", "SCdef", "VCdef", "Rc", "ds", "dv", "C", "Cc", "slack0", "slack1", "slack2", "qlim")
 
     def _segment_piece(self) -> Piece:
         inp, method, sc_ = self.inp, self.inp.scheme, self.inp.path.scales
@@ -233,6 +243,7 @@ class Separated(_Transcription):
         if method.has_midpoint:
             rows.append(Rows("Cc", cc, *inp.path.bounds()))  # eqs. (44), (45) at the midpoint
         rows += self._slack_rows(v, g, v["A0"], v["A1"], ac, split=True)
+        rows += self._limit_rows(v, v["A0"], v["A1"], ac)
         return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, inp.K)), f, rows)
 
 
@@ -241,7 +252,7 @@ class Compressed(_Transcription):
 
     name = "compressed"
     implicit = False
-    order = ("ds", "dv", "slack", "C", "Cc", "Qc")
+    order = ("ds", "dv", "slack", "C", "Cc", "Qc", "qlim")
 
     def _segment_piece(self) -> Piece:
         inp, method, sc_ = self.inp, self.inp.scheme, self.inp.path.scales
@@ -259,6 +270,7 @@ class Compressed(_Transcription):
         rows += self._slack_rows(v, g, a0, a1, ac, split=False)
         if method.has_midpoint:  # eqs. (44), (45) and (43) at the midpoint
             rows += [Rows("Cc", cc, *inp.path.bounds()), Rows("Qc", sc[:3], *inp.q_bounds)]
+        rows += self._limit_rows(v, a0, a1, ac)
         return _piece("segment", gat, z, p, ca.SX.sym("d", 0), np.zeros((0, inp.K)), f, rows)
 
 

@@ -20,7 +20,7 @@ from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem, StageResult
 
 __all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson", "VerifiedSolve", "verified_solve",
-           "failures"]
+           "limits_broken", "failures"]
 
 SUB = 8  # fine-grid intervals per segment
 
@@ -98,12 +98,23 @@ def energies(problem: StageProblem, sol: Guess, grid: dict | None = None) -> dic
     return out
 
 
-def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dict[str, float]:
-    sys_, lp, st = problem.system, problem.leg_params, problem.settings
-    s, v, acc = grid["s"], grid["v"], grid["a"]
-    q = s[:3]
+def _limits_broken(problem: StageProblem, q: np.ndarray) -> float:
+    """How far the joint angles ``q`` (3 x n) [rad] go past eq. (43)'s limits at most."""
+    lp, st = problem.leg_params, problem.settings
     q_lo = np.array([lp.q_min[0], min(lp.q_min[1], st.theta2_min), lp.q_min[2]])[:, None]
-    viol = {"joint_limits_rad": float(np.max(np.maximum(q_lo - q, 0) + np.maximum(q - np.array(lp.q_max)[:, None], 0)))}
+    return float(np.max(np.maximum(q_lo - q, 0) + np.maximum(q - np.array(lp.q_max)[:, None], 0)))
+
+
+def limits_broken(problem: StageProblem, sol: Guess) -> float:
+    """Eq. (43)'s check alone on the fine grid [rad] (``verify``'s joint_limits_rad): cheap enough to
+    decide whether a solution needs the limits held between the points."""
+    return _limits_broken(problem, fine_grid(problem, sol)["s"][:3])
+
+
+def _constraint_violations(problem: StageProblem, sol: Guess, grid: dict) -> dict[str, float]:
+    sys_, st = problem.system, problem.settings
+    s, v, acc = grid["s"], grid["v"], grid["a"]
+    viol = {"joint_limits_rad": _limits_broken(problem, s[:3])}
     n = grid["t"].size
     zmp = np.array(problem.path.zmp.map(n)(s, v, acc, grid["gamma"])).ravel()
     lo, hi = st.zmp_bounds_rigid if problem.stage == "rigid" else st.zmp_bounds

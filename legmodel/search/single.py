@@ -14,7 +14,7 @@ from pathlib import Path
 from ..model.spec import RunSpec
 from ..ocp.problem import StageResult
 from ..results import PipelineResult
-from ..solve.stages import continue_mesh
+from ..solve.stages import continue_mesh, limits_step
 from .jobs import (
     FixedJob,
     JobContext,
@@ -61,7 +61,8 @@ def run_pipeline(spec: RunSpec, log_dir: str | Path | None = None, progress: Cal
         problem = problem_at(spec, last)
         problem, more = continue_mesh(spec, problem, last, context.log, progress,
                                       held=held_values(problem, last) if last.held else None)
-        results.append((c, problem, [*c.stages, *more]))
+        problem, held_between = limits_step(spec, problem, more[-1] if more else last, context.log, progress)
+        results.append((c, problem, [*c.stages, *more, *held_between]))
     ok = [r for r in results if all(s.success for s in r[2])] or results
     c, problem, stages = min(ok, key=lambda r: r[2][-1].objective)
     records = start_records(starts, {r[0].index: r[2][-1] for r in results}, c.index, spec.config.muscles)

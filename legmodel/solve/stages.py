@@ -25,7 +25,8 @@ from ..ocp.nesting import OFF_K_FACTOR
 from ..ocp.problem import Guess, StageProblem, StageResult
 
 __all__ = ["refine", "release", "switched_off", "rigid_guess", "actuator_guess", "retimed",
-           "estimated_design", "stage_problem", "fixed_stage", "continue_mesh", "scale_from", "TABLE_III", "Log"]
+           "estimated_design", "stage_problem", "fixed_stage", "continue_mesh", "scale_from", "TABLE_III", "Log",
+           "limits_step"]
 
 #: Where a solve writes its IPOPT log: a name suffix -> a path, or None for no log.
 Log = Callable[[str], "Path | None"]
@@ -277,6 +278,36 @@ def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log
                                   release_budget))
         problem = full
     return problem, stages
+
+
+def limits_step(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: Log,
+                progress: Callable[[str], None] | None) -> tuple[StageProblem, list[StageResult]]:
+    """The final solve again with eq. (43) held between the points (``path.limits_between``) where
+    the fine grid finds a joint limit broken there beyond the check's tolerance; else nothing.
+    Eq. (43) binds at the points only, and a segment's quartic can bulge past a limit between
+    them (config 4: 3.1 mrad against the check's 1). Held on every segment always, the rows would
+    change every result's path through IPOPT; so only the solutions that need them pay. Returns
+    the problem solved and the new stage (none when nothing was broken or the re-solve failed:
+    then the result stands, and fails its check, as before)."""
+    from ..ocp.verify import TOLERANCES, limits_broken
+
+    if problem.limits_between or not r_last.success:
+        return problem, []
+    broken = limits_broken(problem, r_last.solution)
+    if broken <= TOLERANCES["joint_limits_rad"]:
+        return problem, []
+    strict = stage_problem(spec, problem.stage, problem.N, gamma_fixed=problem.gamma_fixed, limits_between=True)
+    if progress is not None:
+        progress(f"  a joint limit broken between the points by {broken * 1e3:.2g} mrad: solved again with eq. (43) "
+                 "held there")
+    name = f"{problem.stage}-{problem.N}-limits"
+    r = refine(strict, r_last.solution, scale_from(r_last), lambda tag: log(name + tag), progress,
+               converged_start=True)
+    if not r.success:
+        if progress is not None:
+            progress(f"  the re-solve with the limits held between the points ended {r.status}: the result stands")
+        return problem, []
+    return strict, [r]
 
 
 def retimed(guess: Guess, factors: np.ndarray, N: int) -> Guess:
