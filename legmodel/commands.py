@@ -87,8 +87,26 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     jobs = _jobs(args)
     specs = _specs(args)
-    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler)
+    archives = _archives(args)
+    summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler,
+                        archives=archives)
     return _verdict(specs, summary, args.out)
+
+
+def _archives(args: argparse.Namespace) -> list[str] | None:
+    """--fresh (no archive) or --archive DIR (these; checked before any solve); None: the shipped ones."""
+    from .search.rebuild import archive_folders
+
+    if args.fresh:
+        if args.archive:
+            raise ParameterError("--fresh and --archive: choose one (--fresh reads no archive)")
+        print("--fresh: no archive read; every configuration searched", file=sys.stderr)
+        return []
+    for d in args.archive:
+        if not archive_folders([d]):
+            raise ParameterError(f"--archive {d}: no archive.json there, in {d}/archive or one folder down "
+                                 "(give a folder `legmodel search --out` wrote)")
+    return args.archive or None
 
 
 def _verdict(specs: list, summary: dict, out: str) -> int:
@@ -161,6 +179,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="solve, verify and save configurations (Tables III and IV)")
     _solve_options(p)
     p.add_argument("--no-cache", action="store_true", help="solve even when a matching result exists")
+    p.add_argument("--fresh", action="store_true",
+                   help="search every configuration; read no archive (default: configurations the shipped archive "
+                        "covers are refined from its candidates)")
+    p.add_argument("--archive", action="append", default=[], metavar="DIR",
+                   help="rebuild from this archive (a folder `legmodel search --out` wrote) instead of the shipped "
+                        "ones; may be given more than once")
     p.set_defaults(run=_reproduce)
 
     q = sub.add_parser("search", help="the global search, deeply and resumably, into an archive (DIR/archive/)")

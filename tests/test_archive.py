@@ -18,14 +18,13 @@ from legmodel.search.archive import (
     UNIT_FIELDS,
     DamagedUnit,
     UnitStore,
-    archive_index,
-    kendall_tau,
     read_unit,
     search_key,
     unit_key,
     write_unit,
 )
 from legmodel.search.deep import distinct_optima, ranking_level
+from legmodel.search.index import archive_index, kendall_tau
 
 
 def spec(config=2, starts=3, seed=0, mesh=(4, 6, 8)):
@@ -158,6 +157,7 @@ def test_the_search_writes_an_archive_and_resumes(tmp_path, capsys):
     for label, e in index["configurations"].items():
         assert (out / f"config-{label}.nc").exists() and e["final"] == summary[label]["objective"]
         assert e["candidates"] and all((out / "archive" / f).exists() for f in e["candidates"])
+        assert f"candidates/config-{label}/final.nc" in e["candidates"]  # the refined result, to solve again
         assert len(e["records"]) >= 3 and all("4" in r["levels"] for r in e["records"])
         assert any(r["levels"].get("8", {}).get("chosen") for r in e["records"])
     assert index["starts"] == 3 and index["seed"] == 1 and index["level"] == 6
@@ -169,6 +169,10 @@ def test_the_search_writes_an_archive_and_resumes(tmp_path, capsys):
     assert " 0 solved" in again and "refined result config-2.nc of this search found" in again
     assert json.loads((out / "summary.json").read_text()) == summary
     rerun_s = time.perf_counter() - t0
+    again_index = json.loads((out / "archive" / "archive.json").read_text())
+    assert len(again_index["runs"]) == 2 and again_index["runs"][0]["wall_s"] == index["wall_s"]  # resumed: added up
+    assert again_index["wall_s"] == pytest.approx(sum(r["wall_s"] for r in again_index["runs"]))
+    assert again_index["machine"]["cores"] >= 1 and again_index["core_s"] > 0
 
     (out / "archive" / "units" / "config-2" / "start-001.nc").unlink()
     assert main([*ARGS, "--out", str(out)]) == 0  # the one unit deleted is the one solved

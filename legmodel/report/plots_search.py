@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import LogNorm
 
-__all__ = ["plot_basins", "plot_landscape", "KIND_STYLE"]
+__all__ = ["plot_basins", "plot_landscape", "plot_levels", "KIND_STYLE"]
 
 #: Marker and colour per kind of start.
 KIND_STYLE = {"paper": ("o", "#4c4c4c"), "design": ("s", "#1f77b4"), "motion": ("^", "#ff7f0e"),
@@ -100,3 +100,35 @@ def _edges(v: np.ndarray) -> np.ndarray:
     """Cell edges of a log grid, not necessarily even: geometric midpoints, the ends mirrored."""
     mid = np.sqrt(v[:-1] * v[1:])
     return np.concatenate([[v[0] ** 2 / mid[0]], mid, [v[-1] ** 2 / mid[-1]]])
+
+
+def plot_levels(records: dict[str, list[dict]], first: int, level: int) -> plt.Figure:
+    """Every start carried to the ranking level: its objective on the first mesh against the one on
+    ``level`` segments, both in % above the configuration's best there; one panel per configuration,
+    Kendall's tau of the two rankings in its title, the start behind the reported result starred."""
+    from ..search.index import kendall_tau
+
+    configs = sorted(records, key=str)
+    fig, axes = plt.subplots(1, len(configs), figsize=(2.3 * len(configs) + 0.8, 3.0), layout="constrained",
+                             squeeze=False)
+    for ax, c in zip(axes[0], configs, strict=True):
+        pairs = []
+        for r in records[c]:
+            a, b = (r.get("levels", {}).get(str(n), {}) for n in (first, level))
+            if a.get("converged") and b.get("converged") and str(level) in r.get("levels", {}):
+                pairs.append((a["objective"], b["objective"], bool(r.get("chosen")), r.get("kind", "")))
+        if not pairs:
+            ax.set_title(f"config {c}: none carried", fontsize=10)
+            continue
+        x0, y0 = min(p[0] for p in pairs), min(p[1] for p in pairs)
+        for xa, yb, chosen, kind in pairs:
+            marker, colour = _style(kind)
+            ax.plot(100 * (xa / x0 - 1), 100 * (yb / y0 - 1), marker, color=colour, ms=6, alpha=0.85, mec="none")
+            if chosen:
+                ax.plot(100 * (xa / x0 - 1), 100 * (yb / y0 - 1), "*", ms=15, color="gold", mec="black", mew=0.8)
+        tau = kendall_tau([p[0] for p in pairs], [p[1] for p in pairs])
+        ax.set_title(f"config {c}: tau = {'n/a' if tau is None else f'{tau:.2f}'} ({len(pairs)})", fontsize=10)
+        ax.set_xlabel(f"on {first} segments [%]", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel(f"on {level} segments [%]", fontsize=9)
+    return fig

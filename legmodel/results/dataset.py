@@ -223,6 +223,9 @@ def summary_entry(ds: xr.Dataset) -> dict:
         # what the certificate compares across configurations: the same problem but for the muscles
         "problem_key": digest({k: v for k, v in spec.items() if k != "config"}),
         "seeded_from": ds.attrs.get("seeded_from"),
+        # "search", or the archive it was rebuilt from ("archive:<digest>"), and from which of its starts
+        "optimum_source": str(ds.attrs.get("optimum_source", "search")),
+        "optimum_origin": ds.attrs.get("optimum_origin"),
         "name": str(ds.attrs.get("configuration_name", "")),
         "converged": bool(ds.attrs["converged"]),
         "status": ds.attrs["status"],

@@ -2,15 +2,17 @@
 go on (``ranking``), the multi-configuration driver (``driver``: the coarse starts and the
 seeds; ``refinement``; ``repair``: the nesting certificate's repair), one configuration on its own
 (``single``), results embedded in other configurations (``embedding``), the basins found (``basins``),
-and the ``search`` command: its engine (``deep``) and its archive (``archive``).
+the ``search`` command: its engine (``deep``), its archive's units (``archive``) and index
+(``index``), and ``reproduce`` from
+an archive (``rebuild``).
 """
 
-from .basins import FINDINGS, ROBUST, basin_summary, findings, starts_table
+from .basins import FINDINGS, ROBUST, basin_summary, findings, rebuilt, seeds_table, starts_table
 from .ranking import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coarse, best_candidate, candidates,
                          motion_apart, start_records)
 from .driver import (INFEASIBLE, Units, coarse_step, planned_jobs, reproduce, reproduce_groups, search_once,
                      seed_step, specs_for)
-from .groups import Group, Slot, cached
+from .groups import SOURCE_ATTR, Group, Slot, cached
 from .jobs import (Carried, Carrying, FixedJob, Job, JobContext, MiddleJob, RefineJob, RepairJob, SeedJob, StartJob,
                    fixed_job, middle_job, refine_job, repair_job, rigid_job, search_map, seed_job, start_job)
 from .refinement import middle_step, refine_chosen, refine_round, refine_step
@@ -19,8 +21,9 @@ from .single import run_pipeline
 from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, StartKind, StartPlan, fit_time, gamma_of,
                      start_plan, starting_designs)
 from .embedding import embed_result, embed_solution
-from .archive import (DamagedUnit, UnitStore, archive_index, candidate_files, kendall_tau, read_unit, search_key,
-                      unit_key, write_unit)
+from .archive import DamagedUnit, UnitStore, archive_key, read_unit, search_key, unit_key, write_unit
+from .index import archive_index, candidate_files, kendall_tau, machine
+from .rebuild import ARCHIVES, Match, archive_folders, covers, find, rebuild_step, shipped
 from .deep import DEFAULT_STARTS, deep_search, distinct_optima, level_step, ranking_level
 
 __all__ = [
@@ -42,6 +45,9 @@ __all__ = [
     # the search command and its archive
     "DEFAULT_STARTS", "deep_search", "ranking_level", "distinct_optima", "level_step", "UnitStore", "DamagedUnit",
     "write_unit", "read_unit", "search_key", "unit_key", "kendall_tau", "archive_index", "candidate_files",
+    "archive_key", "machine",
+    # reproduce from an archive
+    "ARCHIVES", "SOURCE_ATTR", "Match", "shipped", "archive_folders", "covers", "find", "rebuild_step",
     # the basins found
-    "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST",
+    "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table",
 ]

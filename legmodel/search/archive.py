@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -24,18 +23,17 @@ import numpy as np
 import xarray as xr
 
 from ..model.configurations import Configuration
-from ..model.design import Design
 from ..model.spec import RunSpec, digest
 from ..ocp.layout import Guess
 from ..ocp.problem import StageResult
 from ..results.integrity import arrays_checksum, checksums, damage_of, discard_quietly, metadata_checksum
-from ..results.store import atomic, git_commit, report, set_aside, write_json
+from ..results.store import atomic, report, set_aside
 from .jobs import FixedJob, MiddleJob, SeedJob, StartJob, rigid_job, search_map
-from .ranking import Coarse, start_records
+from .ranking import Coarse
 from .starts import StartPlan
 
-__all__ = ["UNIT_FORMAT", "UNIT_FIELDS", "GUESS_ARRAYS", "search_key", "unit_key", "write_unit", "read_unit",
-           "UnitStore", "kendall_tau", "DamagedUnit", "candidate_files", "archive_index"]
+__all__ = ["UNIT_FORMAT", "UNIT_FIELDS", "GUESS_ARRAYS", "search_key", "archive_key", "unit_key", "write_unit",
+           "read_unit", "UnitStore", "DamagedUnit"]
 
 #: The figures of a ``StageResult`` a unit file keeps (its ``solution`` is stored as arrays).
 UNIT_FIELDS = ("stage", "status", "success", "iterations", "wall_s", "objective", "infeasibility",
@@ -57,6 +55,14 @@ class DamagedUnit(ValueError):
 def search_key(spec: RunSpec) -> str:
     """The run specification's key but for its number of starts (see the module's docstring)."""
     return spec.replace(strategy=dataclasses.replace(spec.strategy, starts=1)).key()
+
+
+def archive_key(spec: RunSpec) -> str:
+    """What an archive's candidates are candidates of: the problem and its mesh, without the
+    search's breadth (starts, seed) or the package version. ``reproduce`` refines a configuration
+    from the archive where this matches; the refinement re-derives and verifies the optimum with
+    the code at hand, so an archive made by an earlier version is a warm start, not a result."""
+    return digest({"spec": {**spec.to_dict(), "strategy": {"mesh": list(spec.mesh)}}})
 
 
 def unit_key(spec: RunSpec, name: str) -> str:
@@ -257,102 +263,3 @@ def _index(job: object) -> tuple[str, int]:
     """The (label, start index) of a job's answer: one answer per pair in each map of the search."""
     c = getattr(job, "candidate", None)
     return job.spec.config.label, int(c.index if c is not None else job.index)
-
-
-def kendall_tau(a: Sequence[float], b: Sequence[float]) -> float | None:
-    """Kendall's tau (b) between two rankings of the same starts: 1 when they agree, -1 when
-    reversed; None with fewer than two starts or no order to compare."""
-    if len(a) < 2:
-        return None
-    from scipy.stats import kendalltau
-
-    tau = kendalltau(a, b).statistic
-    return None if not np.isfinite(tau) else float(tau)
-
-
-def candidate_files(store: UnitStore, slots: Sequence, chosen: dict[int, list[Coarse]], folder: Path) -> dict:
-    """The candidates' unit files copied to ``folder/candidates/config-LABEL/`` (the part of the
-    archive to ship; ``units/`` is the rerun's, and stays whole), those of earlier runs removed;
-    by label, the paths relative to ``folder``."""
-    out = {}
-    for i, sl in enumerate(slots):
-        where = folder / "candidates" / f"config-{sl.label}"
-        where.mkdir(parents=True, exist_ok=True)
-        keep = []
-        for c in chosen.get(i, []):
-            if c not in store.names:  # the first mesh's own optimum (the level is the first mesh)
-                continue
-            _, name = store.names[c]
-            data = store.path(sl.label, name).read_bytes()
-            atomic(where / f"{name}.nc", lambda tmp, data=data: Path(tmp).write_bytes(data))
-            keep.append(where / f"{name}.nc")
-        for old in where.glob("*.nc"):
-            if old not in keep:
-                old.unlink()
-        out[sl.label] = [str(p.relative_to(folder)) for p in keep]
-    return out
-
-
-def _level(c: Coarse, i: int = -1) -> dict:
-    r = c.stages[i]
-    return {"objective": r.objective, "status": r.status, "converged": r.success, "iterations": r.iterations,
-            "wall_s": r.wall_s + r.build_s}
-
-
-def _records(sl, carried: list[Coarse], refined: dict[int, dict], candidates: set[int]) -> list[dict]:
-    """Every start's record: ``ranking.start_records`` (kind, starting design, the first mesh's
-    objective, status, E_total, T_total, durations, k, n, wall time) and per level its figures."""
-    at = {c.index: c for c in carried}
-    out = []
-    for s, rec in zip(sl.starts, start_records(sl.starts, {}, -1, sl.spec.config.muscles), strict=True):
-        rec.pop("chosen")
-        rec.update(source=s.start.source, levels={str(sl.spec.mesh[0]): _level(s)}, candidate=s.index in candidates)
-        if s.index in at and at[s.index] is not s:
-            c = at[s.index]
-            k, n = Design.from_vector(sl.spec.config.muscles, c.last.solution.gamma).lists()
-            rec["levels"][str(c.last.segments)] = {**_level(c), "T_task": np.asarray(c.last.solution.T).tolist(),
-                                                   "T_total": float(np.sum(c.last.solution.T)), "k": k, "n": n}
-            rec["wall_s"] += sum(st.wall_s + st.build_s for st in c.stages[len(s.stages):])
-        f = refined.get(s.index)
-        if f is not None and "refined_objective" in f:
-            rec["levels"].setdefault(str(sl.spec.mesh[-1]), {}).update(
-                objective=f["refined_objective"], converged=f["refined_converged"], chosen=f["chosen"])
-        out.append(rec)
-    return out
-
-
-def archive_index(slots: Sequence, carried: dict[int, list[Coarse]], chosen: dict[int, list[Coarse]],
-                  files: dict[str, list[str]], level: int, summary: dict, keys: dict[str, str], wall_s: float,
-                  argv: list[str]) -> dict:
-    """``archive.json``, written beside ``units/`` and ``candidates/``: the run (its specification's
-    key, the package version, commit, command, seed, starts, level, wall time) and per configuration
-    every start's record, the rank agreement between the first mesh and the level (Kendall's tau over
-    the starts carried there that converged on both) and the candidates' files."""
-    from .. import __version__
-
-    folder = slots[0].group.folder
-    configs = {}
-    for i, sl in enumerate(slots):
-        mine = carried.get(i, [])
-        ds = folder.checked(sl.spec.config)
-        refined = {} if ds is None else {r["index"]: r for r in ds.attrs["starts"]}
-        cands = {c.index for c in chosen.get(i, [])}
-        both = [(s, c) for s in sl.starts for c in mine if c.index == s.index and c.last.success and s.last.success]
-        ok = [c for c in mine if c.last.success]
-        configs[sl.label] = {
-            "key": sl.spec.key(), "search_key": search_key(sl.spec), "refined_key": keys[sl.label],
-            "mesh": list(sl.spec.mesh), "starts": len(sl.starts), "carried": len(mine),
-            "kendall_tau": None if level == sl.spec.mesh[0] else kendall_tau([s.last.objective for s, _ in both],
-                                                                             [c.last.objective for _, c in both]),
-            "best_level": min((c.last.objective for c in ok), default=float("nan")),
-            "final": summary.get(sl.label, {}).get("objective", float("nan")),
-            "converged": bool(summary.get(sl.label, {}).get("converged")),
-            "result": folder.file(sl.spec.config).name, "candidates": files.get(sl.label, []),
-            "records": _records(sl, mine, refined, cands)}
-    spec = slots[0].spec
-    index = {"package_version": __version__, "git_commit": git_commit(), "command": argv,
-             "seed": spec.strategy.seed, "starts": spec.strategy.starts, "level": level, "wall_s": wall_s,
-             "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "units": "units",
-             "configurations": configs}
-    write_json(index, folder.path / "archive" / "archive.json")
-    return index

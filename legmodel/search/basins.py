@@ -9,6 +9,7 @@ is reported as depending on the basin.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 
 import numpy as np
@@ -16,7 +17,7 @@ import pandas as pd
 
 from ..model.paper import TABLE_IV
 
-__all__ = ["starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST"]
+__all__ = ["starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table"]
 
 #: The paper's ranking claims (Table IV, Section V): (better, worse, in its words).
 FINDINGS = (
@@ -42,6 +43,29 @@ def starts_table(starts: Mapping[str, list[dict]]) -> pd.DataFrame:
                          "middle_objective": r.get("middle_objective"),
                          "refined_objective": r.get("refined_objective"), "chosen": r["chosen"],
                          "wall_s": r["wall_s"]})
+    return pd.DataFrame(rows)
+
+
+def rebuilt(attrs: Mapping) -> bool:
+    """Whether a result (its file's attributes) was rebuilt from a search's archive."""
+    return str(attrs.get("optimum_source", "")).startswith("archive:")
+
+
+def seeds_table(results: Mapping[str, Mapping]) -> pd.DataFrame:
+    """Per rebuilt configuration (``results``: label -> a result file's attributes) and archive: the
+    search's seed, starts, how many it carried to the ranking level, the rank agreement there
+    (Kendall's tau against the first mesh), its best on the level, its own final result, and this
+    build's (the same problem, re-derived)."""
+    rows = []
+    for label, attrs in results.items():
+        if not rebuilt(attrs):
+            continue
+        stages = attrs["stages"] if isinstance(attrs["stages"], list) else json.loads(attrs["stages"])
+        for a in json.loads(attrs["search_archives"]):
+            rows.append({"config": label, "archive": a["archive"], "seed": a["seed"], "starts": a["starts"],
+                         "carried to the level": a["carried"], "level [segments]": a["level"],
+                         "Kendall's tau": a["kendall_tau"], "best on the level": a["best_level"],
+                         "the search's final": a["final"], "this build's final": float(stages[-1]["objective"])})
     return pd.DataFrame(rows)
 
 

@@ -3,10 +3,11 @@
 The configurations are searched together as ``reproduce`` searches them (stages (a)-(c) and every
 start on the first mesh, ``driver.coarse_step``; the seeds, ``driver.seed_step``), but then every
 converged distinct coarse optimum is carried to the ranking level (``level_step``; a size of the
-mesh, by default the one before the last), where they are ranked again; the best there is refined
-to the final mesh and verified as ``refinement.refine_step`` refines (``refine_chosen``; its
-runner-up where it fails) and written as ``reproduce`` writes it. Every solve is kept as a unit of
-the archive as it finishes (``archive.UnitStore``): a rerun solves only what is not there.
+mesh, by default the one before the last), and every distinct optimum there on to the final mesh
+(``final_step``), where they are ranked: the level does not rank them as the final mesh does. The
+best there is verified and written as ``reproduce`` writes it (the next where it fails a check).
+Every solve is kept as a unit of the archive as it finishes (``archive.UnitStore``): a rerun solves
+only what is not there.
 """
 
 from __future__ import annotations
@@ -22,15 +23,17 @@ from ..model.spec import RunSpec, digest
 from ..results import ResultsFolder, remove_stale_temps
 from ..runtime.parallel import executor, in_process
 from ..runtime.progress import stamped, ticker
-from .archive import UnitStore, archive_index, candidate_files
+from .archive import UnitStore
 from .driver import coarse_step, seed_step
 from .groups import Group, Slot, cached
-from .jobs import JobContext, MiddleJob, middle_job
-from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, ranking
-from .refinement import refine_chosen
+from .index import archive_index, candidate_files, final_unit
+from .jobs import JobContext, MiddleJob, RefineJob, middle_job, refine_job, search_map
+from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, distinct_optima, ranking, start_records
+from .refinement import better, passed, result_objective
 from .repair import repair_step
 
-__all__ = ["DEFAULT_STARTS", "ranking_level", "distinct_optima", "level_step", "deep_search"]
+__all__ = ["DEFAULT_STARTS", "FINAL_ITER", "ranking_level", "distinct_optima", "level_step", "final_step",
+           "deep_search"]
 
 #: Starts per configuration of ``legmodel search`` (``reproduce``: ``Strategy().starts``).
 DEFAULT_STARTS = 24
@@ -48,17 +51,6 @@ def ranking_level(spec: RunSpec, level: int | None = None) -> int:
         raise ParameterError(f"--level {level}: must be a size of the mesh {','.join(map(str, mesh))} before the "
                              f"last ({', '.join(map(str, allowed))})")
     return level
-
-
-def distinct_optima(starts: Sequence[Coarse]) -> list[Coarse]:
-    """The converged starts, best first, one of each objective (within 1e-4 of the best, as
-    ``ranking.candidates`` tells them apart)."""
-    ok = sorted((s for s in starts if s.last.success), key=lambda s: s.last.objective)
-    out: list[Coarse] = []
-    for s in ok:
-        if all(abs(s.last.objective - c.last.objective) > 1e-4 * abs(ok[0].last.objective) for c in out):
-            out.append(s)
-    return out
 
 
 def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str], None],
@@ -84,10 +76,34 @@ def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str
     return carried
 
 
-def _chosen(carried: list[Coarse]) -> list[Coarse]:
-    """The candidates on the ranking level: the ``REFINE_MAX`` best distinct ones, converged first."""
-    ranked = sorted(carried, key=ranking)
-    return (distinct_optima(ranked) or ranked)[:REFINE_MAX]
+#: Iteration cap per stage of a level optimum carried on to the final mesh (its release: ``RELEASE_ITER``).
+FINAL_ITER = MIDDLE_ITER
+
+
+def final_step(slots: list[Slot], carried: dict[int, list[Coarse]], pool, contexts, say: Callable[[str], None],
+               store: UnitStore) -> dict[int, list[Coarse]]:
+    """Every converged distinct optimum of the level carried on to the final mesh (``middle_job`` up
+    to the last size, the release of held muscles included, at most ``FINAL_ITER`` iterations per
+    stage), where they are ranked; by slot index. The level does not rank the final mesh's optima
+    (config 4, seed 0, 24 starts: the best on 25 segments, 207.419, ended unconverged at 207.408 on 50,
+    while one of 207.450 ended at 206.964)."""
+    out: dict[int, list[Coarse]] = {}
+    todo, owner = [], []
+    for i, sl in enumerate(slots):
+        mine = distinct_optima(carried.get(i, [])) or sorted(carried.get(i, []), key=ranking)[:1]
+        if not mine or mine[0].last.segments == sl.spec.mesh[-1]:
+            out[i] = mine
+            continue
+        todo += [MiddleJob(contexts(sl.spec), c, FINAL_ITER, sl.spec.mesh[-1]) for c in mine]
+        owner += [i] * len(mine)
+    if todo:
+        say(f"search: {len(todo)} optima of the level carried on to the final mesh")
+        tick = ticker(len(todo))
+        results = store.map(middle_job, todo, pool, lambda r: say(
+            tick() + f"config {r.label} start {r.index} on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
+        for i, r in zip(owner, results, strict=True):
+            out.setdefault(i, []).append(r)
+    return out
 
 
 def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> set[str]:
@@ -102,20 +118,50 @@ def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> s
             and old[s.config.label].get("refined_key") == keys[s.config.label] and cached(folder, s)}
 
 
-def _refine(slots: list[Slot], carried: dict[int, list[Coarse]], level: int, skip: set[str], pool, contexts,
-            say: Callable[[str], None]) -> dict[int, list[Coarse]]:
-    """The best on the ranking level refined to the final mesh, verified and written (the slots in
-    ``skip`` were already); returns each slot's candidates."""
-    chosen = {i: _chosen(c) for i, c in carried.items()}
-    todo = [i for i, sl in enumerate(slots) if sl.label not in skip]
-    middle = {j: {c.index: c.last.objective for c in carried[i]}
-              for j, i in enumerate(todo) if level != slots[i].spec.mesh[0]}
-    mine = [slots[i] for i in todo]
-    picked = {j: chosen[i] if j in middle or len(slots[i].spec.mesh) > 1 else chosen[i][:1]
-              for j, i in enumerate(todo)}
-    for j, best in refine_chosen(mine, picked, middle, pool, contexts, say).items():
-        mine[j].group.folder.write(best)
-    return chosen
+def _verify(slots: list[Slot], finals: dict[int, list[Coarse]], skip: set[str], pool, contexts,
+            say: Callable[[str], None]) -> None:
+    """Each slot's best optimum on the final mesh verified and written (``refine_job``: nothing is
+    left to refine there, bar eq. (43) between the points); where it fails a check, the next, at most
+    ``REFINE_MAX``. The slots in ``skip`` were written already."""
+    ranked = {i: sorted(finals.get(i, []), key=ranking) for i, sl in enumerate(slots) if sl.label not in skip}
+    done: dict[int, list] = {i: [] for i in ranked}
+    for k in range(REFINE_MAX):
+        todo = [(i, r[k]) for i, r in ranked.items() if k < len(r) and not any(passed(d) for d in done[i])]
+        if not todo:
+            break
+        records = lambda sl: start_records(sl.starts, {}, -1, sl.spec.config.muscles)  # noqa: E731
+        jobs = [RefineJob(contexts(slots[i].spec), c, records(slots[i]), 0) for i, c in todo]
+        say(f"search: {len(jobs)} final optima verified" + (" (the next best)" if k else ""))
+        for (i, _), ds in zip(todo, search_map(refine_job, jobs, pool), strict=True):
+            done[i].append(ds)
+    for i, mine in done.items():
+        if not mine:
+            continue
+        best = mine[0]
+        for ds in mine[1:]:
+            best = ds if better(ds, best) else best
+        at = {c.index: c for c in ranked[i]}
+        starts = json.loads(best.attrs["starts"]) if isinstance(best.attrs["starts"], str) else best.attrs["starts"]
+        for rec in starts:
+            rec["chosen"] = rec["index"] == int(best.attrs["candidate"])
+            if rec["index"] in at:
+                rec.update(refined_objective=at[rec["index"]].last.objective,
+                           refined_converged=at[rec["index"]].last.success)
+        best.attrs["starts"] = json.dumps(starts)
+        slots[i].group.folder.write(best)
+        say(f"config {slots[i].label}: start {best.attrs['candidate']} written, {result_objective(best):.6g} "
+            f"{'verified' if passed(best) else 'NOT VERIFIED'}")
+
+
+def _shipped(carried: dict[int, list[Coarse]], finals: dict[int, list[Coarse]]) -> dict[int, list[Coarse]]:
+    """The candidates to ship, per slot: the level's units of the ``REFINE_MAX`` best distinct
+    optima of the final mesh (what a rebuild refines where the final result does not solve again)."""
+    out = {}
+    for i, mine in carried.items():
+        best = (distinct_optima(finals.get(i, [])) or sorted(finals.get(i, []), key=ranking))[:REFINE_MAX]
+        at = {c.index: c for c in mine}
+        out[i] = [at[f.index] for f in best if f.index in at]
+    return out
 
 
 def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = None, jobs: int | None = None,
@@ -134,7 +180,8 @@ def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = N
     group = Group(list(specs), out, list(specs))
     remove_stale_temps(out)
     store = UnitStore(out / "archive" / "units", say)
-    keys = {s.config.label: digest({"key": s.key(), "level": lvl, "search": "deep"}) for s in specs}
+    method = "deep, every level optimum to the final mesh"
+    keys = {s.config.label: digest({"key": s.key(), "level": lvl, "search": method}) for s in specs}
     with executor(jobs, scheduler) as pool:
         def contexts(spec: RunSpec) -> JobContext:
             here = progress if in_process(pool) else None
@@ -144,20 +191,25 @@ def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = N
         coarse_step(slots, pool, contexts, say, store)
         seed_step(slots, pool, contexts, say, store)
         carried = level_step(slots, lvl, pool, contexts, say, store)
+        finals = final_step(slots, carried, pool, contexts, say, store)
         skip = _done_before(out, specs, keys)
         for label in sorted(skip):
             say(f"config {label}: refined result {group.folder.file(label).name} of this search found")
-        chosen = _refine(slots, carried, lvl, skip, pool, contexts, say)
+        _verify(slots, finals, skip, pool, contexts, say)
+        chosen = _shipped(carried, finals)
         repair_step([group], pool, contexts, say)
     summary = group.folder.update_summary([s.config.label for s in specs])
     wall = time.perf_counter() - t0
-    files = candidate_files(store, slots, chosen, out / "archive")
+    written = {i: f for i, sl in enumerate(slots)  # the result as written (the certificate may have repaired it)
+               if (ds := group.folder.checked(sl.spec.config)) is not None and (f := final_unit(ds, sl.starts))}
+    files = candidate_files(store, slots, chosen, out / "archive", written)
     command = list(sys.argv if argv is None else argv)
-    index = archive_index(slots, carried, chosen, files, lvl, summary, keys, wall, command)
+    index = archive_index(slots, carried, chosen, files, lvl, summary, keys, wall, command, finals)
     for label, e in index["configurations"].items():
-        tau = "n/a" if e["kendall_tau"] is None else f"{e['kendall_tau']:.3f}"
+        tau = lambda t: "n/a" if t is None else f"{t:.3f}"  # noqa: E731
         say(f"config {label}: best on {lvl} segments {e['best_level']:.6g}, final {e['final']:.6g} "
-            f"({'converged' if e['converged'] else 'NOT CONVERGED'}); rank agreement of the first mesh "
-            f"and {lvl} segments over {e['carried']} starts: Kendall's tau {tau}")
+            f"({'converged' if e['converged'] else 'NOT CONVERGED'}); Kendall's tau of the first mesh and {lvl} "
+            f"segments over {e['carried']} starts {tau(e['kendall_tau'])}, of {lvl} segments and the final mesh "
+            f"{tau(e.get('kendall_tau_final'))}")
     say(f"search: {store.found} units found in the archive, {store.solved} solved; {wall:.0f} s")
     return {s.config.label: summary[s.config.label] for s in specs if s.config.label in summary}  # missing: said

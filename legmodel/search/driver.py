@@ -28,6 +28,7 @@ from ..runtime.progress import stamped, ticker
 from .groups import Contexts, Group, Slot, cached, todo
 from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, search_map, seed_job, start_job
 from .ranking import REFINE_MAX
+from .rebuild import Match, archive_folders, covers, find, rebuild_step, shipped
 from .refinement import refine_step
 from .repair import repair_step
 from .starts import start_plan
@@ -63,10 +64,16 @@ def planned_jobs(groups: list[Group], use_cache: bool = True) -> int:
     """An estimate of the search's jobs before it starts: per configuration to solve, its coarse
     starts (and stage (c) before them), the candidates on the middle mesh (at most ``REFINE_MAX``
     and the motion-distinct one) and one refinement.
-    Seeds and repairs depend on the results and are not counted (their tickers add them)."""
-    n = 0
+    Seeds and repairs depend on the results and are not counted (their tickers add them). A
+    configuration a shipped archive covers counts its rebuild: stage (c), the paper's start, its
+    carry to the level and the final solve."""
+    n, folders = 0, shipped()
+    quiet = lambda line: None  # noqa: E731  (the run itself says what the archives hold)
     for g in groups:
         for s in todo(g, use_cache):
+            if folders and find(s, folders, quiet) is not None:
+                n += 4 if s.config.codesigned else 3
+                continue
             extra = 1 if s.config.codesigned else 0  # stage (c); the motion-distinct candidate
             middle = REFINE_MAX + extra if len(s.mesh) > 2 else 0
             n += len(start_plan(s)) + extra + middle + 1
@@ -97,7 +104,7 @@ def coarse_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str]
         key = _rigid_key(sl.spec)
         if key not in rigid:
             rigid[key] = solo(sl.spec, str(sl.group.folder.logs))
-    plans = [start_plan(sl.spec) for sl in slots]
+    plans = [start_plan(sl.spec)[:1] if sl.archived else start_plan(sl.spec) for sl in slots]  # archived: its own
     todo, owner = [], []
     for i, sl in enumerate(slots):
         starts = [plans[i][0]] if sl.spec.config.codesigned else plans[i]
@@ -140,7 +147,7 @@ def seed_step(slots: list[Slot], pool, contexts: Contexts, say: Callable[[str], 
             # a seed above b's best start could only find b's best again by luck: from the baseline
             # (all muscles entering switched off) the starts stayed there, 480 against 49, in 33-87 s each
             useful = own is None or ra.last.objective < own.last.objective
-            if (b.group is a.group and b.spec.config.codesigned and useful
+            if (b.group is a.group and b.spec.config.codesigned and useful and not b.archived
                     and maps_into(a.spec.config, used, b.spec.config)):
                 todo.append(SeedJob(contexts(b.spec), a.spec, ra.last, a.label, len(b.starts) + owner.count(i),
                                     b.starts[0].stages[:-1]))
@@ -171,18 +178,56 @@ def _report(groups: list[Group], say: Callable[[str], None]) -> list[dict]:
     return out
 
 
+def _sources(groups: list[Group], archives: Sequence[str | Path] | None,
+             say: Callable[[str], None]) -> tuple[dict[int, dict[str, Match]], str | None]:
+    """The archives covering each group's configurations (by group index, then label): the shipped
+    ones where ``archives`` is None, none where it is empty (``reproduce --fresh``); and what the
+    archives hold, in words (None: none was looked for)."""
+    if archives is not None and not archives:
+        return {}, None
+    folders = shipped() if archives is None else archive_folders(archives)
+    found = {j: {s.config.label: m for s in g.specs if (m := find(s, folders, say)) is not None}
+             for j, g in enumerate(groups)}
+    return found, covers(folders) if folders else ""
+
+
+def _slots(groups: list[Group], found: dict[int, dict[str, Match]], held: str | None,
+           say: Callable[[str], None]) -> tuple[list[Slot], dict[int, Match]]:
+    """The slots to solve, those covered by an archive marked (their candidates read), and the
+    matches of those by slot index; a line each on where its optimum will come from."""
+    slots, matches = [], {}
+    for j, g in enumerate(groups):
+        for s in g.todo:
+            m = found.get(j, {}).get(s.config.label)
+            if m is not None and m.load(say):
+                matches[len(slots)] = m
+                say(m.line())
+            elif held is not None:
+                why = "its candidates do not read" if m is not None else \
+                    f"no archive covers its specification ({f'they hold: {held}' if held else 'none found'})"
+                say(f"config {s.config.label}: {why}; searched as without one, from {s.strategy.starts} starts")
+            slots.append(Slot(g, s, archived=m is not None and bool(m.candidates)))
+    return slots, matches
+
+
 def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
-                     progress: Callable[[str], None] | None = print, use_cache: bool = True) -> list[dict]:
+                     progress: Callable[[str], None] | None = print, use_cache: bool = True,
+                     archives: Sequence[str | Path] | None = None) -> list[dict]:
     """Search every group's configurations, write their results and summaries.
 
     Returns one summary (label -> entry) per group. Cached results are not re-solved, but take
-    part in the certificate (and may be replaced by a better repaired one).
+    part in the certificate (and may be replaced by a better repaired one). A configuration an
+    archive covers (``archives``: folders; None: the shipped ones; empty: none) is rebuilt from it
+    (``rebuild``), the others searched.
     """
     t0 = time.perf_counter()
     say = stamped(progress, t0)
-    for g in groups:
+    found, held = _sources(groups, archives, say)
+    for j, g in enumerate(groups):
         g.out = Path(g.out)
-        g.todo = todo(g, use_cache)
+        mine = found.get(j, {})
+        g.todo = todo(g, use_cache, {s.config.label: mine[s.config.label].source if s.config.label in mine
+                                     else "search" for s in g.specs})
         for s in g.specs:
             if s not in g.todo:
                 say(f"config {s.config.label}: cached result {g.folder.file(s.config)} (key {s.key()})")
@@ -191,11 +236,15 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
         g = next(g for g in groups if spec in g.specs)
         return JobContext(spec, str(g.folder.logs), progress is not None, progress if in_process(pool) else None)
 
-    slots = [Slot(g, s) for g in groups for s in g.todo]
+    slots, matches = _slots(groups, found, held, say)
     if slots:
         coarse_step(slots, pool, contexts, say)
         seed_step(slots, pool, contexts, say)
-        refine_step(slots, pool, contexts, say)
+        searched = [sl for sl in slots if not sl.archived]
+        if searched:
+            refine_step(searched, pool, contexts, say)
+        rebuilt = [i for i, sl in enumerate(slots) if sl.archived]
+        rebuild_step([slots[i] for i in rebuilt], {k: matches[i] for k, i in enumerate(rebuilt)}, pool, contexts, say)
     repair_step(groups, pool, contexts, say)
     out = _report(groups, say)
     say(f"search: {time.perf_counter() - t0:.0f} s")
@@ -223,10 +272,13 @@ def search_once(group: Group, pool: Executor | object | None = None,
 
 
 def reproduce(specs: Sequence[RunSpec], out: str | Path = "results", progress: Callable[[str], None] | None = print,
-              use_cache: bool = True, jobs: int | None = None, scheduler: str | None = None) -> dict:
+              use_cache: bool = True, jobs: int | None = None, scheduler: str | None = None,
+              archives: Sequence[str | Path] | None = None) -> dict:
     """Solve, verify and save every specification; returns the summary entries by configuration label.
 
-    ``jobs`` (default: the cores available) local processes, or the Dask cluster at ``scheduler``.
+    ``jobs`` (default: the cores available) local processes, or the Dask cluster at ``scheduler``;
+    ``archives``: rebuild from these archives where they cover a configuration (None: the shipped
+    ones, ``rebuild.ARCHIVES``; empty: search every configuration).
     """
     with executor(jobs, scheduler) as pool:
-        return reproduce_groups([Group(list(specs), Path(out))], pool, progress, use_cache)[0]
+        return reproduce_groups([Group(list(specs), Path(out))], pool, progress, use_cache, archives)[0]

@@ -40,6 +40,7 @@ from ..solve.stages import (
     continue_mesh,
     estimated_design,
     fixed_stage,
+    limits_step,
     refine,
     release,
     retimed,
@@ -56,8 +57,8 @@ J = TypeVar("J")
 R = TypeVar("R")
 
 __all__ = ["JobContext", "Carried", "Carrying", "search_map",
-           "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "RepairJob",
-           "rigid_job", "fixed_job", "start_job", "seed_job", "middle_job", "refine_job", "repair_job",
+           "Job", "FixedJob", "StartJob", "SeedJob", "MiddleJob", "RefineJob", "ResolveJob", "RepairJob",
+           "rigid_job", "fixed_job", "start_job", "seed_job", "middle_job", "refine_job", "resolve_job", "repair_job",
            "problem_at", "held_values"]
 
 
@@ -298,7 +299,8 @@ def refine_job(job: RefineJob) -> xr.Dataset:
     held = held_values(problem, last) if last.held else None
     problem, more = continue_mesh(spec, problem, last, job.context.log, job.context.say(), held=held,
                                   release_budget=job.release_budget)
-    stages = [*cand.stages, *more]
+    problem, held_between = limits_step(spec, problem, more[-1] if more else last, job.context.log, job.context.say())
+    stages = [*cand.stages, *more, *held_between]
     return _dataset(spec, stages, problem, t0, job.starts, candidate=int(cand.index))
 
 
@@ -316,6 +318,28 @@ def _dataset(spec: RunSpec, stages: list[StageResult], problem: StageProblem, t0
     ds.attrs.update(verify_s=now - t_verify, total_s=now - t0 + sum(float(s.get("wall_s", 0.0)) for s in starts),
                     **attrs)
     return ds
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ResolveJob(Job):
+    """``candidate``, a result on the final mesh (an archive's), solved again there from itself with
+    the code at hand; ``starts``: the start records its file keeps."""
+
+    candidate: Coarse
+    starts: list[dict]
+
+
+def resolve_job(job: ResolveJob) -> xr.Dataset:
+    """A final result re-derived: the final problem solved from it (a warm start at an optimum of
+    the same problem ends in a few iterations, or moves where the code changed), verified."""
+    t0 = time.perf_counter()
+    spec, last = job.spec, job.candidate.last
+    problem = problem_at(spec, last)
+    name = f"{last.stage}-{last.segments}-again"
+    r = refine(problem, last.solution, scale_from(last), lambda tag: job.context.log(name + tag), job.context.say(),
+               converged_start=True)
+    problem, held_between = limits_step(spec, problem, r, job.context.log, job.context.say())
+    return _dataset(spec, [r, *held_between], problem, t0, job.starts, candidate=int(job.candidate.index))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -350,4 +374,5 @@ def repair_job(job: RepairJob) -> xr.Dataset:
         if not (r.success and r.held_gradient <= spec.settings.tol):
             stages.append(release(base, r, scale, lambda tag: log("-release" + tag), say))
         problem = base
-    return _dataset(spec, stages, problem, t0, job.starts, seeded_from=job.source_label)
+    problem, held_between = limits_step(spec, problem, stages[-1], job.context.log, say)
+    return _dataset(spec, [*stages, *held_between], problem, t0, job.starts, seeded_from=job.source_label)

@@ -17,7 +17,7 @@ from ..ocp.problem import StageResult
 from .starts import StartPlan
 
 __all__ = ["REFINE_WITHIN", "REFINE_MAX", "REFINE_APART", "MIDDLE_ITER", "Coarse", "candidates", "motion_apart",
-           "best_candidate", "ranking", "start_records"]
+           "best_candidate", "ranking", "distinct_optima", "start_records"]
 
 #: The ``REFINE_MAX`` best distinct coarse optima go through the middle mesh sizes, and the best there on
 #: to the final mesh. Always three: a coarse optimum far below the rest can be the coarse mesh's own
@@ -91,6 +91,17 @@ def best_candidate(cands: list[Coarse]) -> Coarse:
 def ranking(c: Coarse) -> tuple[bool, float]:
     """The order of candidates on one mesh: converged first, then the lower objective."""
     return not c.last.success, c.last.objective
+
+
+def distinct_optima(starts: Sequence[Coarse]) -> list[Coarse]:
+    """The converged starts, best first, one of each objective (within 1e-4 of the best, as
+    ``ranking.candidates`` tells them apart)."""
+    ok = sorted((s for s in starts if s.last.success), key=lambda s: s.last.objective)
+    out: list[Coarse] = []
+    for s in ok:
+        if all(abs(s.last.objective - c.last.objective) > 1e-4 * abs(ok[0].last.objective) for c in out):
+            out.append(s)
+    return out
 
 
 def start_records(starts: list[Coarse], refined: dict[int, StageResult], chosen: int,

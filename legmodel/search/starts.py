@@ -34,15 +34,17 @@ DESIGN_RANGE = (0.25, 4.0)
 BASELINE_STARTS = 3
 
 #: paper: Table III's design on the motion of stage (c); design: another starting design;
-#: motion: a retimed motion (and a drawn design); seed: another configuration's coarse optimum.
-StartKind = Literal["paper", "design", "motion", "seed"]
+#: motion: a retimed motion (and a drawn design); seed: another configuration's coarse optimum;
+#: archive: a candidate of a ``search`` archive, on the level it was ranked on (``rebuild``).
+StartKind = Literal["paper", "design", "motion", "seed", "archive"]
 
 
 @dataclasses.dataclass(frozen=True)
 class StartPlan:
     """One start of stage (d) (of stage (c) for the baseline): its kind, its starting design
     (muscle -> (k [N/m], n [rad/m]); empty for the baseline and for seeds), its per-task time factors
-    (no unit; None: the motion as found) and, for a seed, the configuration it comes from."""
+    (no unit; None: the motion as found) and, for a seed, the configuration it comes from (for an
+    archive's candidate, which archive and start)."""
 
     kind: StartKind
     design0: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
@@ -52,6 +54,8 @@ class StartPlan:
     @property
     def name(self) -> str:
         """The kind as a result file's start records and the progress lines say it."""
+        if self.kind == "archive":
+            return f"archive {self.source}"
         return f"from config {self.source}" if self.kind == "seed" else self.kind
 
 

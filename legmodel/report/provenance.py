@@ -1,0 +1,131 @@
+"""Where each reported optimum came from, in words: rebuilt from a search's archive or searched in
+this build (the search chapter's first section). The text says only what the result files record."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+
+from ..search.basins import rebuilt
+
+__all__ = ["provenance_text", "ranked_levels", "levels_caption", "shipped_text"]
+
+
+def _archives(attrs: Mapping) -> list[dict]:
+    return json.loads(attrs["search_archives"]) if rebuilt(attrs) else []
+
+
+def _search_line(archives: list[dict]) -> str:
+    """The searches behind the archive, one clause each."""
+    parts = []
+    for a in archives:
+        when = (a.get("written") or "?")[:10]
+        commit = (a.get("git_commit") or "unknown")[:8]
+        wall = a.get("wall_s")
+        parts.append(f"seed {a['seed']}, {a['starts']} starts per configuration, ranked on {a['level']} segments "
+                     f"(archive {a['archive']}, written {when} at commit {commit}"
+                     + (f", {wall / 60:.0f} min on its machine)" if wall else ")"))
+    return "; ".join(parts)
+
+
+def _why_paper(attrs: Mapping) -> str:
+    """Why the paper's own start was refined, from the start records: it ranked first on the level,
+    or the archive's best failed its refinement."""
+    recs = attrs["starts"] if isinstance(attrs["starts"], list) else json.loads(attrs["starts"])
+    own = next((r for r in recs if r.get("archive") is None), None)
+    theirs = [r["middle_objective"] for r in recs if r.get("archive") and r.get("middle_objective") is not None]
+    if own is None or not theirs or own.get("middle_objective") is None:
+        return "the archive's candidates having failed"
+    best = min(theirs)
+    if own["middle_objective"] < best - 1e-4 * abs(best):
+        return (f"which ended lower on the ranking level than every start of the archive "
+                f"({own['middle_objective']:.6g} against {best:.6g}): the archive was worse here")
+    return "the archive's best candidate having failed its refinement"
+
+
+def provenance_text(results: Mapping[str, Mapping]) -> str:
+    """Markdown: which configurations were rebuilt from an archive (and from which start, or from the
+    paper's own start where that won) and which were searched here (``results``: label -> a result
+    file's attributes)."""
+    archived = {c: a for c, a in results.items() if rebuilt(a)}
+    searched = [c for c in results if c not in archived]
+    if not archived:
+        return ("No archive covers this build's problem (the shipped archive holds the paper's tasks at the "
+                "paper's size): every configuration below was searched in this build, from the starts drawn "
+                "in Figure 1.")
+    seen: dict[str, dict] = {}
+    for a in archived.values():
+        for s in _archives(a):
+            seen.setdefault(s["archive"], s)
+    lines = [f"The global search was run once, deeply, and its basins shipped as an archive: "
+             f"{_search_line(list(seen.values()))}. This build did not search again: for each configuration it "
+             "solved only the paper's own start, carried it to the archive's ranking level, ranked it with the "
+             "archive's best candidates there, and refined the best to the final mesh and verified it."]
+    for c, a in archived.items():
+        origin = str(a.get("optimum_origin", ""))
+        if origin == "the paper's own start":
+            lines.append(f"- config {c}: from the paper's own start, {_why_paper(a)}.")
+        else:
+            lines.append(f"- config {c}: from the archive's {origin}.")
+    if searched:
+        lines.append(f"- config(s) {', '.join(searched)}: not covered by the archive; searched in this build.")
+    lines.append("")
+    lines.append("Figure 1 and the table below it draw the archive's starts (the search behind each result), "
+                 "not solves of this build.")
+    return "\n".join(lines)
+
+
+def ranked_levels(results: Mapping[str, Mapping]) -> tuple[dict[str, list[dict]], int, int] | None:
+    """The rebuilt configurations' start records, the first mesh and the ranking level (for
+    ``plots_search.plot_levels``); None where no result was rebuilt from an archive."""
+    archived = {c: a for c, a in results.items() if rebuilt(a)}
+    if not archived:
+        return None
+    records = {c: a["starts"] if isinstance(a["starts"], list) else json.loads(a["starts"])
+               for c, a in archived.items()}
+    level = int(_archives(next(iter(archived.values())))[0]["level"])
+    sizes = {int(k) for recs in records.values() for r in recs for k in r.get("levels", {})}
+    first = min(sizes, default=level)
+    return records, first, level
+
+
+def levels_caption(first: int, level: int, n_figure: int) -> str:
+    """The caption of ``plot_levels``: what it draws."""
+    return (f"**Figure {n_figure}.** Every start the archive's search carried to the ranking level, one panel per "
+            f"configuration: its objective on the first mesh ({first} segments per task, across) against the one "
+            f"on {level} segments (up), each in per cent above the best start there; marker by kind of start as in "
+            "Figure 1, the star the start behind the reported result. The title gives Kendall's tau between the "
+            "two rankings (1: the same order; 0: no agreement) and how many starts it counts. Where tau is far "
+            "from 1 the first mesh alone would have picked the wrong basin; this is why every start is carried to "
+            "the level before one is chosen.")
+
+
+def shipped_text() -> str:
+    """Markdown: how each shipped archive was made (command, machine, wall time, commit) and what it
+    holds, read from its ``archive.json``; says so where none is shipped."""
+    from ..search.rebuild import shipped
+
+    folders = shipped()
+    if not folders:
+        return "**The shipped archive.** None is shipped with this copy: every build searches."
+    lines = []
+    for f in folders:
+        try:
+            d = json.loads((f / "archive.json").read_text())
+        except (OSError, ValueError):
+            lines.append(f"- `{f.name}`: its archive.json does not read.")
+            continue
+        m = d.get("machine") or {}
+        cands = sum(len(e.get("candidates", [])) for e in d["configurations"].values())
+        size = sum(p.stat().st_size for p in f.rglob("*") if p.is_file()) / 1e6
+        command = " ".join(str(a) for a in d.get("command", []))
+        on = f"{m.get('cores', '?')} cores of an {m.get('cpu', 'unknown processor')}" if m else "an unrecorded machine"
+        lines.append(f"- `{f.name}`: `{command}` on {on}, {d['wall_s'] / 60:.0f} min wall time in "
+                     f"{len(d.get('runs', [])) or 1} run(s) ({d.get('core_s', float('nan')) / 3600:.1f} core-hours "
+                     f"of solves), package {d.get('package_version')} at commit {str(d.get('git_commit'))[:8]}, "
+                     f"written {str(d.get('written'))[:10]}: seed {d['seed']}, {d['starts']} starts per "
+                     f"configuration ranked on {d['level']} segments; {cands} candidates kept ({size:.1f} MB).")
+    return ("**The shipped archive.** The global search behind the paper-size results was run once and its "
+            "best candidates per configuration are shipped with the package (`legmodel/search/archives/`); "
+            "each build re-derives and verifies every optimum from them (see the search chapter).\n\n"
+            + "\n".join(lines))
