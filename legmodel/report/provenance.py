@@ -33,14 +33,15 @@ def _why_paper(attrs: Mapping) -> str:
     or the archive's best failed its refinement."""
     recs = attrs["starts"] if isinstance(attrs["starts"], list) else json.loads(attrs["starts"])
     own = next((r for r in recs if r.get("archive") is None), None)
-    theirs = [r["middle_objective"] for r in recs if r.get("archive") and r.get("middle_objective") is not None]
+    theirs = [r["middle_objective"] for r in recs if r.get("archive") and r.get("index") == 0
+              and r.get("middle_objective") is not None]
     if own is None or not theirs or own.get("middle_objective") is None:
-        return "the archive's candidates having failed"
+        return "the archive's results having failed"
     best = min(theirs)
     if own["middle_objective"] < best - 1e-4 * abs(best):
-        return (f"which ended lower on the ranking level than every start of the archive "
-                f"({own['middle_objective']:.6g} against {best:.6g}): the archive was worse here")
-    return "the archive's best candidate having failed its refinement"
+        return (f"which ended lower on the ranking level than the archive's search took the same start "
+                f"({own['middle_objective']:.6g} against {best:.6g}): the archive may be worse here")
+    return "the archive's final result and candidates having failed"
 
 
 def provenance_text(results: Mapping[str, Mapping]) -> str:

@@ -27,13 +27,13 @@ from .archive import UnitStore
 from .driver import coarse_step, seed_step
 from .groups import Group, Slot, cached
 from .index import archive_index, candidate_files, final_unit
-from .jobs import JobContext, MiddleJob, RefineJob, middle_job, refine_job, search_map
+from .jobs import JobContext, MiddleJob, ResolveJob, middle_job, resolve_job, search_map
 from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, distinct_optima, ranking, start_records
 from .refinement import better, passed, result_objective
 from .repair import repair_step
 
-__all__ = ["DEFAULT_STARTS", "FINAL_ITER", "ranking_level", "distinct_optima", "level_step", "final_step",
-           "deep_search"]
+__all__ = ["DEFAULT_STARTS", "FINAL_ITER", "FEASIBLE", "final_ranking", "ranking_level", "distinct_optima",
+           "level_step", "final_step", "deep_search"]
 
 #: Starts per configuration of ``legmodel search`` (``reproduce``: ``Strategy().starts``).
 DEFAULT_STARTS = 24
@@ -118,21 +118,36 @@ def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> s
             and old[s.config.label].get("refined_key") == keys[s.config.label] and cached(folder, s)}
 
 
+#: Primal infeasibility below which a final-mesh end counts as a point of the problem, ranked by its
+#: objective whether or not IPOPT converged there within ``FINAL_ITER`` (config 3 creeps on 50
+#: segments: start 2 stood at 83.138 after 400 iterations, and converged at 83.0138 given more).
+FEASIBLE = 1e-6
+
+
+def final_ranking(c: Coarse) -> tuple[bool, float]:
+    """The order of the optima carried to the final mesh: near-feasible ends first, then the lower objective."""
+    return not (c.last.success or c.last.infeasibility <= FEASIBLE), c.last.objective
+
+
 def _verify(slots: list[Slot], finals: dict[int, list[Coarse]], skip: set[str], pool, contexts,
             say: Callable[[str], None]) -> None:
-    """Each slot's best optimum on the final mesh verified and written (``refine_job``: nothing is
-    left to refine there, bar eq. (43) between the points); where it fails a check, the next, at most
-    ``REFINE_MAX``. The slots in ``skip`` were written already."""
-    ranked = {i: sorted(finals.get(i, []), key=ranking) for i, sl in enumerate(slots) if sl.label not in skip}
+    """Each slot's best end on the final mesh (``final_ranking``) solved on from there with the
+    settings' whole budget (``resolve_job``: a few iterations where it converged already), verified and
+    written; where it fails, the next, at most ``REFINE_MAX``. The slots in ``skip`` were written already."""
+    ranked = {i: sorted(finals.get(i, []), key=final_ranking) for i, sl in enumerate(slots) if sl.label not in skip}
     done: dict[int, list] = {i: [] for i in ranked}
     for k in range(REFINE_MAX):
         todo = [(i, r[k]) for i, r in ranked.items() if k < len(r) and not any(passed(d) for d in done[i])]
         if not todo:
             break
         records = lambda sl: start_records(sl.starts, {}, -1, sl.spec.config.muscles)  # noqa: E731
-        jobs = [RefineJob(contexts(slots[i].spec), c, records(slots[i]), 0) for i, c in todo]
-        say(f"search: {len(jobs)} final optima verified" + (" (the next best)" if k else ""))
-        for (i, _), ds in zip(todo, search_map(refine_job, jobs, pool), strict=True):
+        jobs = [ResolveJob(contexts(slots[i].spec), c, records(slots[i])) for i, c in todo]
+        say(f"search: the best end on the final mesh of {len(jobs)} configuration(s) solved on and verified"
+            + (" (the next best)" if k else ""))
+        tick = ticker(len(jobs))
+        line = lambda ds, tick=tick: say(tick() + f"config {ds.attrs['configuration']} start "  # noqa: E731
+                                         f"{ds.attrs['candidate']}: {result_objective(ds):.6g} {ds.attrs['status']}")
+        for (i, _), ds in zip(todo, search_map(resolve_job, jobs, pool, line), strict=True):
             done[i].append(ds)
     for i, mine in done.items():
         if not mine:
@@ -158,7 +173,11 @@ def _shipped(carried: dict[int, list[Coarse]], finals: dict[int, list[Coarse]]) 
     optima of the final mesh (what a rebuild refines where the final result does not solve again)."""
     out = {}
     for i, mine in carried.items():
-        best = (distinct_optima(finals.get(i, [])) or sorted(finals.get(i, []), key=ranking))[:REFINE_MAX]
+        best = []
+        for f in sorted(finals.get(i, []), key=final_ranking):  # distinct ends, as distinct_optima tells them
+            if len(best) < REFINE_MAX and all(abs(f.last.objective - b.last.objective) > 1e-4 * abs(b.last.objective)
+                                              for b in best):
+                best.append(f)
         at = {c.index: c for c in mine}
         out[i] = [at[f.index] for f in best if f.index in at]
     return out
@@ -180,7 +199,7 @@ def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = N
     group = Group(list(specs), out, list(specs))
     remove_stale_temps(out)
     store = UnitStore(out / "archive" / "units", say)
-    method = "deep, every level optimum to the final mesh"
+    method = "deep, ranked on the final mesh, the best solved on there"
     keys = {s.config.label: digest({"key": s.key(), "level": lvl, "search": method}) for s in specs}
     with executor(jobs, scheduler) as pool:
         def contexts(spec: RunSpec) -> JobContext:

@@ -104,6 +104,13 @@ class Match:
                  "written": d.get("written"), "git_commit": d.get("git_commit"),
                  **{k: e.get(k) for k in keep}} for f, d, e in self.entries]
 
+    def paper_level(self) -> float | None:
+        """The lowest objective the archives' searches reached on the level from the paper's own
+        start (start 0); None where none records it."""
+        found = [r["levels"][str(self.level)]["objective"] for _, _, e in self.entries for r in e.get("records", [])
+                 if r.get("index") == 0 and r.get("levels", {}).get(str(self.level), {}).get("converged")]
+        return min(found, default=None)
+
     def line(self) -> str:
         """What the rebuild will start from."""
         names = ", ".join(sorted({_name(f) for f, _, _ in self.entries}))
@@ -258,10 +265,14 @@ def _warm(slots: list[Slot], matches: dict[int, Match], paper: dict[int, Coarse]
 
 
 def _paper_wins(m: Match, paper: Coarse) -> bool:
-    """Whether the paper's own start ended lower on the level than every candidate of the archive
-    (by more than ``distinct_optima``'s tolerance)."""
-    best = min((c.last.objective for c in m.candidates if c.last.success), default=float("inf"))
-    return paper.last.success and paper.last.objective < best - 1e-4 * abs(best)
+    """Whether the paper's own start ended lower on the level than the archive's search took it
+    (its record of start 0 there; by more than ``distinct_optima``'s tolerance): then this code finds
+    more than the search behind the archive did, and the archive may be worse. The level does not
+    rank the final mesh's optima, so the paper start is compared with its own record there, not with
+    the candidates (those are the best on the final mesh). Without a record, with the candidates."""
+    ref = m.paper_level() if m.paper_level() is not None else \
+        min((c.last.objective for c in m.candidates if c.last.success), default=float("inf"))
+    return paper.last.success and paper.last.objective < ref - 1e-4 * abs(ref)
 
 
 def rebuild_step(slots: list[Slot], matches: dict[int, Match], pool, contexts: Contexts,
@@ -313,12 +324,16 @@ def _origin_line(m: Match, paper: Coarse, ds, index: int) -> str:
     final = f"{result_objective(ds):.6g} on {stages[-1]['segments']} segments, {state}"
     own = f"{paper.last.objective:.6g}" + ("" if paper.last.success else " (not converged)")
     if index == 0:
-        verdict = (f"better than the archive's best ({best:.6g}): the archive is worse here" if _paper_wins(m, paper)
-                   else f"the archive's best ({best:.6g}) failed its refinement")
+        ref = m.paper_level()
+        verdict = (f"lower on the level than the archive's search took it ({ref if ref is not None else best:.6g}): "
+                   "the archive may be worse here" if _paper_wins(m, paper)
+                   else f"the archive's final result and candidates ({best:.6g} on the level) failed")
         return f"config {m.label}: optimum from the paper's own start ({own} on {m.level} segments), {verdict}; " \
                f"refined: {final}"
     how = "its final result solved again" if stages[-1]["segments"] == stages[0]["segments"] else "refined"
     level = next((c.last.objective for c in m.candidates if c.index == index), None)
     on_level = "" if level is None else f"{level:.6g} on {m.level} segments; "
+    ref = m.paper_level()
+    check = "" if ref is None else f", {ref:.6g} in the archive"
     return (f"config {m.label}: optimum from the archive, {m.origin[index]} of {m.starts} starts ({on_level}the "
-            f"paper's own start: {own} on {m.level}); {how}: {final}")
+            f"paper's own start: {own} on {m.level}{check}); {how}: {final}")
