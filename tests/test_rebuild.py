@@ -157,7 +157,7 @@ def test_the_search_chapter_reads_where_each_optimum_came_from(archive, tmp_path
             attrs[label] = dict(ds.attrs)
     text = provenance.provenance_text(attrs)
     assert "seed 1, 3 starts per configuration, ranked on 6 segments (archive run" in text
-    assert "- config 2: from the archive's run start" in text or "- config 2: from the paper's own start" in text
+    assert "- config 2: from the archive: run start" in text or "- config 2: from the paper's own start" in text
     table = seeds_table(attrs)
     assert list(table.config) == ["0", "2"] and set(table.seed) == {1}
     records, first, level = provenance.ranked_levels(attrs)

@@ -28,22 +28,6 @@ def _search_line(archives: list[dict]) -> str:
     return "; ".join(parts)
 
 
-def _why_paper(attrs: Mapping) -> str:
-    """Why the paper's own start was refined, from the start records: it ranked first on the level,
-    or the archive's best failed its refinement."""
-    recs = attrs["starts"] if isinstance(attrs["starts"], list) else json.loads(attrs["starts"])
-    own = next((r for r in recs if r.get("archive") is None), None)
-    theirs = [r["middle_objective"] for r in recs if r.get("archive") and r.get("index") == 0
-              and r.get("middle_objective") is not None]
-    if own is None or not theirs or own.get("middle_objective") is None:
-        return "the archive's results having failed"
-    best = min(theirs)
-    if own["middle_objective"] < best - 1e-4 * abs(best):
-        return (f"which ended lower on the ranking level than the archive's search took the same start "
-                f"({own['middle_objective']:.6g} against {best:.6g}): the archive may be worse here")
-    return "the archive's final result and candidates having failed"
-
-
 def provenance_text(results: Mapping[str, Mapping]) -> str:
     """Markdown: which configurations were rebuilt from an archive (and from which start, or from the
     paper's own start where that won) and which were searched here (``results``: label -> a result
@@ -51,23 +35,27 @@ def provenance_text(results: Mapping[str, Mapping]) -> str:
     archived = {c: a for c, a in results.items() if rebuilt(a)}
     searched = [c for c in results if c not in archived]
     if not archived:
-        return ("No archive covers this build's problem (the shipped archive holds the paper's tasks at the "
-                "paper's size): every configuration below was searched in this build, from the starts drawn "
-                "in Figure 1.")
+        from ..search.rebuild import covers, shipped
+
+        held = covers(shipped())
+        what = f"the shipped archives hold {held}" if shipped() else "none is shipped with this copy"
+        return (f"No archive covers this build's problem ({what}): every configuration below was searched in this "
+                "build, from the starts drawn in Figure 1.")
     seen: dict[str, dict] = {}
     for a in archived.values():
         for s in _archives(a):
             seen.setdefault(s["archive"], s)
     lines = [f"The global search was run once, deeply, and its basins shipped as an archive: "
              f"{_search_line(list(seen.values()))}. This build did not search again: for each configuration it "
-             "solved only the paper's own start, carried it to the archive's ranking level, ranked it with the "
-             "archive's best candidates there, and refined the best to the final mesh and verified it."]
+             "solved only the paper's own start on the first mesh and carried it to the archive's ranking level, "
+             "to check it against the archive's record of the same start; then it took the archive's result "
+             "and solved it again on the final mesh with the code at hand, or refined the archive's candidates "
+             "where that failed, and verified what it reports."]
     for c, a in archived.items():
         origin = str(a.get("optimum_origin", ""))
-        if origin == "the paper's own start":
-            lines.append(f"- config {c}: from the paper's own start, {_why_paper(a)}.")
-        else:
-            lines.append(f"- config {c}: from the archive's {origin}.")
+        reason = str(a.get("optimum_reason", ""))
+        where = origin if origin == "the paper's own start" else f"the archive: {origin}"
+        lines.append(f"- config {c}: from {where}" + (f"; {reason}" if reason else "") + ".")
     if searched:
         lines.append(f"- config(s) {', '.join(searched)}: not covered by the archive; searched in this build.")
     lines.append("")
@@ -92,7 +80,8 @@ def ranked_levels(results: Mapping[str, Mapping]) -> tuple[dict[str, list[dict]]
 
 def levels_caption(first: int, level: int, n_figure: int) -> str:
     """The caption of ``plot_levels``: what it draws."""
-    return (f"**Figure {n_figure}.** Every start the archive's search carried to the ranking level, one panel per "
+    return (f"**Figure {n_figure}.** Every start the archive's searches (all its seeds together) carried to the "
+            "ranking level, and this build's own paper start, one panel per "
             f"configuration: its objective on the first mesh ({first} segments per task, across) against the one "
             f"on {level} segments (up), each in per cent above the best start there; marker by kind of start as in "
             "Figure 1, the star the start behind the reported result. The title gives Kendall's tau between the "

@@ -199,14 +199,15 @@ def _slots(groups: list[Group], found: dict[int, dict[str, Match]], held: str | 
     for j, g in enumerate(groups):
         for s in g.todo:
             m = found.get(j, {}).get(s.config.label)
-            if m is not None and m.load(say):
+            loaded = m is not None and m.load(say)
+            if loaded:
                 matches[len(slots)] = m
                 say(m.line())
             elif held is not None:
                 why = "its candidates do not read" if m is not None else \
                     f"no archive covers its specification ({f'they hold: {held}' if held else 'none found'})"
                 say(f"config {s.config.label}: {why}; searched as without one, from {s.strategy.starts} starts")
-            slots.append(Slot(g, s, archived=m is not None and bool(m.candidates)))
+            slots.append(Slot(g, s, archived=loaded))
     return slots, matches
 
 

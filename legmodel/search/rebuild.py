@@ -23,7 +23,7 @@ from ..runtime.progress import ticker
 from .archive import DamagedUnit, archive_key, read_unit
 from .groups import SOURCE_ATTR, Contexts, Slot
 from .jobs import MiddleJob, ResolveJob, middle_job, resolve_job, search_map
-from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, distinct_optima, ranking, start_records
+from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, start_records
 from .refinement import passed, refine_chosen, result_objective
 from .starts import StartPlan
 
@@ -53,26 +53,29 @@ class Match:
     start_of: dict[int, tuple[str, int]] = dataclasses.field(default_factory=dict)  # index -> (archive, start)
 
     def load(self, say: Callable[[str], None]) -> bool:
-        """Read the candidates (a damaged one named and left out); whether any is left."""
+        """Read the candidates (a damaged one named and left out), in the order of the final mesh
+        (``_final_order``): whether any is left."""
         found, finals = [], []
+        single = self.level == self.segments  # ranked on the final mesh itself: every unit a candidate
         for folder, data, entry in self.entries:
+            recs = {r.get("index"): r for r in entry.get("records", [])}
             for c in _candidates(folder, entry, (self.level, self.segments), self.label, say):
-                (finals if c.last.segments == self.segments else found).append((c, _name(folder), data.get("seed")))
-        ranked = sorted(found, key=lambda co: ranking(co[0]))
-        keep = {id(c) for c in distinct_optima([c for c, _, _ in ranked])[:REFINE_MAX]}
-        chosen = [co for co in ranked if id(co[0]) in keep]
-        self.origin = {j: f"{name} start {c.index} (seed {seed})" for j, (c, name, seed) in enumerate(chosen, start=1)}
-        self.start_of = {j: (name, c.index) for j, (c, name, _) in enumerate(chosen, start=1)}
+                item = (c, _name(folder), data.get("seed"), recs.get(c.index, {}))
+                (finals if c.last.segments == self.segments and not single else found).append(item)
+        chosen = _final_order(found, self.segments)[:REFINE_MAX]
+        self.origin = {j: _origin(c, name, seed) for j, (c, name, seed, _) in enumerate(chosen, start=1)}
+        self.start_of = {j: (name, c.index) for j, (c, name, _, _) in enumerate(chosen, start=1) if c.index >= 0}
         self.candidates = [dataclasses.replace(c, index=j, start=StartPlan("archive", source=self.origin[j]))
-                           for j, (c, _, _) in enumerate(chosen, start=1)]
-        ok = [f for f in finals if f[0].last.success and self.level != self.segments]
+                           for j, (c, _, _, _) in enumerate(chosen, start=1)]
+        ok = [f for f in finals if f[0].last.success]
         if ok:
-            c, name, seed = min(ok, key=lambda f: f[0].last.objective)
+            c, name, seed, _ = min(ok, key=lambda f: f[0].last.objective)
             j = next((j for j, k in self.start_of.items() if k == (name, c.index)), len(self.candidates) + 1)
-            self.origin.setdefault(j, f"{name} start {c.index} (seed {seed})")
-            self.start_of.setdefault(j, (name, c.index))
+            self.origin.setdefault(j, _origin(c, name, seed))
+            if c.index >= 0:
+                self.start_of.setdefault(j, (name, c.index))
             self.final = dataclasses.replace(c, index=j, start=StartPlan("archive", source=self.origin[j]))
-        return bool(self.candidates)
+        return bool(self.candidates) or self.final is not None
 
     def records(self, index: int, ds, paper: dict) -> list[dict]:
         """The start records a rebuilt result keeps: every start of every archive that covers it (the
@@ -116,6 +119,31 @@ class Match:
         names = ", ".join(sorted({_name(f) for f, _, _ in self.entries}))
         return (f"config {self.label}: rebuilt from the archive ({names}: {len(self.candidates)} candidate(s) on "
                 f"{self.level} segments of {self.starts} starts), checked against the paper's own start")
+
+
+def _origin(c: Coarse, name: str, seed: object) -> str:
+    """A candidate's archive and start, in words (a result the certificate repaired has no start)."""
+    return f"{name} start {c.index} (seed {seed})" if c.index >= 0 else f"{name} final result, {c.start.name}"
+
+
+def _final_order(found: list[tuple], segments: int) -> list[tuple]:
+    """Level candidates (unit, archive, seed, its start's record) in the order the archives' searches
+    ranked them on the final mesh (``deep.final_ranking``: converged first, then those that got there,
+    by objective; the level's objective only for a start never carried there), one per final optimum:
+    the level does not rank the final mesh's optima."""
+    def key(item: tuple) -> tuple[int, float]:
+        c, rec = item[0], item[3]
+        end = rec.get("levels", {}).get(str(segments))
+        if end and end.get("objective") is not None:
+            return (0 if end.get("converged") else 1), float(end["objective"])
+        return 2, c.last.objective
+
+    out: list[tuple] = []
+    for item in sorted(found, key=key):
+        k = key(item)
+        if all(abs(k[1] - key(o)[1]) > 1e-4 * abs(key(o)[1]) or key(o)[0] != k[0] for o in out):
+            out.append(item)
+    return out
 
 
 def _name(folder: Path) -> str:
@@ -201,11 +229,12 @@ def find(spec: RunSpec, folders: Sequence[Path], say: Callable[[str], None]) -> 
         if not isinstance(entry, dict) or entry.get("archive_key") != key:
             continue
         try:
-            levels.add(int(data["level"]))
-            starts += int(entry.get("starts", 0))
+            level, breadth = int(data["level"]), int(entry.get("starts", 0))
         except (KeyError, TypeError, ValueError):
             say(f"archive {folder}: its archive.json lacks the level or the starts; not used")
             continue
+        levels.add(level)
+        starts += breadth
         entries.append((folder, data, entry))
         marks.append([_name(folder), entry.get("refined_key"), entry.get("candidates"), data.get("written")])
     if len(levels) > 1:
@@ -291,8 +320,9 @@ def rebuild_step(slots: list[Slot], matches: dict[int, Match], pool, contexts: C
     results = _warm(slots, matches, paper, pool, contexts, say)
     chosen, middle = {}, {}
     for i in (i for i in range(len(slots)) if i not in results):
-        ranked = sorted([*matches[i].candidates, paper[i]], key=ranking)  # a tie goes to the archive
-        chosen[i] = (distinct_optima(ranked) or ranked)[:REFINE_MAX]
+        m = matches[i]  # the candidates in the final mesh's order; the paper start first only where it won
+        order = [paper[i], *m.candidates] if _paper_wins(m, paper[i]) else [*m.candidates, paper[i]]
+        chosen[i] = order[:REFINE_MAX]
         middle[i] = {c.index: c.last.objective for c in chosen[i]}
     results.update(refine_chosen(slots, chosen, middle, pool, contexts, say))
     for i, ds in sorted(results.items()):
@@ -300,7 +330,8 @@ def rebuild_step(slots: list[Slot], matches: dict[int, Match], pool, contexts: C
 
 
 def _write(sl: Slot, m: Match, paper: Coarse, ds, say: Callable[[str], None]) -> None:
-    """A rebuilt result written with its source, the archive's start records and this run's cost."""
+    """A rebuilt result written with its source, why (``optimum_reason``), the archive's start
+    records and this run's cost."""
     index = int(ds.attrs["candidate"])
     searched = sum(r["wall_s"] for r in start_records(sl.starts, {}, -1, sl.spec.config.muscles))
     paid = sum(st.wall_s + st.build_s for st in paper.stages)  # the paper start's solves, this run
@@ -309,31 +340,39 @@ def _write(sl: Slot, m: Match, paper: Coarse, ds, say: Callable[[str], None]) ->
     own.update(kind="paper (this run)", middle_objective=paper.last.objective,
                levels={str(c.last.segments): {"objective": c.last.objective, "converged": c.last.success}
                        for c in (sl.starts[0], paper)})
+    line, reason = _origin_line(m, paper, ds, index)
     ds.attrs.update({SOURCE_ATTR: m.source, "optimum_origin": m.origin.get(index, "the paper's own start"),
-                     "starts": json.dumps(m.records(index, ds, own)), "search_archives": json.dumps(m.summaries())})
+                     "optimum_reason": reason, "starts": json.dumps(m.records(index, ds, own)),
+                     "search_archives": json.dumps(m.summaries())})
     sl.group.folder.write(ds)
-    say(_origin_line(m, paper, ds, index))
+    say(line)
 
 
-def _origin_line(m: Match, paper: Coarse, ds, index: int) -> str:
-    """Where a configuration's optimum came from, and whether the archive held up against the paper's start."""
-    best = m.candidates[0].last.objective
+def _origin_line(m: Match, paper: Coarse, ds, index: int) -> tuple[str, str]:
+    """Where a configuration's optimum came from, whether the archive held up against the paper's
+    start: the progress line, and the reason in a few words (the search chapter's)."""
     state = "converged" if ds.attrs["converged"] else "NOT CONVERGED"
     stages = ds.attrs["stages"]
     stages = json.loads(stages) if isinstance(stages, str) else stages
     final = f"{result_objective(ds):.6g} on {stages[-1]['segments']} segments, {state}"
     own = f"{paper.last.objective:.6g}" + ("" if paper.last.success else " (not converged)")
+    ref = m.paper_level()
     if index == 0:
-        ref = m.paper_level()
-        verdict = (f"lower on the level than the archive's search took it ({ref if ref is not None else best:.6g}): "
-                   "the archive may be worse here" if _paper_wins(m, paper)
-                   else f"the archive's final result and candidates ({best:.6g} on the level) failed")
-        return f"config {m.label}: optimum from the paper's own start ({own} on {m.level} segments), {verdict}; " \
-               f"refined: {final}"
-    how = "its final result solved again" if stages[-1]["segments"] == stages[0]["segments"] else "refined"
+        if _paper_wins(m, paper):
+            reason = (f"it ended lower on the level ({paper.last.objective:.6g}) than the archive's search took the "
+                      f"same start ({ref:.6g}): the archive may be worse here" if ref is not None else
+                      "it ended lower on the level than the archive's candidates: the archive may be worse here")
+        else:
+            reason = "the archive's final result and candidates did not solve again, converge and verify"
+        return f"config {m.label}: optimum from the paper's own start ({own} on {m.level} segments): {reason}; " \
+               f"refined: {final}", reason
+    resolved = stages[-1]["segments"] == stages[0]["segments"]
+    how = "its final result solved again" if resolved else "refined from the level"
     level = next((c.last.objective for c in m.candidates if c.index == index), None)
     on_level = "" if level is None else f"{level:.6g} on {m.level} segments; "
-    ref = m.paper_level()
     check = "" if ref is None else f", {ref:.6g} in the archive"
+    reason = ("the archive's final result, solved again on the final mesh" if resolved else
+              "refined from the archive's candidate on the level" + ("" if m.final is None else
+                                                                      " (its final result did not solve again)"))
     return (f"config {m.label}: optimum from the archive, {m.origin[index]} of {m.starts} starts ({on_level}the "
-            f"paper's own start: {own} on {m.level}{check}); {how}: {final}")
+            f"paper's own start: {own} on {m.level}{check}); {how}: {final}"), reason

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from ..ocp.nesting import violations
 from ..runtime.progress import ticker
-from .groups import Contexts, Group
+from .groups import SOURCE_ATTR, Contexts, Group
 from .jobs import RepairJob, repair_job, search_map
 from .refinement import passed, result_objective
 
@@ -58,4 +58,22 @@ def repair_step(groups: list[Group], pool, contexts: Contexts, say: Callable[[st
             say(f"  {tick()}config {job.spec.config.label} from {job.source_label}: {result_objective(ds):.6g} "
                 f"{ds.attrs['status']} -> {'kept' if keep else 'not better, discarded'}")
             if keep:
-                g.folder.write(ds)
+                g.folder.write(_keeping_source(ds, current, job.source_label))
+
+
+def _keeping_source(ds, current, source_label: str):
+    """A repair of a result rebuilt from an archive stays the archive's (its source, and the archive's
+    searches behind it), its origin the repair, its cost this run's: the archive's start records
+    carried in ``starts`` were not solved here."""
+    if not str(current.attrs.get(SOURCE_ATTR, "")).startswith("archive:"):
+        return ds
+    import json
+
+    starts = ds.attrs["starts"]
+    starts = json.loads(starts) if isinstance(starts, str) else starts
+    theirs = sum(float(r.get("wall_s", 0.0)) for r in starts if r.get("archive"))
+    ds.attrs.update({SOURCE_ATTR: current.attrs[SOURCE_ATTR], "search_archives": current.attrs["search_archives"],
+                     "optimum_origin": f"repaired from config {source_label}'s result",
+                     "optimum_reason": "the nesting certificate failed on the rebuilt result, and the repair was "
+                                       "better", "total_s": float(ds.attrs["total_s"]) - theirs})
+    return ds

@@ -288,7 +288,8 @@ def limits_step(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: 
     them (config 4: 3.1 mrad against the check's 1). Held on every segment always, the rows would
     change every result's path through IPOPT; so only the solutions that need them pay. Returns
     the problem solved and the new stage (none when nothing was broken or the re-solve failed:
-    then the result stands, and fails its check, as before)."""
+    then the result stands, and fails its check, as before). The re-solve poses the problem with
+    every design value free, as the final problem is once its held muscles are released."""
     from ..ocp.verify import TOLERANCES, limits_broken
 
     if problem.limits_between or not r_last.success:
