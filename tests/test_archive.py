@@ -100,6 +100,27 @@ def test_the_unit_key_leaves_out_the_number_of_starts_only():
     assert unit_key(spec(2), "fixed") != unit_key(spec(1), "fixed")
 
 
+def test_a_carry_from_held_muscles_is_another_unit_than_one_that_freed_them(tmp_path):
+    from legmodel.search import JobContext, MiddleJob
+
+    store = UnitStore(tmp_path, lambda line: None)
+    held = coarse(2)  # its last stage holds SOL
+    free = Coarse(held.label, 1, held.start, [*held.stages[:-1], stage("codesign", 4, 4.4, full=False)])
+    assert held.last.held and not free.last.held
+    for c, name in ((free, "start-001"), (held, "start-002")):
+        store.names[c] = ("k", name)
+    ctx = JobContext(spec(), str(tmp_path), False)
+    (n1, k1), (n2, k2) = (store.unit_of(MiddleJob(ctx, c, 400, 8)) for c in (free, held))
+    assert (n1, n2) == ("start-001-L8", "start-002-L8")
+    assert k1 == unit_key_of_carry("k", 8, 400) and k2 != unit_key_of_carry("k", 8, 400)  # held: the key says so
+
+
+def unit_key_of_carry(key, upto, max_iter):
+    from legmodel.model.spec import digest
+
+    return digest({"from": key, "upto": upto, "max_iter": max_iter})
+
+
 def test_kendall_tau_on_known_orders():
     assert kendall_tau([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
     assert kendall_tau([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)

@@ -170,3 +170,30 @@ def test_the_search_chapter_reads_where_each_optimum_came_from(archive, tmp_path
     assert "Figure 2." in provenance.levels_caption(first, level, 2)
     searched = provenance.provenance_text({label: {} for label in attrs})
     assert "No archive covers this build's problem" in searched
+
+
+def test_the_shipped_archive_covers_the_paper_size_book():
+    """Every shipped archive reads, and covers the five configurations of the paper-size book as its
+    specifications stand: a change of a default (a weight, the mesh, the model) that would make every
+    build search again fails here, with what to do."""
+    from legmodel.book.params import defaults, specs
+    from legmodel.report.provenance import shipped_text
+    from legmodel.search.archive import read_unit
+
+    folders = shipped()
+    if not folders:
+        assert "None is shipped" in shipped_text()
+        return
+    book = {s.config.label: s for s in specs(defaults())}
+    for folder in folders:
+        index = json.loads((folder / "archive.json").read_text())
+        for label, spec in book.items():
+            entry = index["configurations"][label]
+            assert entry["archive_key"] == archive_key(spec), (
+                f"{folder.name} no longer covers config {label} of the paper-size book: rerun `legmodel search` "
+                "at the paper's size and ship its archive (README, 'search')")
+            assert any(rel.endswith("final.nc") for rel in entry["candidates"])
+            for rel in entry["candidates"]:
+                unit, _ = read_unit(folder / rel)  # checksums checked
+                assert unit.label == label and (unit.last.success or not rel.endswith("final.nc"))
+        assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()

@@ -220,7 +220,10 @@ class UnitStore:
             name = f"seed-from-{job.source_label}-{source[:8]}"
         elif isinstance(job, MiddleJob):
             key, below = self.names[job.candidate]
-            return f"{below}-L{job.upto}", digest({"from": key, "upto": job.upto, "max_iter": job.max_iter})
+            what = {"from": key, "upto": job.upto, "max_iter": job.max_iter}
+            if job.candidate.last.held:  # carried on holding them (before 0.9.3's fix, freed: another path)
+                what["held"] = list(job.candidate.last.held)
+            return f"{below}-L{job.upto}", digest(what)
         else:
             raise TypeError(f"no unit for a {type(job).__name__}")
         return name, unit_key(spec, name)

@@ -274,8 +274,10 @@ def middle_job(job: MiddleJob) -> Coarse:
     if job.max_iter:
         spec = spec.replace(settings=dataclasses.replace(spec.settings, max_iter=job.max_iter))
     last = cand.last
-    _, more = continue_mesh(spec, problem_at(spec, last), last, job.context.log, job.context.say(),
-                            upto=spec.mesh[-2] if job.upto is None else job.upto)
+    problem = problem_at(spec, last)
+    held = held_values(problem, last) if last.held else None  # held on, as refine_job holds them
+    _, more = continue_mesh(spec, problem, last, job.context.log, job.context.say(),
+                            upto=spec.mesh[-2] if job.upto is None else job.upto, held=held)
     return dataclasses.replace(cand, stages=[*cand.stages, *more])
 
 
