@@ -176,16 +176,17 @@ def test_the_shipped_archive_covers_the_paper_size_book():
     """Every shipped archive reads, and covers the five configurations of the paper-size book as its
     specifications stand: a change of a default (a weight, the mesh, the model) that would make every
     build search again fails here, with what to do."""
-    from legmodel.book.params import defaults, specs
+    from legmodel.book.params import ROOT, defaults, specs
     from legmodel.report.provenance import shipped_text
     from legmodel.search.archive import read_unit
 
     folders = shipped()
     if not folders:
         assert "None is shipped" in shipped_text()
-        return
+    kept = archive_folders([ROOT / "archives"])  # the repository's, read with --archive (README)
+    assert kept, "the repository's archive of the paper's tasks (archives/paper-seed0) is missing"
     book = {s.config.label: s for s in specs(defaults())}
-    for folder in folders:
+    for folder in folders + kept:
         index = json.loads((folder / "archive.json").read_text())
         for label, spec in book.items():
             entry = index["configurations"][label]
@@ -196,4 +197,5 @@ def test_the_shipped_archive_covers_the_paper_size_book():
             for rel in entry["candidates"]:
                 unit, _ = read_unit(folder / rel)  # checksums checked
                 assert unit.label == label and (unit.last.success or not rel.endswith("final.nc"))
-        assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()
+        if folder in folders:
+            assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()

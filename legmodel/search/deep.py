@@ -199,7 +199,7 @@ def deep_search(specs: Sequence[RunSpec], out: str | Path, level: int | None = N
     group = Group(list(specs), out, list(specs))
     remove_stale_temps(out)
     store = UnitStore(out / "archive" / "units", say)
-    method = "deep, ranked on the final mesh, the best solved on there"
+    method = "deep, ranked on the final mesh, the best solved on there from a polish"
     keys = {s.config.label: digest({"key": s.key(), "level": lvl, "search": method}) for s in specs}
     with executor(jobs, scheduler) as pool:
         def contexts(spec: RunSpec) -> JobContext:

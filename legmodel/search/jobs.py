@@ -339,7 +339,7 @@ def resolve_job(job: ResolveJob) -> xr.Dataset:
     problem = problem_at(spec, last)
     name = f"{last.stage}-{last.segments}-again"
     r = refine(problem, last.solution, scale_from(last), lambda tag: job.context.log(name + tag), job.context.say(),
-               converged_start=True)
+               converged_start=True, polish_first=True)
     problem, held_between = limits_step(spec, problem, r, job.context.log, job.context.say())
     return _dataset(spec, [r, *held_between], problem, t0, job.starts, candidate=int(job.candidate.index))
 

@@ -142,7 +142,7 @@ def scale_from(previous: StageResult) -> float:
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
            progress: Callable[[str], None] | None = None, before: StageResult | None = None,
-           converged_start: bool = False, budget: int | None = None) -> StageResult:
+           converged_start: bool = False, budget: int | None = None, polish_first: bool = False) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -157,10 +157,13 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     the iteration cap applies to the attempts made here. ``converged_start``: ``start`` solves a
     nearby problem to the tolerance (a release), so the first approach is already a continued
     one (barrier parameter ``CONTINUE_MU``: the warm start's 1e-4 threw such a start away).
+    ``polish_first``: ``start`` is an optimum of this very problem (an archive's result solved again),
+    so the first attempt is the polish, whose barrier parameter stays small: from config 3's optimum on
+    50 segments (83.0138) the continued approach raised it and ended at another, 83.0273.
     """
     budget, st = budget or problem.settings.max_iter, problem.settings
     spent, iters, result = 0.0, 0, None
-    k = k0 = 2 if converged_start else 0
+    k = k0 = 1 if polish_first else 2 if converged_start else 0
     base: StageResult | None = None  # where the next attempt starts (None: at ``start``)
     while iters < budget:
         polish = k % 2 == 1
@@ -171,7 +174,7 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
             break
-        if not polish or (result.objective < base.objective and result.infeasibility < 1e-4):
+        if not polish or (base is not None and result.objective < base.objective and result.infeasibility < 1e-4):
             base = result  # the next attempt starts from the better of the two ends
         if progress is not None and iters < budget:
             now, then = ("polish", "approach") if polish else ("approach", "polish")
