@@ -57,23 +57,32 @@ def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str
                store: UnitStore) -> dict[int, list[Coarse]]:
     """Every converged distinct coarse optimum of each slot carried to ``level`` (``middle_job``, at
     most ``MIDDLE_ITER`` iterations per size); by slot index. On the first mesh: the optima as they are."""
-    carried: dict[int, list[Coarse]] = {}
+    mine = {i: distinct_optima(sl.starts) or sorted(sl.starts, key=ranking)[:1]  # none converged: the best end
+            for i, sl in enumerate(slots)}
+    return _carried(slots, mine, lambda sl: level, MIDDLE_ITER, pool, contexts, say, store,
+                    f"coarse optima carried to {level} segments")
+
+
+def _carried(slots: list[Slot], mine: dict[int, list[Coarse]], upto: Callable[[Slot], int], max_iter: int, pool,
+             contexts, say: Callable[[str], None], store: UnitStore, what: str) -> dict[int, list[Coarse]]:
+    """Each slot's ``mine`` carried to ``upto(slot)`` segments (``middle_job``, at most ``max_iter``
+    iterations per stage; those there already as they are), by slot index."""
+    out: dict[int, list[Coarse]] = {}
     todo, owner = [], []
     for i, sl in enumerate(slots):
-        mine = distinct_optima(sl.starts) or sorted(sl.starts, key=ranking)[:1]  # none converged: the best end
-        if level == sl.spec.mesh[0]:
-            carried[i] = mine
+        if not mine.get(i) or mine[i][0].last.segments == upto(sl):
+            out[i] = mine.get(i, [])
             continue
-        todo += [MiddleJob(contexts(sl.spec), c, MIDDLE_ITER, level) for c in mine]
-        owner += [i] * len(mine)
+        todo += [MiddleJob(contexts(sl.spec), c, max_iter, upto(sl)) for c in mine[i]]
+        owner += [i] * len(mine[i])
     if todo:
-        say(f"search: {len(todo)} coarse optima carried to {level} segments")
+        say(f"search: {len(todo)} {what}")
         tick = ticker(len(todo))
         results = store.map(middle_job, todo, pool, lambda r: say(
-            tick() + f"config {r.label} start {r.index} on {level}: {r.last.objective:.6g} {r.last.status}"))
+            tick() + f"config {r.label} start {r.index} on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
         for i, r in zip(owner, results, strict=True):
-            carried.setdefault(i, []).append(r)
-    return carried
+            out.setdefault(i, []).append(r)
+    return out
 
 
 #: Iteration cap per stage of a level optimum carried on to the final mesh (its release: ``RELEASE_ITER``).
@@ -87,23 +96,10 @@ def final_step(slots: list[Slot], carried: dict[int, list[Coarse]], pool, contex
     stage), where they are ranked; by slot index. The level does not rank the final mesh's optima
     (config 4, seed 0, 24 starts: the best on 25 segments, 207.419, ended unconverged at 207.408 on 50,
     while one of 207.450 ended at 206.964)."""
-    out: dict[int, list[Coarse]] = {}
-    todo, owner = [], []
-    for i, sl in enumerate(slots):
-        mine = distinct_optima(carried.get(i, [])) or sorted(carried.get(i, []), key=ranking)[:1]
-        if not mine or mine[0].last.segments == sl.spec.mesh[-1]:
-            out[i] = mine
-            continue
-        todo += [MiddleJob(contexts(sl.spec), c, FINAL_ITER, sl.spec.mesh[-1]) for c in mine]
-        owner += [i] * len(mine)
-    if todo:
-        say(f"search: {len(todo)} optima of the level carried on to the final mesh")
-        tick = ticker(len(todo))
-        results = store.map(middle_job, todo, pool, lambda r: say(
-            tick() + f"config {r.label} start {r.index} on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
-        for i, r in zip(owner, results, strict=True):
-            out.setdefault(i, []).append(r)
-    return out
+    mine = {i: distinct_optima(carried.get(i, [])) or sorted(carried.get(i, []), key=ranking)[:1]
+            for i in range(len(slots))}
+    return _carried(slots, mine, lambda sl: sl.spec.mesh[-1], FINAL_ITER, pool, contexts, say, store,
+                    "optima of the level carried on to the final mesh")
 
 
 def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> set[str]:
