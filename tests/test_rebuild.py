@@ -181,12 +181,10 @@ def test_the_shipped_archive_covers_the_paper_size_book():
     from legmodel.search.archive import read_unit
 
     folders = shipped()
-    if not folders:
-        assert "None is shipped" in shipped_text()
-    kept = archive_folders([ROOT / "archives"])  # the repository's, read with --archive (README)
-    assert kept, "the repository's archive of the paper's tasks (archives/paper-seed0) is missing"
+    assert folders, "no archive is shipped (legmodel/search/archives/): every paper-size build searches again"
+    assert not archive_folders([ROOT / "archives"])  # none kept beside the package's
     book = {s.config.label: s for s in specs(defaults())}
-    for folder in folders + kept:
+    for folder in folders:
         index = json.loads((folder / "archive.json").read_text())
         for label, spec in book.items():
             entry = index["configurations"][label]
@@ -197,5 +195,4 @@ def test_the_shipped_archive_covers_the_paper_size_book():
             for rel in entry["candidates"]:
                 unit, _ = read_unit(folder / rel)  # checksums checked
                 assert unit.label == label and (unit.last.success or not rel.endswith("final.nc"))
-        if folder in folders:
-            assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()
+        assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()
