@@ -156,7 +156,7 @@ def test_the_search_chapter_reads_where_each_optimum_came_from(archive, tmp_path
         with xr.open_dataset(out / f"config-{label}.nc", engine="h5netcdf") as ds:
             attrs[label] = dict(ds.attrs)
     text = provenance.provenance_text(attrs)
-    assert "seed 1, 3 starts per configuration, ranked on 6 segments (archive run" in text
+    assert "seed 1, 3 starts per configuration, carried to 6 segments and ranked on 8 (archive run" in text
     assert "- config 2: from the archive: run start" in text or "- config 2: from the paper's own start" in text
     table = seeds_table(attrs)
     assert list(table.config) == ["0", "2"] and set(table.seed) == {1}

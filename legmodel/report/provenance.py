@@ -22,7 +22,9 @@ def _search_line(archives: list[dict]) -> str:
         when = (a.get("written") or "?")[:10]
         commit = (a.get("git_commit") or "unknown")[:8]
         wall = a.get("wall_s")
-        parts.append(f"seed {a['seed']}, {a['starts']} starts per configuration, ranked on {a['level']} segments "
+        final = f" and ranked on {a['mesh'][-1]}" if a.get("mesh") and a["mesh"][-1] != a["level"] else ""
+        parts.append(f"seed {a['seed']}, {a['starts']} starts per configuration, carried to {a['level']} "
+                     f"segments{final} "
                      f"(archive {a['archive']}, written {when} at commit {commit}"
                      + (f", {wall / 60:.0f} min on its machine)" if wall else ")"))
     return "; ".join(parts)
@@ -114,8 +116,10 @@ def shipped_text() -> str:
                      f"{len(d.get('runs', [])) or 1} run(s) ({d.get('core_s', float('nan')) / 3600:.1f} core-hours "
                      f"of solves), package {d.get('package_version')} at commit {str(d.get('git_commit'))[:8]}, "
                      f"written {str(d.get('written'))[:10]}: seed {d['seed']}, {d['starts']} starts per "
-                     f"configuration ranked on {d['level']} segments; {cands} candidates kept ({size:.1f} MB).")
+                     f"configuration carried to {d['level']} segments and ranked on the final mesh; {cands} candidates "
+                     f"kept ({size:.1f} MB).")
     return ("**The shipped archive.** The global search behind the paper-size results was run once and its "
             "best candidates per configuration are shipped with the package (`legmodel/search/archives/`); "
-            "each build re-derives and verifies every optimum from them (see the search chapter).\n\n"
+            "a build whose problem it covers re-derives and verifies every optimum from them (see the search "
+            "chapter), any other build searches.\n\n"
             + "\n".join(lines))

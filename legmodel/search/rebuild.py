@@ -103,7 +103,8 @@ class Match:
         """One line per archive that covers the configuration: its seed, breadth, level, what its
         search found and its rank agreement (the search chapter's table of seeds)."""
         keep = ("starts", "carried", "kendall_tau", "best_level", "final", "converged")
-        return [{"archive": _name(f), "seed": d.get("seed"), "level": d.get("level"), "wall_s": d.get("wall_s"),
+        return [{"archive": _name(f), "seed": d.get("seed"), "level": d.get("level"), "mesh": e.get("mesh"),
+                 "wall_s": d.get("wall_s"),
                  "written": d.get("written"), "git_commit": d.get("git_commit"),
                  **{k: e.get(k) for k in keep}} for f, d, e in self.entries]
 
@@ -170,13 +171,24 @@ def archive_folders(paths: Sequence[str | Path]) -> list[Path]:
     return out
 
 
+#: archive.json as read, by (path, size, mtime): every specification of every group of a build asks
+#: (the shipped index is 280 kB of JSON); a rewritten file is read again.
+_READ: dict[tuple[str, int, int], dict] = {}
+
+
 def _index(folder: Path, say: Callable[[str], None]) -> dict | None:
-    """An archive's ``archive.json``; None, said in one line, when it does not read."""
+    """An archive's ``archive.json`` (read once while unchanged); None, said in one line, when it does
+    not read. The caller must not change it."""
+    path = folder / "archive.json"
     try:
-        data = json.loads((folder / "archive.json").read_text())
-        if not isinstance(data.get("configurations"), dict):
-            raise ValueError("no configurations")
-        return data
+        st = path.stat()
+        key = (str(path), st.st_size, st.st_mtime_ns)
+        if key not in _READ:
+            data = json.loads(path.read_text())
+            if not isinstance(data.get("configurations"), dict):
+                raise ValueError("no configurations")
+            _READ[key] = data
+        return _READ[key]
     except (OSError, ValueError, AttributeError) as e:
         say(f"archive {folder}: its archive.json does not read ({type(e).__name__}: {e}); not used")
         return None
@@ -186,12 +198,12 @@ def covers(folders: Sequence[Path]) -> str:
     """What the archives hold, in a few words: their tasks, segments and seeds."""
     seen = []
     for f in folders:
+        data = _index(f, lambda line: None)  # find() has said what does not read
         try:
-            data = json.loads((f / "archive.json").read_text())
             spec = next(iter(data["configurations"].values()))["spec"]
             text = (f"tasks {spec['tasks'].get('name', '?')} at {spec['settings']['segments']} segments, "
                     f"seed {data.get('seed')}")
-        except (OSError, ValueError, KeyError, StopIteration, AttributeError, TypeError):
+        except (KeyError, StopIteration, AttributeError, TypeError):
             continue
         if text not in seen:
             seen.append(text)
