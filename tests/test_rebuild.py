@@ -190,7 +190,7 @@ def test_the_shipped_archive_covers_the_paper_size_book():
             entry = index["configurations"][label]
             assert entry["archive_key"] == archive_key(spec), (
                 f"{folder.name} no longer covers config {label} of the paper-size book: rerun `legmodel search` "
-                "at the paper's size and ship its archive (README, 'search')")
+                "at the paper's size and ship its archive (legmodel/search/README.md)")
             assert any(rel.endswith("final.nc") for rel in entry["candidates"])
             for rel in entry["candidates"]:
                 unit, _ = read_unit(folder / rel)  # checksums checked

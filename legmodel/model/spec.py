@@ -29,7 +29,7 @@ def _whole(value: object) -> bool:
 
 @dataclasses.dataclass(frozen=True)
 class Strategy:
-    """How the pipeline of Fig. 5 searches (the README's basin strategy).
+    """How the pipeline of Fig. 5 searches (`legmodel/search/README.md`).
 
     mesh: mesh-continuation sizes ending at the settings' segments (None: 10 -> 25 -> segments
     above 25 segments, else direct); starts: starts of stage (d) per configuration on the first

@@ -7,7 +7,7 @@ the ``search`` command: its engine (``deep``), its archive's units (``archive``)
 an archive (``rebuild``).
 """
 
-from .basins import FINDINGS, ROBUST, basin_summary, findings, rebuilt, seeds_table, starts_table
+from .basins import FINDINGS, ROBUST, basin_summary, findings, rebuilt, seeds_table, starts_table, unstarred
 from .ranking import (MIDDLE_ITER, REFINE_APART, REFINE_MAX, REFINE_WITHIN, Coarse, best_candidate, candidates,
                          motion_apart, start_records)
 from .driver import (INFEASIBLE, Units, coarse_step, planned_jobs, reproduce, reproduce_groups, search_once,
@@ -15,7 +15,7 @@ from .driver import (INFEASIBLE, Units, coarse_step, planned_jobs, reproduce, re
 from .groups import SOURCE_ATTR, Group, Slot, cached
 from .jobs import (Carried, Carrying, FixedJob, Job, JobContext, MiddleJob, RefineJob, RepairJob, SeedJob, StartJob,
                    fixed_job, middle_job, refine_job, repair_job, rigid_job, search_map, seed_job, start_job)
-from .refinement import middle_step, refine_chosen, refine_round, refine_step
+from .refinement import carry, middle_step, refine_chosen, refine_round, refine_step
 from .repair import REPAIR_ROUNDS, repair_step
 from .single import run_pipeline
 from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, StartKind, StartPlan, fit_time, gamma_of,
@@ -41,7 +41,7 @@ __all__ = [
     # the multi-configuration driver
     "Group", "Slot", "cached", "specs_for", "planned_jobs", "reproduce", "reproduce_groups", "search_once",
     "coarse_step", "seed_step", "middle_step", "refine_step", "refine_round", "repair_step", "REPAIR_ROUNDS",
-    "INFEASIBLE", "refine_chosen", "Units",
+    "INFEASIBLE", "refine_chosen", "Units", "carry",
     # the search command and its archive
     "DEFAULT_STARTS", "deep_search", "ranking_level", "distinct_optima", "level_step", "UnitStore", "DamagedUnit",
     "write_unit", "read_unit", "search_key", "unit_key", "kendall_tau", "archive_index", "candidate_files",
@@ -49,5 +49,5 @@ __all__ = [
     # reproduce from an archive
     "ARCHIVES", "SOURCE_ATTR", "Match", "shipped", "archive_folders", "covers", "find", "rebuild_step",
     # the basins found
-    "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table",
+    "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table", "unstarred",
 ]

@@ -27,9 +27,9 @@ from .archive import UnitStore
 from .driver import coarse_step, seed_step
 from .groups import Group, Slot, cached
 from .index import archive_index, candidate_files, final_unit
-from .jobs import JobContext, MiddleJob, ResolveJob, middle_job, resolve_job, search_map
+from .jobs import JobContext, ResolveJob, resolve_job, search_map
 from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, distinct_optima, ranking, start_records
-from .refinement import better, passed, result_objective
+from .refinement import better, carry, passed, result_objective
 from .repair import repair_step
 
 __all__ = ["DEFAULT_STARTS", "FINAL_ITER", "FEASIBLE", "final_ranking", "ranking_level", "distinct_optima",
@@ -59,30 +59,8 @@ def level_step(slots: list[Slot], level: int, pool, contexts, say: Callable[[str
     most ``MIDDLE_ITER`` iterations per size); by slot index. On the first mesh: the optima as they are."""
     mine = {i: distinct_optima(sl.starts) or sorted(sl.starts, key=ranking)[:1]  # none converged: the best end
             for i, sl in enumerate(slots)}
-    return _carried(slots, mine, lambda sl: level, MIDDLE_ITER, pool, contexts, say, store,
-                    f"coarse optima carried to {level} segments")
-
-
-def _carried(slots: list[Slot], mine: dict[int, list[Coarse]], upto: Callable[[Slot], int], max_iter: int, pool,
-             contexts, say: Callable[[str], None], store: UnitStore, what: str) -> dict[int, list[Coarse]]:
-    """Each slot's ``mine`` carried to ``upto(slot)`` segments (``middle_job``, at most ``max_iter``
-    iterations per stage; those there already as they are), by slot index."""
-    out: dict[int, list[Coarse]] = {}
-    todo, owner = [], []
-    for i, sl in enumerate(slots):
-        if not mine.get(i) or mine[i][0].last.segments == upto(sl):
-            out[i] = mine.get(i, [])
-            continue
-        todo += [MiddleJob(contexts(sl.spec), c, max_iter, upto(sl)) for c in mine[i]]
-        owner += [i] * len(mine[i])
-    if todo:
-        say(f"search: {len(todo)} {what}")
-        tick = ticker(len(todo))
-        results = store.map(middle_job, todo, pool, lambda r: say(
-            tick() + f"config {r.label} start {r.index} on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
-        for i, r in zip(owner, results, strict=True):
-            out.setdefault(i, []).append(r)
-    return out
+    return carry(slots, mine, lambda i: level, MIDDLE_ITER, pool, contexts, say,
+                 f"coarse optima carried to {level} segments", store.map)
 
 
 #: Iteration cap per stage of a level optimum carried on to the final mesh (its release: ``RELEASE_ITER``).
@@ -98,8 +76,8 @@ def final_step(slots: list[Slot], carried: dict[int, list[Coarse]], pool, contex
     while one of 207.450 ended at 206.964)."""
     mine = {i: distinct_optima(carried.get(i, [])) or sorted(carried.get(i, []), key=ranking)[:1]
             for i in range(len(slots))}
-    return _carried(slots, mine, lambda sl: sl.spec.mesh[-1], FINAL_ITER, pool, contexts, say, store,
-                    "optima of the level carried on to the final mesh")
+    return carry(slots, mine, lambda i: slots[i].spec.mesh[-1], FINAL_ITER, pool, contexts, say,
+                 "optima of the level carried on to the final mesh", store.map)
 
 
 def _done_before(out: Path, specs: Sequence[RunSpec], keys: dict[str, str]) -> set[str]:

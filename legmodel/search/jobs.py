@@ -1,4 +1,4 @@
-"""The jobs of the global search (the README's search strategy), each a record and its function.
+"""The jobs of the global search (`legmodel/search/README.md`), each a record and its function.
 
 A converged solve is a local optimum, and on this problem the spread between basins is as large
 as the differences between configurations. So each configuration is searched, not solved once:

@@ -22,9 +22,9 @@ from ..model.spec import RunSpec, digest
 from ..runtime.progress import ticker
 from .archive import DamagedUnit, archive_key, read_unit
 from .groups import SOURCE_ATTR, Contexts, Slot
-from .jobs import MiddleJob, ResolveJob, middle_job, resolve_job, search_map
+from .jobs import ResolveJob, resolve_job, search_map
 from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, start_records
-from .refinement import passed, refine_chosen, result_objective
+from .refinement import carry, passed, refine_chosen, result_objective
 from .starts import StartPlan
 
 __all__ = ["ARCHIVES", "SOURCE_ATTR", "Match", "shipped", "archive_folders", "covers", "find", "rebuild_step"]
@@ -259,21 +259,10 @@ def find(spec: RunSpec, folders: Sequence[Path], say: Callable[[str], None]) -> 
 def _carry(slots: list[Slot], matches: dict[int, Match], pool, contexts: Contexts,
            say: Callable[[str], None]) -> dict[int, Coarse]:
     """Each slot's paper start (its one coarse optimum) carried to its archive's level."""
-    out, todo, owner = {}, [], []
-    for i, sl in enumerate(slots):
-        paper, level = sl.starts[0], matches[i].level
-        if level == sl.spec.mesh[0]:
-            out[i] = paper
-        else:
-            todo.append(MiddleJob(contexts(sl.spec), paper, MIDDLE_ITER, level))
-            owner.append(i)
-    if todo:
-        say(f"archive: the paper's own start of {len(todo)} configuration(s) carried to the archive's level")
-        tick = ticker(len(todo))
-        done = search_map(middle_job, todo, pool, lambda r: say(
-            tick() + f"config {r.label} paper start on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
-        out.update(zip(owner, done, strict=True))
-    return out
+    mine = {i: sl.starts[:1] for i, sl in enumerate(slots)}
+    out = carry(slots, mine, lambda i: matches[i].level, MIDDLE_ITER, pool, contexts, say,
+                "paper start(s) carried to the archive's level")
+    return {i: c[0] for i, c in out.items()}
 
 
 def _warm(slots: list[Slot], matches: dict[int, Match], paper: dict[int, Coarse], pool, contexts: Contexts,

@@ -18,7 +18,32 @@ from .groups import Contexts, Slot
 from .jobs import MiddleJob, RefineJob, middle_job, refine_job, search_map
 from .ranking import MIDDLE_ITER, Coarse, candidates, ranking, start_records
 
-__all__ = ["middle_step", "refine_step", "refine_chosen", "refine_round", "result_objective", "passed", "better"]
+__all__ = ["carry", "middle_step", "refine_step", "refine_chosen", "refine_round", "result_objective", "passed",
+           "better"]
+
+
+def carry(slots: list[Slot], mine: dict[int, list[Coarse]], upto: Callable[[int], int], max_iter: int | None, pool,
+          contexts: Contexts, say: Callable[[str], None], what: str,
+          run: Callable = search_map) -> dict[int, list[Coarse]]:
+    """Each slot's coarse optima ``mine`` (by slot index) carried to ``upto(index)`` segments
+    (``middle_job``, at most ``max_iter`` iterations per stage; those there already as they are).
+    ``run``: the map (``search_map``, or an archive's ``UnitStore.map`` that keeps each solve)."""
+    out: dict[int, list[Coarse]] = {}
+    todo, owner = [], []
+    for i, sl in enumerate(slots):
+        if not mine.get(i) or mine[i][0].last.segments == upto(i):
+            out[i] = mine.get(i, [])
+            continue
+        todo += [MiddleJob(contexts(sl.spec), c, max_iter, upto(i)) for c in mine[i]]
+        owner += [i] * len(mine[i])
+    if todo:
+        say(f"search: {len(todo)} {what}")
+        tick = ticker(len(todo))
+        results = run(middle_job, todo, pool, lambda r: say(
+            tick() + f"config {r.label} start {r.index} on {r.last.segments}: {r.last.objective:.6g} {r.last.status}"))
+        for i, r in zip(owner, results, strict=True):
+            out.setdefault(i, []).append(r)
+    return out
 
 
 def middle_step(slots: list[Slot], pool, contexts: Contexts,
