@@ -12,4 +12,5 @@ chapters:
   - file: book/generated/explore
   - file: book/generated/reproduction_notes
   - file: book/how_to_rerun
+  - file: book/glossary
   - file: book/references

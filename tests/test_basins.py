@@ -52,3 +52,18 @@ def test_the_spread_of_one_optimum_reached_twice_is_zero_not_solver_noise():
     assert bs.loc["3", "spread [%]"] == 0.0
     assert bs.loc["4", "spread [%]"] == 1.5
     assert list(bs.loc[:, "distinct optima"]) == [1, 2]
+
+
+def test_a_configuration_without_a_star_is_told_why():
+    import pandas as pd
+
+    from legmodel.search.basins import unstarred
+
+    table = pd.DataFrame([{"config": "1", "chosen": False}, {"config": "2", "chosen": True},
+                          {"config": "3", "chosen": False}, {"config": "4", "chosen": False}])
+    said = unstarred(table, {"1": {"optimum_origin": "paper-seed0 final result, from config 2"},
+                             "2": {}, "3": {"seeded_from": "4"}, "4": {}})
+    assert "Config 1 has no star: the archive's search ended it from config 2's result" in said
+    assert "Config 3 has no star: its reported result was solved from config 4's" in said
+    assert "Config 4 has no star: none of these starts" in said and "Config 2" not in said
+    assert unstarred(table[table.config == "2"], {}) == ""

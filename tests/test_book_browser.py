@@ -324,3 +324,43 @@ def test_the_book_carries_its_source():
     intro = (HTML / "book" / "intro.html").read_text()
     assert 'href="../legmodel-source.tar.gz"' in intro
     assert "This build is of commit" in intro  # which commit the archive and the numbers are
+
+
+def test_the_first_page_says_what_this_build_finds(tmp_path):
+    """The findings box is the build's own: the text the builder computes from its (quick) results,
+    with a verdict for each claim and a working link to the evidence."""
+    from legmodel.book.builder import findings
+    from legmodel.book.params import defaults
+
+    intro = unescape(re.sub(r"<[^>]+>", "", (HTML / "book" / "intro.html").read_text()))
+    params = defaults(quick=True)
+    text = findings(book.compute(params, progress=None), params, tmp_path / "findings.md")
+    assert "What this build finds" in intro and "This is a quick build" in intro
+    for line in text.splitlines():
+        if line.startswith("- **"):
+            name, verdict = re.match(r"- \*\*(.+?): (.+?)\.\*\*", line).groups()
+            assert f"{name}: {verdict}." in intro, f"the page lacks the claim {name} as the build judged it"
+    html = (HTML / "book" / "intro.html").read_text()
+    for target in re.findall(r'class="admonition tip findings".*?</div>', html, re.S)[0:1]:
+        for href in re.findall(r'href="([^"#]+)', target):
+            assert (HTML / "book" / href).exists(), f"the findings box links {href}, which is not built"
+
+
+def test_every_figure_has_an_alt_text_from_its_caption_and_is_drawn_at_200_dpi():
+    """No image's alt text is a file's hash; a figure's PNG holds at least twice the pixels it is shown
+    at (the inline backend's retina format), so it stays sharp when enlarged."""
+    import struct
+
+    shown = 0
+    for p in pages():
+        for tag in re.findall(r"<img\b[^>]*>", p.read_text()):
+            src = re.search(r'src="([^"]+)"', tag).group(1)
+            alt = unescape(re.search(r'alt="([^"]*)"', tag).group(1)) if 'alt="' in tag else ""
+            assert alt and not re.search(r"[0-9a-f]{16,}", alt), (p.name, src, alt)
+            width = re.search(r'width="(\d+)', tag)
+            path = (p.parent / src).resolve()
+            if src.endswith(".png") and width and path.exists() and "_images" in src:
+                png_width = struct.unpack(">I", path.read_bytes()[16:20])[0]
+                assert png_width >= 1.9 * int(width.group(1)), (p.name, src, png_width, width.group(1))
+                shown += 1
+    assert shown, "no figure found to check"

@@ -63,6 +63,24 @@ def test_a_target_beyond_the_depth_bound_stops_there_and_is_reported_missed(monk
     assert len(rows) == len(cal["evaluations"]) and rows[0]["converged"] == "✓"
 
 
+def test_searches_at_the_time_bound_are_said_to_stop_there_not_to_prefer_speed(monkeypatch, tmp_path):
+    """A motion that ends at T_max is stopped by the bound: the verdict says so, and only then."""
+    def capped(job):
+        p = _analytic(job["changes"])
+        p["T_total"] = min(p["T_total"], 9.0)  # the bound of a build whose T_max is 9 s
+        return p
+
+    monkeypatch.setattr(S, "point_job", capped)
+    spec = RunSpec(0, "paper").override({"settings.T_max": 9.0})
+    cal = C.calibrate(spec, _map(), tmp_path / "c.json", target=(700.0, 30.0), progress=None)
+    said = C.verdict(cal)
+    assert cal["T_max"] == 9.0 and "the bound T_max of eq. (42)" in said and "almost free" not in said
+    assert "does not slow" not in said
+    cal["T_max"] = 60.0  # the same searches under a bound far away: now the motion itself stays fast
+    said = C.verdict(cal)
+    assert "the bound T_max of eq. (42)" not in said and "does not slow to 30 s" in said
+
+
 def test_an_unverified_evaluation_is_never_the_answer(monkeypatch, tmp_path):
     def flaky(job):
         p = _analytic(job["changes"])

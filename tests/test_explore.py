@@ -41,3 +41,24 @@ def test_the_slider_figure_stacks_its_panels_and_labels_every_log_tick():
     ticks = list(fig.layout.yaxis.tickvals)
     assert min(ticks) <= 10.0 and max(ticks) >= 120.0  # the energies 10-120 J, each tick labelled
     assert list(fig.layout.yaxis.ticktext) == [f"{t:g}" for t in ticks]
+
+
+def test_two_pages_ending_apart_on_one_problem_are_called_two_local_optima():
+    from legmodel.report.explore import other_optimum
+
+    sweep = {"segments": 10, "points": [
+        {"config": "0", "weight": "w_time", "value": 0.25, "converged": True, "T_total": 2.23, "E_total": 51.5,
+         "objective": 52.0},
+        {"config": "0", "weight": "w_time", "value": 4.0, "converged": True, "T_total": 1.44, "E_total": 52.5}]}
+    sens = {"segments": 10, "points": [
+        {"changes": {}, "converged": True, "T_total": 1.9, "E_total": 50.0, "objective": 54.0},
+        {"changes": {"w_time": 0.25}, "converged": True, "verified": True, "T_total": 4.09, "E_total": 51.4,
+         "objective": 51.0},
+        {"changes": {"w_time": 4.0}, "converged": True, "verified": True, "T_total": 1.441, "E_total": 52.5,
+         "objective": 59.0}]}
+    said = other_optimum(sweep, sens)
+    assert "At w_time = 0.25" in said and "two local optima" in said and "4.09 s" in said
+    assert "the fidelity chapter's is the better one: objective 51 against this slider's 52" in said
+    assert "w_time = 4" not in said  # the two agree there
+    assert other_optimum(sweep, {**sens, "segments": 50}) == ""  # another mesh: not the same problem
+    assert other_optimum(sweep, None) == ""

@@ -110,6 +110,30 @@ def test_findings_rest_on_good_points_only():
         in said["single"]
 
 
+@pytest.mark.parametrize("paper", [True, False])
+def test_the_tornado_caption_names_what_the_tornado_draws(paper):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from legmodel.report.plots_fidelity import plot_tornado, tornado_caption
+
+    points = [_fake({}, 100, 5), _fake({"depth": 1.25}, 170, 5.7), _fake({"w_time": 0.25}, 100, 6.5),
+              _fake({"friction": 1e-2}, 900, 30, verified=False), _fake({"J4": 0.25}, 90, 5, converged=False)]
+    data = {"points": points, "paper": [1096.0, 12.33], "unknowns": [dataclasses.asdict(u) for u in S.UNKNOWNS]}
+    fig = plot_tornado(data, paper=paper)
+    said = tornado_caption(data, paper)
+    lines = [ln for ax in fig.axes for ln in ax.lines if ln.get_color() == "magenta" and ln.get_linestyle() == "--"]
+    assert bool(lines) is paper and ("magenta" in said) is paper
+    for ln, ax in zip(lines, fig.axes, strict=False):  # the paper's line lies on the axes that name it
+        lo, hi = ax.get_xlim()
+        assert lo <= ln.get_xdata()[0] <= hi
+    hatches = [b.get_hatch() for ax in fig.axes for b in ax.patches if b.get_hatch()]
+    assert set(hatches) == {"//", "xx"} and "1 did not converge (hatched)" in said
+    assert "1 converged and failed a check of the verification (cross-hatched)" in said
+    good_only = {**data, "points": points[:3]}
+    assert "hollow" not in tornado_caption(good_only, paper)
+
+
 @pytest.mark.slow
 def test_a_small_map_solves_each_reading_and_is_cached(tmp_path, monkeypatch):
     keep = tuple(u for u in S.UNKNOWNS if u.name in ("depth", "w_time", "order"))

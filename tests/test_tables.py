@@ -86,3 +86,39 @@ def test_design_flags_read_a_result_against_its_own_bounds():
     ds = result(RunSpec(2, "short"))
     ds.attrs["spec"] = looser.to_dict()  # the same design read against a looser bound
     assert design_flags(ds)["VAS"] == ""
+
+
+def test_the_stage_notes_explain_only_what_the_stage_table_holds():
+    from types import SimpleNamespace
+
+    from legmodel.report.tables import stage_notes
+
+    def result(stages, **attrs):
+        return SimpleNamespace(attrs={"stages": stages, **attrs})
+
+    coarse = [{"stage": "fixed", "segments": 10}, {"stage": "codesign", "segments": 10},
+              {"stage": "codesign", "segments": 50}]
+    said = stage_notes({0: result(coarse[:1]), 2: result(coarse)})
+    assert "searched in this build" in said and "config 0, has no design" in said
+    assert "held" not in said and "rebuilt" not in said and "repair" not in said
+    held = [{"stage": "codesign", "segments": 50, "held": ["GAS"], "held_gradient": 3e-7}]
+    said = stage_notes({2: result(held, optimum_source="archive:abc"), 1: result(held, seeded_from="2")})
+    assert "Config 2 was rebuilt from the search's archive" in said and "searched in this build" not in said
+    assert "Config 1 was solved on the final mesh from config 2's result" in said
+    assert "(here: GAS)" in said and "free: dual inf." in said
+    said = stage_notes({2: result([{"stage": "codesign", "segments": 50, "held": ["GAS"], "held_gradient": None}])})
+    assert "(here: GAS)" in said and "free: dual inf." not in said
+
+
+def test_the_diagnostics_summary_says_what_holds_and_what_does_not():
+    from legmodel.report.tables import diagnostics_summary
+
+    def entry(passed, loop, fine):
+        return {"verification": {"passed": passed, "resimulation": {"open_loop_within_1deg_s": loop},
+                                 "energy_balance": {"fine_grid_relative_residual": fine}}}
+
+    said = diagnostics_summary({0: entry(True, [0.5, 0.9], 1e-6), 2: entry(True, [0.4], 2e-3)})
+    assert "configs 0, 2 every constraint holds" in said and "0.4 s at the shortest" in said
+    assert "unverified" not in said and "fine grid the energy balance" not in said
+    said = diagnostics_summary({0: entry(True, [0.5], 1e-6), 2: entry(False, [0.6], 0.97)})
+    assert "config 0 every" in said and "Config 2 failed a check" in said and "off by up to 0.97" in said

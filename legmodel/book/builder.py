@@ -20,7 +20,7 @@ from .notebooks import GENERATED, NOTEBOOKS, execute
 from .params import ROOT, defaults
 from .scheduler import compute, planned_jobs
 
-__all__ = ["build"]
+__all__ = ["build", "findings"]
 
 
 def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> int:
@@ -44,8 +44,9 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
           + (f"; the last build that solved everything took {clock(last['total_s'])} "
              f"(solves {clock(last['solves_s'])})" if last else ""))
     with account(plan, (last or {}).get("steps")) as acc:
-        compute(params, jobs, with_variants=True)
+        folder = compute(params, jobs, with_variants=True)
         solves_s = time.perf_counter() - t0
+        findings(folder, params)
         print(f"book: solves ready after {clock(solves_s)}")
         phase("notebooks")
         _notebooks(quick, jobs)
@@ -65,6 +66,24 @@ def build(quick: bool = False, jobs: int | None = None, html: bool = True) -> in
     if status == 0 and any(steps[s]["jobs"] for s in steps if s not in ("notebooks", "html")):
         write_json({"total_s": total, "solves_s": solves_s, "quick": quick, "steps": steps}, times)
     return status
+
+
+def findings(folder: Path, params: dict, note: Path = GENERATED / "findings.md") -> str:
+    """The first page's findings box (``report.findings``) from the build's results, written to
+    ``note`` (included by the intro) where it changed. Returns the text."""
+    from ..report.findings import claims, findings_markdown
+    from ..results import ResultsFolder
+    from ..search.basins import starts_table
+
+    results = ResultsFolder(folder)
+    labels = [str(c) for c in params["configs"]]
+    summary = {c: results.summary()[c] for c in labels}
+    starts = starts_table({c: results.read(int(c)).attrs["starts"] for c in labels})
+    text = findings_markdown(claims(summary, starts, params["quick"]), summary, params["quick"])
+    note.parent.mkdir(parents=True, exist_ok=True)
+    if not note.exists() or note.read_text() != text:
+        note.write_text(text)
+    return text
 
 
 def _notebooks(quick: bool, jobs: int | None) -> None:

@@ -180,7 +180,7 @@ class StageProblem:
             s_lb[self.periodic_rows, k], s_ub[self.periodic_rows, k] = -np.inf, np.inf  # equal ends: linear_rows
         # one step length per segment, equal within a task (a dense T column would couple the
         # whole task in the KKT matrix; the chain h_k = h_k+1 keeps it banded)
-        h_lb, h_ub = np.full(K, st.T_task_min / N), np.full(K, st.T_max / N)  # eq. (41)
+        h_lb, h_ub = np.full(K, st.T_task_min / N), np.full(K, st.T_max / N)  # eqs. (41)-(42)
         rest = np.zeros((n_s, K + 1), bool)  # a hold: its duration fixed, the pose at rest (qd = qdd = 0)
         for i in (i for i in range(self.tasks.n_tasks) if self.tasks.hold(i)):
             h_lb[i * N:(i + 1) * N] = h_ub[i * N:(i + 1) * N] = self.tasks.hold(i) / N

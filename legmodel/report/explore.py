@@ -17,8 +17,8 @@ from plotly.subplots import make_subplots
 from ..model.params import ActuatorParams
 from .plots import colour
 
-__all__ = ["slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence", "largest_change",
-           "LABELS", "BARELY"]
+__all__ = ["other_optimum", "slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence",
+           "largest_change", "LABELS", "BARELY"]
 
 LABELS = {"w_time": "w_Time", "w_zmp": "w_ZMP", "w_delta_ma": "w_Delta_MA"}
 CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "3": colour("RF"), "4": colour("HAM")}
@@ -224,3 +224,34 @@ def influence(data: dict, weight: str) -> str:
     verdict = "it barely matters on these tasks" if change < BARELY else "it moves the result"
     return (f"Over {LABELS[weight]} = {min(values):g} to {max(values):g} the largest change of E_total is "
             f"{100 * change:.2g} % (config {worst}): {verdict}.")
+
+
+def other_optimum(sweep: dict, sens: dict | None, weight: str = "w_time", config: str = "0") -> str:
+    """Where the fidelity chapter's search of one setting of ``weight`` (``sens``, the sensitivity
+    map) and this page's slider solve the same problem (config 0, the same mesh) and end apart: a
+    sentence saying that they are two local optima, and which is lower where both objectives are
+    recorded; "" where they agree, do not overlap or did not both converge."""
+    if sens is None or sens.get("segments") != sweep.get("segments"):
+        return ""
+    out = []
+    for p in sens["points"]:
+        if list(p["changes"]) != [weight] or not (p["converged"] and p.get("verified", True)):
+            continue
+        value = p["changes"][weight]
+        here = [q for q in sweep["points"] if q["config"] == config and q["weight"] == weight
+                and abs(q["value"] - value) <= 1e-9 * max(1.0, abs(value)) and q["converged"]]
+        if not here or abs(here[0]["T_total"] / p["T_total"] - 1) < 0.02:
+            continue
+        q = here[0]
+        text = (f"At {weight} = {value:g} this slider's config {config} ends at T_total = {q['T_total']:.3g} s and "
+                f"E_total = {q['E_total']:.4g} J, warm-started from the result at the paper's weights; the fidelity "
+                f"chapter's search of the same problem (the same mesh), from its own start, ends at "
+                f"{p['T_total']:.3g} s and {p['E_total']:.4g} J. Both converged, so they are two local optima of one "
+                "problem")
+        if q.get("objective") is not None:
+            lower, other = ("the fidelity chapter's", "this slider's") if p["objective"] < q["objective"] else \
+                ("this slider's", "the fidelity chapter's")
+            text += (f", and {lower} is the better one: objective {min(p['objective'], q['objective']):.5g} against "
+                     f"{other} {max(p['objective'], q['objective']):.5g}")
+        out.append(text + ".")
+    return " ".join(out)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-__all__ = ["header", "quick_box", "parameter_table", "n_tasks", "LABELS"]
+__all__ = ["crisp_figures", "header", "quick_box", "parameter_table", "n_tasks", "LABELS"]
 
 #: What each notebook parameter is, in the reader's words.
 LABELS = {
@@ -65,8 +65,22 @@ def quick_box(params: dict) -> str:
             "<code>make book</code> builds the full book.</p></div>")
 
 
+def crisp_figures() -> None:
+    """In a notebook's kernel: figures as PNG at twice the screen's resolution (200 dpi), so that they
+    stay sharp on dense screens and in the enlarge overlay; nothing outside IPython."""
+    from IPython import get_ipython
+
+    if get_ipython() is None:
+        return
+    from matplotlib_inline.backend_inline import set_matplotlib_formats
+
+    set_matplotlib_formats("retina")
+
+
 def header(params: dict) -> str:
-    """The quick-build box (if any) and the parameter table, folded behind a summary line."""
+    """The quick-build box (if any) and the parameter table, folded behind a summary line. Every
+    chapter shows it first, so it also sets the chapter's figures crisp (``crisp_figures``)."""
+    crisp_figures()
     return (quick_box(params)
             + '<details class="effective-parameters"><summary>Parameters of this page</summary>'
             + parameter_table(params) + "</details>")

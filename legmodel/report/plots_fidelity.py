@@ -8,7 +8,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..studies.sensitivity import good, grid_good, grid_values, reach, value_text
 
-__all__ = ["plot_tornado", "plot_map", "plot_fits", "plot_transfer"]
+__all__ = ["plot_tornado", "tornado_caption", "plot_map", "plot_fits", "plot_transfer"]
 
 _COLOURS = ("#1f77b4", "#d95f02")
 
@@ -40,7 +40,7 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
         r = np.log10([p[q] / ours[q] for p in rows])
         for y, (p, x) in enumerate(zip(rows, r, strict=True)):
             ax.barh(y, x, height=0.7, color=colour if good(p) else "white", edgecolor=colour,
-                    hatch=None if good(p) else "//")
+                    hatch=None if good(p) else "//" if p["converged"] else "xx")
         shade = [i for i, n in enumerate(names) if i % 2]  # alternate unknowns on a light band
         for i in shade:
             ys = [y for y, p in enumerate(rows) if list(p["changes"]) == [names[i]]]
@@ -52,8 +52,9 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
             ax.text(pr, len(rows) - 0.3, f"the paper\nx {10**pr:.2f}", color="magenta", fontsize=8, va="bottom",
                     ha="center")
         ax.axvline(0, color="k", lw=0.8)
-        lo, hi = min(r.min(), 0.0), max(r.max(), np.log10(2.5) if paper else 0.0)
-        ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5) if lo - 0.15 <= np.log10(t) <= hi + 0.15]
+        pr = np.log10(data["paper"][0 if q == "E_total" else 1] / ours[q]) if paper else 0.0
+        lo, hi = min(r.min(), 0.0, pr), max(r.max(), pr)  # the paper's line always on the axes
+        ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5, 10) if lo - 0.15 <= np.log10(t) <= hi + 0.15]
         ax.set_xticks(np.log10(ticks), [f"x {t:g}" for t in ticks])
         ax.set_xlim(lo - 0.1, hi + 0.1)
         ax.set_xlabel(f"{q} against ours ({ours[q]:.4g} {unit})")
@@ -61,6 +62,26 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
     axes[0].set_yticks(range(len(rows)), labels, fontsize=8.5)
     axes[0].set_ylim(-0.6, len(rows) + (0.9 if paper else -0.4))
     return fig
+
+
+def tornado_caption(data: dict, paper: bool = True, number: int = 1) -> str:
+    """Figure ``number``'s caption, naming only what ``plot_tornado`` draws for ``data``: the paper's
+    line where ``paper``, and each kind of hollow bar that occurs."""
+    ours = next(p for p in data["points"] if not p["changes"])
+    rows = [p for p in data["points"] if len(p["changes"]) == 1]
+    unconverged = sum(not p["converged"] for p in rows)
+    failed = sum(p["converged"] and not good(p) for p in rows)
+    text = (f"**Figure {number}.** The tornado chart of config 0: E_total (left) and T_total (right) of every "
+            "alternative reading, as a ratio to ours, on a log axis. One row per alternative, named by the unknown "
+            "and its value; the grey bands group an unknown's alternatives.")
+    if paper:
+        e, t = (data["paper"][i] / ours[q] for i, q in enumerate(("E_total", "T_total")))
+        text += f" The dashed magenta lines mark the paper's baseline: x {e:.2f} our E_total, x {t:.2f} our T_total."
+    hollow = [f"{n} did not converge (hatched)" for n in (unconverged,) if n]
+    hollow += [f"{n} converged and failed a check of the verification (cross-hatched)" for n in (failed,) if n]
+    if hollow:
+        text += " The hollow bars are searches shown, not dropped: " + "; ".join(hollow) + "."
+    return text + " Click to enlarge. The table below holds the same numbers, with the alternatives in words."
 
 
 def plot_map(data: dict, paper: bool = True, fit: dict | None = None) -> plt.Figure:

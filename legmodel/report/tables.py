@@ -11,8 +11,8 @@ from ..model.params import ActuatorParams
 from ..studies.sensitivity import reading_label
 
 __all__ = ["table_iii", "table_iv", "design_flag", "design_flags", "reductions", "stage_table", "verification_table",
-           "diagnostics_table", "muscle_table", "sensitivity", "sensitivity_table", "CHECKS", "DIAGNOSTICS", "gap",
-           "readings"]
+           "diagnostics_table", "diagnostics_summary", "stage_notes", "muscle_table", "sensitivity",
+           "sensitivity_table", "CHECKS", "DIAGNOSTICS", "gap", "readings"]
 
 _UNITS = {"E_SEA": "J", "E_MA": "J", "E_total": "J", "P_mean_SEA": "W", "P_mean_MA": "W", "P_mean_total": "W",
           "T_total": "s"}
@@ -127,12 +127,53 @@ def stage_table(results: dict) -> str:
                      rows)
 
 
+def stage_notes(results: dict) -> str:
+    """What ``stage_table`` shows for these results, each sentence said only where it applies: which
+    results were rebuilt from an archive (one stage), searched here (the whole pipeline) or repaired
+    by the nesting certificate, and what *held* and *free: dual inf.* mean where a stage holds a muscle."""
+    from ..search.basins import rebuilt
+
+    def configs(cs: list) -> str:
+        return ("config " if len(cs) == 1 else "configs ") + ", ".join(map(str, cs))
+
+    stages = {c: ds.attrs["stages"] for c, ds in sorted(results.items())}
+    repaired = {c: ds.attrs.get("seeded_from") for c, ds in sorted(results.items())
+                if ds.attrs.get("seeded_from") not in (None, "")}
+    again = [c for c, ds in sorted(results.items()) if rebuilt(ds.attrs) and c not in repaired]
+    searched = [c for c in stages if c not in again and c not in repaired]
+    out = ["The table lists the solver stages of each reported result, in the order they ran; *dual inf.* is the "
+           "first-order optimality error of the stage as solved."]
+    if searched:
+        out.append(f"For {configs(searched)}, searched in this build: stages (a)-(c) and the co-design on the coarse "
+                   "mesh, then the co-design refined on the finer meshes"
+                   + ("; the baseline, config 0, has no design, so its stage (c) is refined instead" if 0 in searched
+                      or "0" in searched else "") + ".")
+    if again:
+        out.append(f"{configs(again).capitalize()} {'was' if len(again) == 1 else 'were'} rebuilt from the search's "
+                   "archive: its stages solve the archive's final result again on the final mesh with this code; "
+                   "the stages that found it ran once, in the search behind the archive (the chapter on the "
+                   "global search).")
+    for c, source in repaired.items():
+        out.append(f"Config {c} was solved on the final mesh from config {source}'s result, by the repair of the "
+                   "nesting certificate (the chapter on the global search).")
+    held = sorted({m for st in stages.values() for s in st for m in (s.get("held") or [])})
+    if held:
+        free = any(s.get("held") and s.get("held_gradient") is not None and np.isfinite(s["held_gradient"])
+                   for st in stages.values() for s in st)
+        out.append(f"*held* in the stage column (here: {', '.join(held)}): a muscle the optimiser had switched "
+                   "off kept that design during the stage"
+                   + ("; *free: dual inf.* is the optimality error with that design set free again: at IPOPT's "
+                      "tolerance (1e-6) or below, the held result is an optimum of the whole problem, and above it a "
+                      "release stage follows" if free else "") + ".")
+    return " ".join(out)
+
+
 #: The checks with a tolerance: key in the verification record, what it is in words.
 CHECKS = {
     "joint_limits_rad": "joint limits on the fine grid, eq. (43) [rad]",
     "zmp_m": "ZMP inside the base of support on the fine grid [m]",
     "delta_ma_m": "muscle slack, eq. (44), on the fine grid [m]",
-    "T_total_s": "total time bound, eq. (40) [s]",
+    "T_total_s": "total time bound, eq. (42) [s]",
     "T_task_s": "shortest task duration, eq. (41) [s]",
     "waypoints_rad": "waypoints reached at the task ends [rad]",
     "boundary": "start and end at rest, upright",
@@ -192,6 +233,36 @@ def diagnostics_table(summary: dict[int, dict]) -> str:
     for label, (get, why) in DIAGNOSTICS.items():
         rows.append([label] + [_shown(get, ver[c]) for c in cs] + [why])
     return _markdown(["diagnostic"] + [f"config {c}" for c in cs] + ["what it measures, and why no tolerance"], rows)
+
+
+def diagnostics_summary(summary: dict[int, dict]) -> str:
+    """What a reader may take from these trajectories, in plain words, from the checks' verdicts and
+    the diagnostics' sizes (each clause only where its number says it)."""
+    cs = sorted(summary)
+    ver = {c: summary[c]["verification"] for c in cs}
+    passed = [c for c in cs if ver[c].get("passed")]
+    out = []
+    if passed:
+        out.append(f"What holds: for config{'s' * (len(passed) != 1)} {', '.join(map(str, passed))} every "
+                   "constraint holds on the fine grid and the energy balance closes at the collocation points, so "
+                   "their energies, times and designs are those of a feasible optimum of the discretised problem.")
+    failed = [c for c in cs if c not in passed]
+    if failed:
+        out.append(f"Config{'s' * (len(failed) != 1)} {', '.join(map(str, failed))} failed a check (the table above): "
+                   "treat their numbers as unverified.")
+    loop = [min(ver[c]["resimulation"]["open_loop_within_1deg_s"]) for c in cs
+            if ver[c].get("resimulation", {}).get("open_loop_within_1deg_s")]
+    if loop:
+        out.append(f"What does not: the motion is a plan, not a controller; replayed open loop, the inputs keep a "
+                   f"task within one degree for {min(loop):.2g} s at the shortest, because a standing leg is "
+                   "unstable, so a real leg would need feedback to follow it.")
+    fine = [ver[c]["energy_balance"]["fine_grid_relative_residual"] for c in cs
+            if "fine_grid_relative_residual" in ver[c].get("energy_balance", {})]
+    if fine and max(fine) > 0.1:
+        out.append(f"Between the points the interpolant is only approximate: on the fine grid the energy balance is "
+                   f"off by up to {max(fine):.2g} of the energy turned over, so read power traces between the "
+                   "points as the mesh's resolution, not as physics.")
+    return " ".join(out)
 
 
 def _shown(get, record: dict) -> str:

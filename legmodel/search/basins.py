@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..model.paper import TABLE_IV
 
-__all__ = ["starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table"]
+__all__ = ["starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table", "unstarred"]
 
 #: The paper's ranking claims (Table IV, Section V): (better, worse, in its words).
 FINDINGS = (
@@ -67,6 +67,28 @@ def seeds_table(results: Mapping[str, Mapping]) -> pd.DataFrame:
                          "Kendall's tau": a["kendall_tau"], "best on the level": a["best_level"],
                          "the search's final": a["final"], "this build's final": float(stages[-1]["objective"])})
     return pd.DataFrame(rows)
+
+
+def unstarred(table: pd.DataFrame, results: Mapping[str, Mapping]) -> str:
+    """Why a configuration of ``table`` (``starts_table``) has no start marked as the reported one:
+    its result came from another configuration's (``results``: label -> a result file's attributes),
+    by the nesting certificate's repair here or in the archive's search; "" where every one has its star."""
+    out = []
+    for label, g in table.groupby("config", sort=True):
+        if g.chosen.any():
+            continue
+        attrs = results.get(label, {})
+        origin, seeded = str(attrs.get("optimum_origin") or ""), attrs.get("seeded_from")
+        if seeded:
+            out.append(f"Config {label} has no star: its reported result was solved from config {seeded}'s by the "
+                       "repair of the nesting certificate (below), not from one of these starts.")
+        elif ", from config " in origin:
+            source = origin.rsplit(", from config ", 1)[1]
+            out.append(f"Config {label} has no star: the archive's search ended it from config {source}'s result, "
+                       "by the repair of the nesting certificate, not from one of these starts.")
+        else:
+            out.append(f"Config {label} has no star: none of these starts is recorded as the one behind its result.")
+    return " ".join(out)
 
 
 def _distinct(values: np.ndarray, rtol: float = 1e-3) -> int:

@@ -112,7 +112,7 @@ def gamma_of(config: Configuration, design: dict) -> np.ndarray | None:
 
 def fit_time(spec: RunSpec, T: np.ndarray, factors: Sequence[float]) -> np.ndarray:
     """Time factors shrunk where needed so that the retimed durations ``T`` [s] respect eqs.
-    (40)-(41); a hold's duration is fixed, so its factor is 1."""
+    (41)-(42); a hold's duration is fixed, so its factor is 1."""
     f = np.asarray(factors, float)
     st, moves = spec.settings, spec.tasks.moves
     total = float(T[moves] @ f[moves])

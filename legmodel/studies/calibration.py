@@ -162,7 +162,8 @@ def calibrate(spec: RunSpec, sens: dict, out: str | Path, segments: int = 10,
     ok = [p for p in tried if good(p)]
     best = min(ok or tried, key=lambda p: float(np.abs(_residual(p, target)).max()))
     data = {"key": key, "fit": list(FIT), "reading": reading, "fixed": READINGS[reading], "target": list(target),
-            "segments": segments, "depth_bound": upper, "probes": probes, "evaluations": evals, "best": best,
+            "segments": segments, "T_max": base.settings.T_max, "depth_bound": upper, "probes": probes,
+            "evaluations": evals, "best": best,
             "best_good": good(best), "within": float(np.exp(np.abs(_residual(best, target)).max()) - 1),
             "wall_s": time.perf_counter() - t0}
     write_json(data, out)
@@ -248,6 +249,10 @@ READING_WORDS = {"integral": "our reading of eq. (24), an integral over time",
                  "sum": "eq. (24) summed over the collocation points"}
 
 
+#: A search ends at the time bound when its T_total is this share of T_max or more.
+AT_T_MAX = 0.995
+
+
 def verdict(cal: dict) -> str:
     """One paragraph from the numbers: the best fit, whether it meets the target, and (only where
     the evaluations show it) what bounds it."""
@@ -273,12 +278,19 @@ def verdict(cal: dict) -> str:
                  "missing energy. ")
     slowest = max(ok, key=lambda p: p["T_total"])
     smallest = min(ok, key=lambda p: p["changes"]["w_time"])
-    if best["T_total"] < T0 * (1 - TARGET_WITHIN) and slowest["T_total"] < T0:
+    t_max = cal.get("T_max")
+    at_bound = [p for p in ok if t_max and p["T_total"] >= AT_T_MAX * t_max]
+    if best["T_total"] < T0 * (1 - TARGET_WITHIN) and at_bound and t_max < T0:
+        text += (f"{len(at_bound)} of the {len(ok)} good searches end at T_total = {t_max:g} s, the bound T_max of "
+                 f"eq. (42) in this build, below the paper's {T0:g} s: the bound, not the cost, stops the motion "
+                 "there, so these searches cannot tell how slowly it would go.")
+    elif best["T_total"] < T0 * (1 - TARGET_WITHIN) and slowest["T_total"] < T0:
         text += (f"The slowest good motion took {slowest['T_total']:.3g} s "
-                 f"(w_time = {slowest['changes']['w_time']:g}), and the smallest time weight tried, "
-                 f"{smallest['changes']['w_time']:g}, gave {smallest['T_total']:.3g} s: with time almost free the "
-                 f"motion still does not slow to {T0:g} s. Plausibly a slower motion holds the load longer and pays "
-                 "more copper loss; then something else must make slow motions cheaper in the paper's problem.")
+                 f"(w_time = {slowest['changes']['w_time']:g}), below the bound T_max"
+                 + (f" = {t_max:g} s" if t_max else "") + f", and the smallest time weight tried, "
+                 f"{smallest['changes']['w_time']:g}, gave {smallest['T_total']:.3g} s: even there the motion does "
+                 f"not slow to {T0:g} s. Plausibly a slower motion holds the load longer and pays more copper loss; "
+                 "then something else must make slow motions cheaper in the paper's problem.")
     return text.rstrip()
 
 

@@ -92,7 +92,8 @@ def solve_point(job: dict) -> dict:
     knots = problem.time_grid(sol.T)
     out = {key: job[key] for key in ("config", "weight", "value", "factor")}
     out.update(converged=result.success, status=result.status, iterations=result.iterations, wall_s=result.wall_s,
-               build_s=result.build_s, E_total=e["E_total"], E_SEA=e["E_SEA"], E_MA=e["E_MA"], T_total=e["T_total"],
+               build_s=result.build_s, objective=result.objective, E_total=e["E_total"], E_SEA=e["E_SEA"],
+               E_MA=e["E_MA"], T_total=e["T_total"],
                t=knots.tolist(), q=sol.S[:3].T.tolist())
     if sol.gamma is not None and stage == "codesign":
         design = problem.config.split_design(sol.gamma)
