@@ -250,12 +250,19 @@ def test_the_motion_plays_without_a_kernel(server, browser):
     anim.scroll_into_view_if_needed()
     state = "el => [el._fullLayout.sliders[0].active, JSON.stringify(el.data.map(t => t.x))]"
     before = anim.evaluate(state)
+    page.wait_for_timeout(1200)
+    assert anim.evaluate(state) == before, "the animation plays before its reader presses Play"
     assert anim.evaluate("el => el._fullLayout.annotations.map(a => a.text).join(' ')").count("config") >= 2
     anim.locator(".updatemenu-button").first.click()  # Play
     page.wait_for_timeout(2000)
     after = anim.evaluate(state)
     assert after[0] > before[0], "the time slider did not advance"
     assert after[1] != before[1], "the leg did not move"
+    anim.locator(".updatemenu-button").nth(1).click()  # Pause: no uncaught error
+    page.wait_for_timeout(800)
+    paused = anim.evaluate(state)
+    page.wait_for_timeout(800)
+    assert anim.evaluate(state) == paused, "Pause did not stop the animation"
     names = anim.evaluate("el => el.data.map(t => t.name)")
     assert {"CoM", "ZMP", "base of support"} <= set(names)
     page.screenshot(path=str(SHOTS / "results-motion-playing.png"))

@@ -1,5 +1,7 @@
 """The explore page's tables and sentences, from a hand-made sweep."""
 
+import pytest
+
 from legmodel.model.params import ActuatorParams
 from legmodel.report.explore import BARELY, influence, step_table
 
@@ -31,16 +33,20 @@ def test_the_sentence_says_whether_a_weight_matters():
     assert BARELY > 2e-4 and "barely matters" in influence(SWEEP, "w_zmp")
 
 
-def test_the_slider_figure_stacks_its_panels_and_labels_every_log_tick():
+def test_the_slider_figure_stacks_its_panels_and_shows_each_change_in_per_cent():
     from legmodel.report.explore import slider_figure
 
     pts = [{**p, "t": [0.0, 1.0], "q": [[0, 0, 0], [0, 0.5, 0]]} for p in SWEEP["points"] if p["weight"] == "w_time"]
     fig = slider_figure({**SWEEP, "points": pts, "segments": 10}, "w_time")
     assert fig.layout.yaxis.domain[0] > fig.layout.yaxis2.domain[1]  # the bars above the knee angles
     assert fig.layout.legend.y >= 1.0  # the legend above the panels, over no data
-    ticks = list(fig.layout.yaxis.tickvals)
-    assert min(ticks) <= 10.0 and max(ticks) >= 120.0  # the energies 10-120 J, each tick labelled
-    assert list(fig.layout.yaxis.ticktext) == [f"{t:g}" for t in ticks]
+    assert fig.layout.yaxis.type != "log" and "[%]" in fig.layout.yaxis.title.text
+    step = {s.label: s.args[0] for s in fig.layout.sliders[0].steps}
+    assert list(step["2"]["y"][0]) == pytest.approx([20.0, 0.0])  # config 0 and config 2
+    assert list(step["0.5"]["y"][0]) == pytest.approx([-10.0, 0.0])
+    assert step["2"]["text"][0] == ["120 J", "10 J"]  # each bar still says its energy
+    lo, hi = fig.layout.yaxis.range
+    assert lo < -10 and hi > 20  # every change on the axis
 
 
 def test_two_pages_ending_apart_on_one_problem_are_called_two_local_optima():

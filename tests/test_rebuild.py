@@ -196,3 +196,16 @@ def test_the_shipped_archive_covers_the_paper_size_book():
                 unit, _ = read_unit(folder / rel)  # checksums checked
                 assert unit.label == label and (unit.last.success or not rel.endswith("final.nc"))
         assert f"`{folder.name}`" in shipped_text() and "core-hours" in shipped_text()
+
+
+def test_the_seeds_agreement_names_the_seed_that_misses():
+    import pandas as pd
+
+    from legmodel.report.provenance import seeds_text
+
+    rows = [{"config": c, "seed": s, "the search's final": v} for c, s, v in
+            (("3", 0, 83.0138), ("3", 1, 83.87), ("4", 0, 206.954), ("4", 1, 206.96))]
+    said = seeds_text(pd.DataFrame(rows))
+    assert "Do the 2 seeds agree?" in said and "config 4 every seed's search ends within 0.1 %" in said
+    assert "config 3 (seed 1: 1 % above)" in said
+    assert seeds_text(pd.DataFrame(rows[:1])) == ""

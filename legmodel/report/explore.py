@@ -25,8 +25,11 @@ CONFIG_COLOURS = {"0": colour("SEA1"), "1": colour("SOL"), "2": colour("GAS"), "
 
 
 def slider_figure(data: dict, weight: str) -> go.Figure:
-    """Energy of every configuration and their knee trajectories, one slider step per sweep value.
+    """Each configuration's change of energy against its own at the paper's weight, and their knee
+    trajectories, one slider step per sweep value.
 
+    The bars are changes in per cent on a linear axis, labelled with the energy in J: the energies
+    differ tenfold between configurations, and on one log axis of joules a 23 % change was invisible.
     The two panels are stacked, the legend above them and the slider below: the same figure reads
     at 1280 px and on a phone (side by side, the panels' titles and the legend collided at 400 px).
     """
@@ -35,13 +38,16 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
     configs = sorted({p["config"] for p in points})
     by = {(p["config"], p["value"]): p for p in points}
     fig = make_subplots(rows=2, cols=1, row_heights=[0.45, 0.55], vertical_spacing=0.14)
+    base = min(values, key=lambda v: abs(v - data["base_weights"][weight]))
+
+    def change(c: str, v: float) -> float:
+        return 100 * (by[(c, v)]["E_total"] / by[(c, base)]["E_total"] - 1)
 
     def bar_text(v: float) -> list[str]:
         return [f"{by[(c, v)]['E_total']:.4g} J" + ("" if by[(c, v)]["converged"] else " (not converged)")
                 for c in configs]
 
-    base = min(values, key=lambda v: abs(v - data["base_weights"][weight]))
-    fig.add_trace(go.Bar(x=[f"config {c}" for c in configs], y=[by[(c, base)]["E_total"] for c in configs],
+    fig.add_trace(go.Bar(x=[f"config {c}" for c in configs], y=[change(c, base) for c in configs],
                          text=bar_text(base), textposition="outside", cliponaxis=False,
                          marker_color=[CONFIG_COLOURS.get(c, "#8c564b") for c in configs], showlegend=False),
                   row=1, col=1)
@@ -51,36 +57,31 @@ def slider_figure(data: dict, weight: str) -> go.Figure:
                                  line={"color": CONFIG_COLOURS.get(c, "#8c564b")}), row=2, col=1)
     steps = []
     for v in values:
-        ys = [[by[(c, v)]["E_total"] for c in configs]] + [np.array(by[(c, v)]["q"])[:, 1].tolist() for c in configs]
+        ys = [[change(c, v) for c in configs]] + [np.array(by[(c, v)]["q"])[:, 1].tolist() for c in configs]
         xs = [[f"config {c}" for c in configs]] + [by[(c, v)]["t"] for c in configs]
         steps.append({"method": "update", "label": f"{v:g}",
                       "args": [{"y": ys, "x": xs, "text": [bar_text(v)] + [None] * len(configs)}]})
-    energies = [p["E_total"] for p in points if p["E_total"] > 0]
-    ticks = _log_ticks(min(energies), max(energies))
+    changes = [change(c, v) for c in configs for v in values]
+    lo, hi = min(min(changes), 0.0), max(max(changes), 0.0)
+    pad = 0.25 * max(hi - lo, 2.0)  # room for the labels above the bars
     fig.update_layout(
         sliders=[{"active": values.index(base), "steps": steps, "currentvalue": {"prefix": f"{LABELS[weight]} = "},
                   "pad": {"t": 50}}],
         height=640, margin={"t": 70, "b": 10, "l": 60, "r": 10},
-        yaxis={"type": "log", "title": f"E_total [J], log<br>({data.get('segments', '?')} segments per task)",
-               "tickvals": ticks, "ticktext": [f"{t:g}" for t in ticks],
-               "range": [np.log10(min(energies)) - 0.3, np.log10(max(energies)) + 0.35]},
+        yaxis={"title": f"E_total against {LABELS[weight]} = {base:g} [%]<br>"
+                        f"({data.get('segments', '?')} segments per task)",
+               "range": [lo - pad, hi + pad], "zeroline": True, "zerolinecolor": "#888"},
         yaxis2={"title": "knee angle [rad]"}, xaxis2={"title": "time [s]"},
         legend={"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"},
     )
     return fig
 
 
-def _log_ticks(lo: float, hi: float) -> list[float]:
-    """1-2-5 ticks covering [lo, hi] on a log axis, every one labelled."""
-    decades = range(int(np.floor(np.log10(lo))) - 1, int(np.ceil(np.log10(hi))) + 1)
-    ticks = [m * 10.0**e for e in decades for m in (1, 2, 5)]
-    return [t for t in ticks if lo / 2.5 <= t <= hi * 2.5]
-
-
 def _figure_html(fig: go.Figure, config: dict | None = None, div_id: str | None = None) -> str:
     # typesetMath off: plotly would call the MathJax 2 API on the book's MathJax 3
+    # auto_play off: an animation starts when its reader presses Play, not off screen on page load
     return fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id,
-                       config={"typesetMath": False, "displaylogo": False, **(config or {})})
+                       auto_play=False, config={"typesetMath": False, "displaylogo": False, **(config or {})})
 
 
 def html(fig: go.Figure, config: dict | None = None):
@@ -100,10 +101,15 @@ def slider_html(fig: go.Figure, label: str):
     div = f"sweep-{uuid.uuid4().hex[:8]}"
     n, active = len(fig.layout.sliders[0].steps), fig.layout.sliders[0].active or 0
     plot = _figure_html(fig, div_id=div)
+    # both ways: the range input moves the plotly slider, the plotly slider moves the range input
     script = (f"<script>(function () {{ var input = document.getElementById('{div}-keys');"
-              f" input.addEventListener('input', function () {{ var gd = document.getElementById('{div}');"
+              f" var gd = document.getElementById('{div}');"
+              " input.addEventListener('input', function () {"
               " var i = parseInt(input.value); var step = gd.layout.sliders[0].steps[i];"
-              " Plotly.update(gd, step.args[0], {'sliders[0].active': i}); }); })();</script>")
+              " Plotly.update(gd, step.args[0], {'sliders[0].active': i}); });"
+              " gd.on('plotly_sliderchange', function (e) {"
+              " var i = (e && e.step && e.step._index !== undefined) ? e.step._index : gd.layout.sliders[0].active;"
+              " input.value = i; }); })();</script>")
     keys = (f'<label class="sweep-keys">{label} (arrow keys): <input type="range" id="{div}-keys" min="0" '
             f'max="{n - 1}" step="1" value="{active}" aria-label="{label}"></label>')
     return HTML(plot + keys + script)

@@ -35,6 +35,8 @@ __all__ = [
     "plot_gas_transfer",
     "filmstrip",
     "plot_convergence",
+    "COLUMN_PX",
+    "FIGURE_WIDTH_IN",
 ]
 
 TOTAL_STYLE = {"color": "black", "linestyle": ":", "linewidth": 1.5}
@@ -115,13 +117,22 @@ def draw_configuration(ax: plt.Axes, config: Configuration | int, q: np.ndarray 
         ax.legend(loc="upper right", fontsize=7, frameon=False)
 
 
+#: The width of the book's text column at 1280 px [px]: a figure wider than this at 100 dpi is shrunk,
+#: and its text with it, so the book's figures are drawn at most this wide (``FIGURE_WIDTH_IN``).
+COLUMN_PX = 680
+FIGURE_WIDTH_IN = COLUMN_PX / 100
+
+
 def plot_configurations(params: LegParams | None = None) -> plt.Figure:
-    """All five configurations side by side (the paper's Fig. 3)."""
-    fig, axes = plt.subplots(1, 5, figsize=(13, 3.6))
-    for i, ax in enumerate(axes):
+    """All five configurations (the paper's Fig. 3), three over two, at the width the book shows it:
+    side by side the five were shrunk to half their size, titles and legends to 5 px."""
+    fig, axes = plt.subplots(2, 3, figsize=(FIGURE_WIDTH_IN, 5.6), layout="constrained")
+    for i, ax in enumerate(axes.flat[:5]):
         draw_configuration(ax, i, params=params)
-    fig.suptitle("Grey rings: SEAs on every joint; lines: muscle-like actuators and the joints they span", fontsize=9)
-    fig.tight_layout()
+    key = axes.flat[5]
+    key.set_axis_off()
+    key.text(0.05, 0.5, "Grey rings: the SEAs,\none on every joint.\n\nLines: the muscle-like\nactuators, across the\n"
+             "joints they span, on the\nside they pull.", fontsize=9, va="center", ha="left", transform=key.transAxes)
     return fig
 
 
@@ -130,7 +141,8 @@ def plot_tasks(tasks: TaskSequence, params: LegParams | None = None) -> plt.Figu
     params = params or LegParams()
     way = tasks.as_array()
     idx = np.arange(way.shape[0])
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), gridspec_kw={"width_ratios": [1.3, 1]})
+    # stacked at the column's width: side by side the poses were too small to read
+    fig, axes = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 7.4), gridspec_kw={"height_ratios": [1, 1.25]})
     ax = axes[0]
     for j, (name, c) in enumerate((("theta1 (ankle)", "#1f77b4"), ("theta2 (knee)", "#d62728"))):
         ax.plot(idx, way[:, j], "--", color=c, lw=1)
@@ -149,6 +161,7 @@ def plot_tasks(tasks: TaskSequence, params: LegParams | None = None) -> plt.Figu
     ax.set_title("waypoint poses (theta3 holding the CoM over the foot)", fontsize=10)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
     fig.tight_layout()
     return fig
 

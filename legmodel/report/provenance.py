@@ -8,7 +8,11 @@ from collections.abc import Mapping
 
 from ..search.basins import rebuilt
 
-__all__ = ["provenance_text", "ranked_levels", "levels_caption", "shipped_text"]
+__all__ = ["provenance_text", "ranked_levels", "levels_caption", "shipped_text", "seeds_text", "SEEDS_AGREE"]
+
+#: The seeds of the deep search agree on a configuration when every final objective is within this
+#: share of the best of them (the issue's target: 0.1 %).
+SEEDS_AGREE = 1e-3
 
 
 def _archives(attrs: Mapping) -> list[dict]:
@@ -123,3 +127,28 @@ def shipped_text() -> str:
             "a build whose problem it covers re-derives and verifies every optimum from them (see the search "
             "chapter), any other build searches.\n\n"
             + "\n".join(lines))
+
+
+def seeds_text(seeds) -> str:
+    """Markdown: whether the archives' searches (``basins.seeds_table``, one row per configuration and
+    archive) agree, per configuration: the spread of their final objectives against the best, and
+    which seed is off where one is more than ``SEEDS_AGREE`` above it; "" with fewer than two seeds."""
+    if seeds.empty or seeds.seed.nunique() < 2:
+        return ""
+    agree, off = [], []
+    for label, g in seeds.groupby("config", sort=True):
+        best = float(g["the search's final"].min())
+        above = {int(r.seed): 100 * (float(r["the search's final"]) / best - 1) for _, r in g.iterrows()}
+        far = {s: d for s, d in above.items() if d > 100 * SEEDS_AGREE}
+        if far:
+            off.append(f"config {label} ({'; '.join(f'seed {s}: {d:.2g} % above' for s, d in sorted(far.items()))})")
+        else:
+            agree.append(str(label))
+    n = seeds.seed.nunique()
+    text = f"**Do the {n} seeds agree?** "
+    if agree:
+        text += (f"On config{'s' * (len(agree) != 1)} {', '.join(agree)} every seed's search ends within "
+                 f"{100 * SEEDS_AGREE:g} % of the best of them. ")
+    if off:
+        text += f"Not on {', '.join(off)}: a search of that seed alone would have reported a worse optimum. "
+    return text + "The build starts from the best of all of them, so it is bound by none of these misses."
