@@ -11,6 +11,7 @@ chapters:
   - file: book/generated/beyond
   - file: book/generated/explore
   - file: book/generated/reproduction_notes
+  - file: book/reproduction_history
   - file: book/how_to_rerun
   - file: book/glossary
   - file: book/references

@@ -13,6 +13,7 @@ from ..studies.holds import HoldsRow
 from ..studies.pretension import muscle_power
 from ..studies.radii import RadiiRow
 from ..studies.robustness import RobustnessRow
+from .plots import FIGURE_WIDTH_IN
 
 __all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii"]
 
@@ -82,14 +83,14 @@ def _energy_bars(ax: plt.Axes, table: Sequence[HoldsRow | RadiiRow], bars: tuple
     top = 0.0
     for i, r in enumerate(table):
         for dx, height in mark(r):
-            ax.text(i + dx, height * 1.3, "not good", ha="center", fontsize=8)
+            ax.text(i + dx, height * 1.3, "not good", ha="center", fontsize=9)
             top = max(top, height * 1.3)
     ax.set_yscale("log")
     if top * 1.6 > ax.get_ylim()[1]:  # room for the label inside the frame
         ax.set_ylim(top=top * 1.6)
-    ax.set_xticks(x, [f"config {r.config}" for r in table], fontsize=8)
+    ax.set_xticks(x, [f"config {r.config}" for r in table], fontsize=9)
     ax.set_ylabel("E_total [J]")
-    ax.legend(fontsize=8, frameon=False)
+    ax.legend(fontsize=9, frameon=False, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3)  # above the bars
 
 
 def plot_holds(table: Sequence[HoldsRow], n_max: Mapping[str, float]) -> plt.Figure:
@@ -98,7 +99,7 @@ def plot_holds(table: Sequence[HoldsRow], n_max: Mapping[str, float]) -> plt.Fig
     magnitude above the others'). Right: every muscle's transmission n with and without the holds
     against its configuration's bound n_max: a muscle at the bound holds its tension as a passive
     spring (``holds.table``; ``n_max`` per configuration)."""
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.3))
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 6.8), layout="constrained")  # stacked: legible
     _energy_bars(ax, table, ((-0.27, "E_without", {"color": "0.7", "label": "without holds"}),
                              (0.0, "E_with", {"color": "C3", "alpha": 0.55, "label": "with holds"}),
                              (0.27, "E_holds", {"color": "C3", "label": "with: while holding"})), 0.27)
@@ -114,9 +115,9 @@ def plot_holds(table: Sequence[HoldsRow], n_max: Mapping[str, float]) -> plt.Fig
             bx.hlines(n_max[r.config], first - 0.4, i - 0.6, color="k", lw=0.8, ls="--",
                       label="n_max (passive)" if not first else None)
     bx.set_yscale("log")
-    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
+    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=9)
     bx.set_ylabel("transmission n [rad/m]")
-    bx.legend(fontsize=8, frameon=False, loc="lower left")
+    bx.legend(fontsize=9, frameon=False, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3)  # above: on no point
     return fig
 
 
@@ -126,7 +127,7 @@ def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, floa
     the bounds (``radii.table``; ``bounds`` per configuration)."""
     from ..model.leg import JOINTS
 
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(1, 1.5))
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 6.8), layout="constrained")  # stacked: legible
     _energy_bars(ax, table, ((-0.2, "E_without", {"color": "0.7", "label": "Table II's radii"}),
                              (0.2, "E_with", {"color": "C3", "label": "radii co-designed"})), 0.4,
                  mark=lambda r: [(dx, e) for dx, e, ok in ((-0.2, r.E_without, r.without_passed),
@@ -151,7 +152,7 @@ def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, floa
         axis.set_minor_locator(mticker.LogLocator(base=10, subs=(2.0, 3.0, 5.0)))
         axis.set_major_formatter(mticker.FormatStrFormatter("%g"))
         axis.set_minor_formatter(mticker.FormatStrFormatter("%g"))
-    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=8)
+    bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=9)
     bx.set_ylabel("pulley radius |r| [cm]")
-    bx.legend(fontsize=8, frameon=False, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    bx.legend(fontsize=9, frameon=False, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3)
     return fig

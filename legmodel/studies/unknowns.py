@@ -59,7 +59,9 @@ UNKNOWNS: tuple[Unknown, ...] = (
             (("x 0.5", 0.5), ("x 2", 2.0)), "Table I gives masses and lengths; the distribution is ours.",
             ours_value=1.0),
     Unknown("friction", "motor viscous friction d_m [N m s/rad]", "1e-3",
-            (("1e-4", 1e-4), ("1e-2", 1e-2)), "Eq. (4) has d but the paper gives no value.", ours_value=1e-3),
+            (("1e-4", 1e-4), ("1e-2", 1e-2)),
+            "Section IV-A gives d = 1e-3 for both actuators, without a unit or a word on where it acts.",
+            ours_value=1e-3),
     Unknown("w_time", "time weight w_time [1/s]", "1 (the paper's weight)",
             (("0.25", 0.25), ("4", 4.0)), "The paper's weight, but what it multiplies (and how the cost was "
             "scaled) is not said.", ours_value=1.0),
