@@ -20,7 +20,7 @@ from .collocation import quadratic_inputs
 from .problem import Guess, StageProblem, StageResult
 
 __all__ = ["fine_grid", "energies", "verify", "resimulate", "simpson", "VerifiedSolve", "verified_solve",
-           "limits_broken", "failures"]
+           "limits_broken", "failures", "CHECK_NAMES", "check_names"]
 
 SUB = 8  # fine-grid intervals per segment
 
@@ -29,6 +29,17 @@ SUB = 8  # fine-grid intervals per segment
 #: on refined meshes), so these are looser than IPOPT's tolerance at the points.
 TOLERANCES = {"joint_limits_rad": 1e-3, "zmp_m": 1e-3, "delta_ma_m": 1e-4, "T_total_s": 1e-6, "T_task_s": 1e-6,
               "waypoints_rad": 1e-6, "boundary": 1e-6}
+#: Each check in a reader's words, short enough for a table's cell.
+CHECK_NAMES = {"joint_limits_rad": "joint limits", "zmp_m": "ZMP in the foot", "delta_ma_m": "muscle slack",
+               "T_total_s": "total time", "T_task_s": "task time", "waypoints_rad": "waypoints",
+               "boundary": "start and end", "energy_balance": "energy balance"}
+
+
+def check_names(keys) -> str:
+    """The failed checks ``keys`` (a verification record's ``failed_checks``) in words, comma-separated."""
+    return ", ".join(CHECK_NAMES.get(k, k) for k in keys)
+
+
 #: A hold [rad]: its interpolant is at rest by construction (bounds at the knots, the defects between),
 #: so what is checked is the model's: each of the hold's segments integrated from its knot under the
 #: optimal inputs (``resimulate``) must stay within this of the held pose, as the fine grid's joint

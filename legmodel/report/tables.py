@@ -8,6 +8,7 @@ import pandas as pd
 from ..model.configurations import configuration
 from ..model.paper import TABLE_III, TABLE_IV
 from ..model.params import ActuatorParams
+from ..ocp.verify import check_names
 from ..studies.sensitivity import reading_label
 
 __all__ = ["table_iii", "table_iv", "design_flag", "design_flags", "reductions", "stage_table", "verification_table",
@@ -331,5 +332,5 @@ def readings(data: dict) -> pd.DataFrame:
                      "E_total [J]": p["E_total"], "T_total [s]": p["T_total"],
                      "E / ours": p["E_total"] / ours["E_total"], "T / ours": p["T_total"] / ours["T_total"],
                      "converged": "✓" if p["converged"] else "✗",
-                     "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])})
+                     "verified": "✓" if p["verified"] else "✗ " + check_names(p["failed_checks"])})
     return pd.DataFrame(rows).set_index(["unknown", "reading"])

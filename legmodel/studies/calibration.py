@@ -27,6 +27,7 @@ import numpy as np
 
 from ..model.spec import RunSpec, digest
 from ..model.tasks import TaskError
+from ..ocp.verify import check_names
 from ..results import cached_json, write_json
 from .protocol import Setting, Study
 from .sensitivity import PAPER_BASELINE, baseline_spec, good, grid_good, grid_values, run_points
@@ -240,7 +241,7 @@ def evaluations(cal: dict) -> list[dict]:
     return [{"evaluation": name, "depth": p["changes"]["depth"], "w_time": p["changes"]["w_time"],
              "E_total [J]": p["E_total"], "T_total [s]": p["T_total"], "E vs paper [%]": 100 * (p["E_total"] / E0 - 1),
              "T vs paper [%]": 100 * (p["T_total"] / T0 - 1), "converged": "✓" if p["converged"] else "✗",
-             "verified": "✓" if p["verified"] else "✗ " + ", ".join(p["failed_checks"])}
+             "verified": "✓" if p["verified"] else "✗ " + check_names(p["failed_checks"])}
             for name, p in tried]
 
 
@@ -266,7 +267,7 @@ def verdict(cal: dict) -> str:
             f"{T0:g} s), on {cal['segments']} segments per task. ")
     if not good(best):
         return text + ("No evaluation converged and passed every check, so the fit has no answer: "
-                       + ", ".join(best["failed_checks"] or [best["status"]]) + ".")
+                       + (check_names(best["failed_checks"]) or best["status"]) + ".")
     if cal["within"] <= TARGET_WITHIN:
         return text + f"That is within {100 * TARGET_WITHIN:.0f} % of both: the fit meets the target."
     text += f"That misses the {100 * TARGET_WITHIN:.0f} % target. "

@@ -69,8 +69,9 @@ UNKNOWNS: tuple[Unknown, ...] = (
             (("summed over the collocation points", "sum"),),
             "Eq. (24) is an integral, but a sum over the points is the simplest code of it. A sum weighs each "
             "task by its mean power, not its energy, so that a slow task costs less.", scale=None),
-    Unknown("zmp", "ZMP formula", "cart-table (design.md)", (("multibody", "multibody"),),
-            "Eq. (37) is garbled; design.md's reading and the exact multibody ZMP.", scale=None),
+    Unknown("zmp", "ZMP formula", "cart-table, with the vertical acceleration", (("multibody", "multibody"),),
+            "Eq. (37) is garbled: our reading of it as the cart-table model, and the exact multibody ZMP.",
+            scale=None),
     Unknown("zmp_box", "ZMP bound [m]", "[-0.2, 0.5]",
             (("the foot itself, [-0.1, 0.4]", (-0.1, 0.4)), ("wider, [-0.3, 0.6]", (-0.3, 0.6))),
             "design.md gives the bound; the paper's own is not printed.", scale=None),
