@@ -42,3 +42,14 @@ def test_bad_pendulum_parameters_are_refused_in_one_line():
         check_parameters("pendulum", {"pendulum_segments": 1})
     with pytest.raises(ParameterError, match="unknown parameter"):
         check_parameters("pendulum", {"configs": [0]})
+
+
+def test_the_free_swing_takes_half_a_period_and_the_resonant_spring_makes_it_t():
+    from legmodel.course.pendulum import animation, free_swing
+
+    small = Pendulum(A=0.01)
+    assert free_swing(small)["half_period"] == pytest.approx(np.pi * np.sqrt(small.l / small.g), rel=1e-4)
+    assert free_swing(small, k=resonant_k(small))["half_period"] == pytest.approx(small.T, rel=1e-4)
+    p = Pendulum()
+    fig = animation(p, {"a": solve(p, k_fixed=0.0)}, frames=5)
+    assert len(fig.frames) == 5 and fig.layout.updatemenus[0].buttons[0].label == "Play"

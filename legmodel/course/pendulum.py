@@ -15,7 +15,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-__all__ = ["Pendulum", "solve", "resonant_k"]
+__all__ = ["Pendulum", "dynamics", "free_swing", "solve", "resonant_k", "draw", "animation"]
 
 
 def _with_unit(default: float, unit: str) -> float:
@@ -50,6 +50,29 @@ def resonant_k(p: Pendulum, swings: int = 1) -> float:
     return p.m * p.l**2 * (swings * np.pi / p.T) ** 2 - p.m * p.g * p.l
 
 
+def dynamics(p: Pendulum, k, x, u):
+    """The state's rate: m l^2 theta'' = -m g l sin(theta) - k theta + u, for x = (theta, omega).
+    Written once, for CasADi symbols and for numbers: the optimiser and the simulation share it."""
+    return ca.vertcat(x[1], (-p.m * p.g * p.l * ca.sin(x[0]) - k * x[0] + u) / (p.m * p.l**2))
+
+
+def free_swing(p: Pendulum, k: float = 0.0, t_end: float | None = None) -> dict:
+    """The pendulum let go at +A with the motor off and a spring of stiffness k [N m/rad]: theta(t),
+    omega(t) over ``t_end`` (default 2 T), and when it first comes to rest at the far side, its
+    half-period [s]; the swing the motor must correct to arrive at -A at T exactly."""
+    from scipy.integrate import solve_ivp
+
+    def turned(t, x):  # omega back to zero after leaving +A: the far end of the swing
+        return x[1]
+
+    turned.direction = 1.0
+    span = 2 * p.T if t_end is None else t_end
+    run = solve_ivp(lambda t, x: np.array(dynamics(p, k, x, 0.0)).ravel(), (0.0, span), [p.A, 0.0], events=turned,
+                    max_step=span / 400, rtol=1e-10, atol=1e-12)
+    half = run.t_events[0][0] if run.t_events[0].size else float("nan")
+    return {"t": run.t, "theta": run.y[0], "omega": run.y[1], "half_period": float(half)}
+
+
 def solve(p: Pendulum, k_fixed: float | None = None, k0: float | None = None) -> dict:
     """Minimise the integral of u^2 over the swing; k free in [0, k_max] from ``k0`` (default
     k_max / 2) unless ``k_fixed``."""
@@ -61,8 +84,8 @@ def solve(p: Pendulum, k_fixed: float | None = None, k0: float | None = None) ->
     k = opti.variable() if k_fixed is None else k_fixed
     h = p.T / p.N
 
-    def f(x, u):  # m l^2 theta'' = -m g l sin(theta) - k theta + u
-        return ca.vertcat(x[1], (-p.m * p.g * p.l * ca.sin(x[0]) - k * x[0] + u) / (p.m * p.l**2))
+    def f(x, u):
+        return dynamics(p, k, x, u)
 
     cost = 0
     for i in range(p.N):
@@ -81,5 +104,66 @@ def solve(p: Pendulum, k_fixed: float | None = None, k0: float | None = None) ->
     opti.minimize(cost)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-10})
     sol = opti.solve()
-    return {"k": float(sol.value(k)), "cost": float(sol.value(cost)), "t": t,
-            "theta": sol.value(X[0, :]), "u": sol.value(U), "status": opti.stats()["return_status"]}
+    return {"k": float(sol.value(k)), "cost": float(sol.value(cost)), "t": t, "theta": sol.value(X[0, :]),
+            "omega": sol.value(X[1, :]), "u": sol.value(U), "status": opti.stats()["return_status"]}
+
+
+def draw(ax, p: Pendulum, theta: float, k: float | None = None, labels: bool = True) -> None:
+    """The pendulum at angle ``theta`` [rad] (from hanging straight down, positive to the right): the
+    rod, the mass, the joint with its motor and, where ``k`` is given, the spring drawn as a coil."""
+    x, y = p.l * np.sin(theta), -p.l * np.cos(theta)
+    ax.plot([0, x], [0, y], color="0.2", lw=3)
+    ax.plot(x, y, "o", color="tab:red", ms=16)
+    ax.plot(0, 0, "s", color="0.35", ms=14)  # the motor at the joint
+    if k is not None:
+        a = np.linspace(0, 4 * np.pi, 200)
+        r = 0.04 + 0.012 * a / (4 * np.pi)
+        ax.plot(r * np.cos(a), r * np.sin(a), color="tab:blue", lw=1.5)
+    ax.plot([-0.15, 0.15], [0.03, 0.03], color="0.4", lw=4)
+    if labels:
+        ax.annotate("m", (x, y), xytext=(12, -4), textcoords="offset points", fontsize=11)
+        ax.annotate("l", (x / 2, y / 2), xytext=(8, 0), textcoords="offset points", fontsize=11)
+        ax.annotate("motor u,\nspring k", (0, 0), xytext=(22, -26), textcoords="offset points", fontsize=10)
+        arc = np.linspace(0, theta, 30)
+        ax.plot(0.22 * np.sin(arc), -0.22 * np.cos(arc), color="0.5", lw=1)
+        ax.annotate("θ", (0.22 * np.sin(theta / 2), -0.22 * np.cos(theta / 2)), xytext=(4, -12),
+                    textcoords="offset points", fontsize=11)
+        ax.plot([0, 0], [0, -p.l], ":", color="0.6", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.45, 0.45)
+    ax.set_ylim(-0.62, 0.12)
+    ax.set_axis_off()
+
+
+def animation(p: Pendulum, runs: dict[str, dict], frames: int = 40):
+    """A plotly animation of one or more solved swings (name -> ``solve``'s answer) side by side in
+    one frame, with Play and a time slider; it starts when its reader presses Play."""
+    import plotly.graph_objects as go
+
+    t = np.linspace(0.0, p.T, frames)
+    names = list(runs)
+    offset = {n: 1.1 * i for i, n in enumerate(names)}
+
+    def rods(i: int) -> list:
+        out = []
+        for n in names:
+            th = float(np.interp(t[i], runs[n]["t"], runs[n]["theta"]))
+            x, y = offset[n] + p.l * np.sin(th), -p.l * np.cos(th)
+            out.append(go.Scatter(x=[offset[n], x], y=[0, y], mode="lines+markers", name=n,
+                                  line={"width": 4}, marker={"size": [8, 18]}))
+        return out
+
+    fig = go.Figure(data=rods(0), frames=[go.Frame(data=rods(i), name=f"{t[i]:.3f}") for i in range(frames)])
+    steps = [{"method": "animate", "label": f"{v:.2f}", "args": [[f"{v:.3f}"], {"mode": "immediate",
+             "frame": {"duration": 0, "redraw": False}}]} for v in t]
+    fig.update_layout(
+        height=360, margin={"t": 30, "b": 10, "l": 10, "r": 10}, showlegend=True,
+        legend={"orientation": "h", "y": 1.08},
+        xaxis={"range": [-0.6, 1.1 * len(names) - 0.5], "visible": False},
+        yaxis={"range": [-0.65, 0.1], "visible": False, "scaleanchor": "x"},
+        updatemenus=[{"type": "buttons", "showactive": False, "x": 0, "y": 0, "xanchor": "left", "yanchor": "top",
+                      "buttons": [{"label": "Play", "method": "animate",
+                                   "args": [None, {"frame": {"duration": 60, "redraw": False},
+                                                   "fromcurrent": True}]}]}],
+        sliders=[{"steps": steps, "currentvalue": {"prefix": "t = ", "suffix": " s"}, "x": 0.12, "len": 0.88}])
+    return fig
