@@ -167,7 +167,8 @@ def test_the_search_chapter_reads_where_each_optimum_came_from(archive, tmp_path
     stars = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_marker() == "*"]
     assert len(stars) == sum(any(r.get("chosen") and str(level) in r.get("levels", {}) for r in recs)
                              for recs in records.values())  # the caption's star: the reported start, drawn
-    assert "Figure 2." in provenance.levels_caption(first, level, 2)
+    caption = provenance.levels_caption(records, first, level, 2)
+    assert "Figure 2." in caption and "(seed 1)" in caption  # one seed: not "seeds together"
     searched = provenance.provenance_text({label: {} for label in attrs})
     assert "No archive covers this build's problem" in searched
 

@@ -84,16 +84,22 @@ def ranked_levels(results: Mapping[str, Mapping]) -> tuple[dict[str, list[dict]]
     return records, first, level
 
 
-def levels_caption(first: int, level: int, n_figure: int) -> str:
-    """The caption of ``plot_levels``: what it draws."""
-    return (f"**Figure {n_figure}.** Every start the archive's searches (all its seeds together) carried to the "
-            "ranking level, and this build's own paper start, one panel per "
-            f"configuration: its objective on the first mesh ({first} segments per task, across) against the one "
-            f"on {level} segments (up), each in per cent above the best start there; marker by kind of start as in "
-            "Figure 1, the star the start behind the reported result. The title gives Kendall's tau between the "
-            "two rankings (1: the same order; 0: no agreement) and how many starts it counts. Where tau is far "
-            "from 1 the first mesh alone would have picked the wrong basin; this is why every start is carried to "
-            "the level before one is chosen.")
+def levels_caption(records: Mapping[str, list[dict]], first: int, level: int, n_figure: int) -> str:
+    """The caption of ``plot_levels`` for ``records`` (``ranked_levels``): what it draws, the seeds
+    pooled and this build's own paper start named only where the records hold them."""
+    seeds = sorted({r.get("seed") for recs in records.values() for r in recs if r.get("archive") is not None},
+                   key=str)
+    own = any(r.get("archive") is None for recs in records.values() for r in recs)
+    pooled = (f"(its {len(seeds)} seeds' searches together)" if len(seeds) > 1 else
+              f"(seed {seeds[0]})" if seeds else "")
+    return (f"**Figure {n_figure}.** Every start the archive's search {pooled} carried to the ranking level"
+            + (", and this build's own paper start where it won," if own else "")
+            + f" one panel per configuration: its objective on the first mesh ({first} segments per task, across) "
+            f"against the one on {level} segments (up), each in per cent above the best start there; marker by "
+            "kind of start as in Figure 1, the star the start behind the reported result. The title gives Kendall's "
+            "tau between the two rankings (1: the same order; 0: no agreement) and how many starts it counts. "
+            "Where tau is far from 1 the first mesh alone would have picked the wrong basin; this is why every "
+            "start is carried to the level before one is chosen.")
 
 
 def shipped_text() -> str:
