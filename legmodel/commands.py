@@ -1,4 +1,4 @@
-"""Solve commands of the command line: ``reproduce``, ``landscape``, ``book``, ``notebook``."""
+"""Solve commands of the command line: ``reproduce``, ``landscape``, ``book``, ``notebook``, ``exercises``."""
 
 from __future__ import annotations
 
@@ -219,6 +219,21 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     n.add_argument("--out", default=None, help="folder for the executed notebook (default book/generated); paths "
                                                "are read from the working directory, as in -p results DIR")
     n.set_defaults(run=_notebook)
+
+    e = sub.add_parser("exercises", help="write a chapter's student notebook: its graded exercises, blanks to fill "
+                                         "and self-checks, no answers")
+    e.add_argument("chapter", help="the chapter (e.g. pendulum)")
+    e.add_argument("--out", default=".", help="folder for CHAPTER-exercises.ipynb (default: here)")
+    e.set_defaults(run=_exercises)
+
+
+@_one_line
+def _exercises(args: argparse.Namespace) -> int:
+    from .book.student import student_notebook
+
+    path = student_notebook(args.chapter, args.out)
+    print(f"exercises: wrote {path}; open it in Jupyter, fill in each blank and run its check")
+    return 0
 
 
 @_one_line

@@ -1,0 +1,55 @@
+"""Student notebooks: a chapter's graded exercises (``course.exercises``) as a notebook to work in.
+
+``python -m legmodel exercises CHAPTER --out DIR`` writes one: the chapter's parameters and setup,
+then per exercise its question, a blank to fill and a self-check that computes the answer itself and
+says how far off the student's value is. No answer is written into it.
+"""
+
+from __future__ import annotations
+
+import json
+import uuid
+from pathlib import Path
+
+from ..course.exercises import LEVELS, exercises_of
+from .params import ROOT
+
+__all__ = ["student_notebook"]
+
+
+def _cell(kind: str, text: str) -> dict:
+    cell = {"cell_type": kind, "id": uuid.uuid4().hex[:8], "metadata": {}, "source": text.splitlines(True)}
+    if kind == "code":
+        cell.update(execution_count=None, outputs=[])
+    return cell
+
+
+def student_notebook(chapter: str, out: str | Path, solved: bool = False) -> Path:
+    """The chapter's student notebook written to the folder ``out`` (atomically), its path returned;
+    ``solved``: the blanks filled with the reference solutions (what the tests run)."""
+    exs = exercises_of(chapter)  # ValueError naming the chapters that have exercises
+    source = json.loads((ROOT / "notebooks" / f"{chapter}.ipynb").read_text())
+    code = [c for c in source["cells"] if c["cell_type"] == "code"]
+    params_cell, setup_cell = code[0], code[1]
+    names = [line.split("=")[0].strip() for line in "".join(params_cell["source"]).splitlines()
+             if "=" in line and not line.lstrip().startswith("#")]
+    fresh = {"id": None, "outputs": [], "execution_count": None}
+    cells = [_cell("markdown", f"# Exercises: {chapter}\n\nFill in each blank and run the check under it: it "
+                               "computes the answer itself and says how far off yours is. The levels: "
+                   + "; ".join(f"*{k}*, {v}" for k, v in LEVELS.items()) + "."),
+             {**params_cell, **fresh, "id": uuid.uuid4().hex[:8]},
+             {**setup_cell, **fresh, "id": uuid.uuid4().hex[:8], "metadata": {}},
+             _cell("code", "from legmodel.course.exercises import check\n\n"
+                           f"chapter_params = dict({', '.join(f'{n}={n}' for n in names)})")]
+    for e in exs:
+        cells.append(_cell("markdown", f"## {e.number}. {e.title} ({e.level})\n\n{e.question}"))
+        cells.append(_cell("code", e.solution if solved else e.blank))
+        cells.append(_cell("code", f"check({chapter!r}, {e.number}, {e.name}, chapter_params)"))
+    nb = {"cells": cells, "metadata": source.get("metadata", {}), "nbformat": 4, "nbformat_minor": 5}
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{chapter}-exercises.ipynb"
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
+    tmp.replace(path)
+    return path

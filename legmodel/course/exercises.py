@@ -1,0 +1,199 @@
+"""Graded exercises with self-checks, and the student notebooks that carry them.
+
+An exercise is data: its chapter, its level (read a number, compute one, design: change a parameter
+or write code), the question, the cell the student fills (a blank), the reference solution that
+fills it, and the variable the self-check compares with the value the package computes itself
+(``reference``, from the chapter's parameters, never from the student's cell). The chapter shows
+the questions with their answers folded; ``book.student.student_notebook`` writes the chapter's setup
+and, per exercise, the question, the blank and a check that says how far off the student's value is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+
+__all__ = ["Level", "Exercise", "EXERCISES", "exercises_of", "check", "answer", "section", "LEVELS"]
+
+Level = Literal["read", "compute", "design"]
+#: The levels in the reader's words: what a student does at each.
+LEVELS = {"read": "read it off the page", "compute": "compute it", "design": "change a parameter or write code"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Exercise:
+    """One exercise: ``chapter`` (a notebook's name), ``number`` within it, ``level``, ``title`` and
+    ``question`` (Markdown), the student's ``blank`` cell and the ``solution`` that fills it, the
+    variable ``name`` the check reads, ``reference`` (the chapter's parameters -> the value) and the
+    relative tolerance ``rtol`` of the check (``atol`` for values near zero)."""
+
+    chapter: str
+    number: int
+    level: Level
+    title: str
+    question: str
+    blank: str
+    solution: str
+    name: str
+    reference: Callable[[dict], float]
+    rtol: float = 0.01
+    atol: float = 0.0
+
+
+def _pendulum(params: dict):
+    from .pendulum import Pendulum
+
+    return Pendulum(A=params.get("amplitude", 0.3), T=params.get("swing_time", 0.5),
+                    N=params.get("pendulum_segments", 30))
+
+
+def _k_star(params: dict) -> float:
+    from .pendulum import resonant_k
+
+    return resonant_k(_pendulum(params))
+
+
+def _k_opt(params: dict) -> float:
+    from .pendulum import solve
+
+    return solve(_pendulum(params))["k"]
+
+
+def _half_period(params: dict) -> float:
+    from .pendulum import free_swing
+
+    return free_swing(_pendulum(params))["half_period"]
+
+
+def _cost_no_spring(params: dict) -> float:
+    from .pendulum import solve
+
+    return solve(_pendulum(params), k_fixed=0.0)["cost"]
+
+
+def _slow_k(params: dict) -> float:
+    from .pendulum import Pendulum, solve
+
+    p = _pendulum(params)
+    return solve(Pendulum(A=p.A, T=2 * p.T, N=p.N), k0=25.0)["k"]
+
+
+def _order(params: dict) -> float:
+    from .pendulum import Pendulum, solve
+
+    p = _pendulum(params)
+    c = {n: solve(Pendulum(A=p.A, T=p.T, N=n), k_fixed=5.0)["cost"] for n in (10, 20, 160)}
+    return float(np.log2(abs(c[10] - c[160]) / abs(c[20] - c[160])))
+
+
+def _peak_torque(params: dict) -> float:
+    from .pendulum import solve
+
+    return float(np.max(np.abs(solve(_pendulum(params), k_fixed=0.0)["u"])))
+
+
+def _heavier_k(params: dict) -> float:
+    from .pendulum import Pendulum, solve
+
+    p = _pendulum(params)
+    return solve(Pendulum(m=2.0, A=p.A, T=p.T, N=p.N))["k"]
+
+
+EXERCISES: tuple[Exercise, ...] = (
+    Exercise("pendulum", 1, "read", "The free swing",
+             "Step 2 lets the pendulum go at +A with the motor off. How long does it take to reach the far side "
+             "[s]?", "half_period = ...  # [s], read from the sentence under Figure 2",
+             "half_period = free_swing(p)['half_period']", "half_period", _half_period, rtol=0.005),
+    Exercise("pendulum", 2, "compute", "Resonance by hand",
+             "Compute $k^* = m l^2 (\\pi/T)^2 - m g l$ for the chapter's pendulum (m = 1 kg, l = 0.5 m, "
+             "g = 9.81 m/s², T as set in the parameters) before you look at the optimiser's answer.",
+             "k_star = ...  # [N m/rad]", "k_star = p.m * p.l**2 * (np.pi / p.T) ** 2 - p.m * p.g * p.l",
+             "k_star", _k_star, rtol=1e-6),
+    Exercise("pendulum", 3, "read", "The co-designed spring",
+             "What stiffness does the optimiser choose [N m/rad]? (Step 4.)",
+             "k_opt = ...  # [N m/rad]", "k_opt = solve(p)['k']", "k_opt", _k_opt, rtol=0.002),
+    Exercise("pendulum", 4, "read", "The price of no spring",
+             "What does the swing cost without a spring, in N² m² s? (Step 3.)",
+             "cost_none = ...  # [N^2 m^2 s]", "cost_none = solve(p, k_fixed=0.0)['cost']", "cost_none",
+             _cost_no_spring, rtol=0.01),
+    Exercise("pendulum", 5, "compute", "The largest torque",
+             "Without a spring, what is the largest motor torque of the optimal swing [N m]? Use the "
+             "solution's `u` (the torque at the knots).",
+             "u_peak = ...  # [N m]", "u_peak = float(np.max(np.abs(solve(p, k_fixed=0.0)['u'])))", "u_peak",
+             _peak_torque, rtol=0.005),
+    Exercise("pendulum", 6, "design", "Order of accuracy",
+             "Hold k at 5 N m/rad and solve with N = 10, 20 and 160 segments (`Pendulum(A=..., T=..., N=n)`). "
+             "Taking N = 160 as exact, by what power of two does the cost's error shrink from N = 10 to 20? "
+             "That is the scheme's order.",
+             "order = ...  # write the solves and compute log2(error_10 / error_20)",
+             "c = {n: solve(Pendulum(A=p.A, T=p.T, N=n), k_fixed=5.0)['cost'] for n in (10, 20, 160)}\n"
+             "order = float(np.log2(abs(c[10] - c[160]) / abs(c[20] - c[160])))", "order", _order, rtol=0.05),
+    Exercise("pendulum", 7, "design", "A slower swing",
+             "Double the swing time and solve from k0 = 25 N m/rad (`solve(Pendulum(A=p.A, T=2 * p.T), k0=25)`). "
+             "Which stiffness do you find, and how many free swings does it make in the time (compare "
+             "`resonant_k(..., swings=3)`)?",
+             "k_slow = ...  # [N m/rad]", "k_slow = solve(Pendulum(A=p.A, T=2 * p.T, N=p.N), k0=25.0)['k']",
+             "k_slow", _slow_k, rtol=0.01),
+    Exercise("pendulum", 8, "design", "A heavier mass",
+             "Make the mass 2 kg (`Pendulum(m=2.0, ...)`, the rest as the chapter's) and co-design again. "
+             "Predict first: should k* double? Then solve.",
+             "k_heavy = ...  # [N m/rad]", "k_heavy = solve(Pendulum(m=2.0, A=p.A, T=p.T, N=p.N))['k']",
+             "k_heavy", _heavier_k, rtol=0.005),
+)
+
+
+def exercises_of(chapter: str) -> list[Exercise]:
+    """The chapter's exercises in order; ``ValueError`` naming the chapters that have some."""
+    found = [e for e in EXERCISES if e.chapter == chapter]
+    if not found:
+        have = sorted({e.chapter for e in EXERCISES})
+        raise ValueError(f"chapter {chapter!r} has no graded exercises; choose one of {', '.join(have)}")
+    return found
+
+
+def _find(chapter: str, number: int) -> Exercise:
+    for e in exercises_of(chapter):
+        if e.number == number:
+            return e
+    raise ValueError(f"{chapter} has no exercise {number}")
+
+
+def check(chapter: str, number: int, value: object, params: dict) -> bool:
+    """The self-check of a student notebook: the student's ``value`` against the package's own,
+    computed from ``params``; prints how far off it is and returns whether it is within tolerance."""
+    ex = _find(chapter, number)
+    if value is Ellipsis or value is None:
+        print(f"Exercise {number}: fill in {ex.name} first.")
+        return False
+    ref = float(ex.reference(params))
+    try:
+        got = float(value)
+    except (TypeError, ValueError):
+        print(f"Exercise {number}: {ex.name} should be a number, not {type(value).__name__}.")
+        return False
+    ok = bool(np.isclose(got, ref, rtol=ex.rtol, atol=ex.atol))
+    off = abs(got - ref) / abs(ref) if ref else abs(got - ref)
+    print(f"Exercise {number}: " + (f"✓ {got:.6g}, within {100 * ex.rtol:g} % of the computed {ref:.6g}." if ok
+                                    else f"✗ {got:.6g} is {100 * off:.3g} % off the computed value; try again."))
+    return ok
+
+
+def answer(ex: Exercise, params: dict) -> str:
+    """The folded answer of the book's page: the reference value and the code that gets it."""
+    return f"{ex.name} = {float(ex.reference(params)):.6g}, from `{ex.solution.splitlines()[-1]}`"
+
+
+def section(chapter: str, params: dict) -> tuple[str, str]:
+    """The chapter's graded exercises for its page: the questions (Markdown, each with its level) and
+    the answers (HTML, folded behind one summary line), computed from ``params``."""
+    from html import escape
+
+    exs = exercises_of(chapter)
+    questions = "\n".join(f"{e.number}. **{e.title}** *({e.level}: {LEVELS[e.level]})*. {e.question}" for e in exs)
+    answers = "".join(f"<li>{escape(e.name)} = {float(e.reference(params)):.6g}, from "
+                      f"<code>{escape(e.solution.splitlines()[-1])}</code></li>" for e in exs)
+    return questions, (f'<details class="answers"><summary><b>Answers (click to show)</b></summary>'
+                       f'<ol start="{exs[0].number}">{answers}</ol></details>')

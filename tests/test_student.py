@@ -1,0 +1,55 @@
+"""Graded exercises and student notebooks: every reference solution passes its own check, a blank
+does not, and the student notebook runs whole with its blanks filled by the solutions."""
+
+import json
+
+import pytest
+
+from legmodel.book.student import student_notebook
+from legmodel.course.exercises import EXERCISES, LEVELS, check, exercises_of, section
+
+PARAMS = {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}
+
+
+def test_every_exercise_is_graded_numbered_and_names_what_its_solution_sets():
+    for chapter in {e.chapter for e in EXERCISES}:
+        exs = exercises_of(chapter)
+        assert [e.number for e in exs] == list(range(1, len(exs) + 1))
+        for e in exs:
+            assert e.level in LEVELS and e.name in e.solution and e.name in e.blank and "..." in e.blank
+    assert {e.level for e in EXERCISES} == set(LEVELS)
+
+
+def test_the_check_accepts_the_computed_value_and_says_how_far_off_another_is(capsys):
+    e = exercises_of("pendulum")[1]  # k* by hand
+    ref = e.reference(PARAMS)
+    assert check("pendulum", 2, ref, PARAMS) and "✓" in capsys.readouterr().out
+    assert not check("pendulum", 2, 1.1 * ref, PARAMS) and "10 % off" in capsys.readouterr().out
+    assert not check("pendulum", 2, ..., PARAMS) and "fill in k_star" in capsys.readouterr().out
+
+
+def test_the_page_shows_questions_with_levels_and_folds_the_answers():
+    questions, answers = section("pendulum", PARAMS)
+    assert "*(design: change a parameter or write code)*" in questions and "1. **The free swing**" in questions
+    assert answers.startswith('<details class="answers">') and "k_star = 4.96" in answers
+
+
+def test_a_chapter_without_exercises_is_refused_naming_those_with():
+    with pytest.raises(ValueError, match="choose one of pendulum"):
+        student_notebook("results", "/tmp")
+
+
+@pytest.mark.parametrize("solved", [True, False])
+def test_the_student_notebook_runs_and_its_checks_pass_only_when_filled(tmp_path, solved):
+    import papermill
+
+    path = student_notebook("pendulum", tmp_path, solved=solved)
+    text = path.read_text()
+    assert all(e.solution not in text for e in exercises_of("pendulum")) is not solved  # no answer shipped
+    out = tmp_path / "run.ipynb"
+    papermill.execute_notebook(str(path), str(out), kernel_name="python3", progress_bar=False, cwd=str(tmp_path))
+    printed = "".join(o.get("text", "") if isinstance(o.get("text"), str) else "".join(o.get("text", []))
+                      for c in json.loads(out.read_text())["cells"] for o in c.get("outputs", []))
+    n = len(exercises_of("pendulum"))
+    assert printed.count("✓") == (n if solved else 0)
+    assert printed.count("fill in") == (0 if solved else n)
