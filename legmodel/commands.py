@@ -224,6 +224,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                          "and self-checks, no answers")
     e.add_argument("chapter", help="the chapter (e.g. pendulum)")
     e.add_argument("--out", default=".", help="folder for CHAPTER-exercises.ipynb (default: here)")
+    e.add_argument("--quick", action="store_true", help="on the quick build's results (make book QUICK=1)")
     e.set_defaults(run=_exercises)
 
 
@@ -231,7 +232,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 def _exercises(args: argparse.Namespace) -> int:
     from .book.student import student_notebook
 
-    path = student_notebook(args.chapter, args.out)
+    path = student_notebook(args.chapter, args.out, quick=args.quick)
     print(f"exercises: wrote {path}; open it in Jupyter, fill in each blank and run its check")
     return 0
 

@@ -13,8 +13,8 @@ PARAMS = {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}
 
 def test_every_exercise_is_graded_numbered_and_names_what_its_solution_sets():
     for chapter in {e.chapter for e in EXERCISES}:
-        exs = exercises_of(chapter)
-        assert [e.number for e in exs] == list(range(1, len(exs) + 1))
+        exs = exercises_of(chapter)  # numbered on from the chapter's other exercises, without a gap
+        assert [e.number for e in exs] == list(range(exs[0].number, exs[0].number + len(exs)))
         for e in exs:
             assert e.level in LEVELS and e.name in e.solution and e.name in e.blank and "..." in e.blank
     assert {e.level for e in EXERCISES} == set(LEVELS)
@@ -35,21 +35,37 @@ def test_the_page_shows_questions_with_levels_and_folds_the_answers():
 
 
 def test_a_chapter_without_exercises_is_refused_naming_those_with():
-    with pytest.raises(ValueError, match="choose one of pendulum"):
-        student_notebook("results", "/tmp")
+    with pytest.raises(ValueError, match="'explore' has no graded exercises; choose one of modelling, pendulum"):
+        student_notebook("explore", "/tmp")
+
+
+def _run(path, tmp_path) -> str:
+    import papermill
+
+    out = tmp_path / "run.ipynb"
+    papermill.execute_notebook(str(path), str(out), kernel_name="python3", progress_bar=False, cwd=str(tmp_path))
+    return "".join(o.get("text", "") if isinstance(o.get("text"), str) else "".join(o.get("text", []))
+                   for c in json.loads(out.read_text())["cells"] for o in c.get("outputs", []))
 
 
 @pytest.mark.parametrize("solved", [True, False])
 def test_the_student_notebook_runs_and_its_checks_pass_only_when_filled(tmp_path, solved):
-    import papermill
-
     path = student_notebook("pendulum", tmp_path, solved=solved)
     text = path.read_text()
     assert all(e.solution not in text for e in exercises_of("pendulum")) is not solved  # no answer shipped
-    out = tmp_path / "run.ipynb"
-    papermill.execute_notebook(str(path), str(out), kernel_name="python3", progress_bar=False, cwd=str(tmp_path))
-    printed = "".join(o.get("text", "") if isinstance(o.get("text"), str) else "".join(o.get("text", []))
-                      for c in json.loads(out.read_text())["cells"] for o in c.get("outputs", []))
+    printed = _run(path, tmp_path)
     n = len(exercises_of("pendulum"))
     assert printed.count("✓") == (n if solved else 0)
     assert printed.count("fill in") == (0 if solved else n)
+
+
+@pytest.mark.parametrize("chapter", sorted({e.chapter for e in EXERCISES} - {"pendulum"}))
+def test_every_chapter_s_student_notebook_passes_with_the_reference_solutions(tmp_path, chapter):
+    """On the quick build's results (``make test`` builds them first; a chapter that reads results
+    cannot run without them)."""
+    from legmodel.book import defaults, results_dir
+
+    if chapter in ("results", "search") and not (results_dir(defaults(quick=True)) / "summary.json").exists():
+        pytest.skip("the quick build's results are not computed (make book QUICK=1)")
+    printed = _run(student_notebook(chapter, tmp_path, solved=True, quick=True), tmp_path)
+    assert printed.count("✓") == len(exercises_of(chapter)), printed

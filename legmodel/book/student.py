@@ -24,23 +24,27 @@ def _cell(kind: str, text: str) -> dict:
     return cell
 
 
-def student_notebook(chapter: str, out: str | Path, solved: bool = False) -> Path:
-    """The chapter's student notebook written to the folder ``out`` (atomically), its path returned;
+def student_notebook(chapter: str, out: str | Path, solved: bool = False, quick: bool = False) -> Path:
+    """The chapter's student notebook written to the folder ``out`` (atomically), its path returned:
+    the book's parameters for the chapter (``quick``: the quick build's; its results folder as an
+    absolute path, so the notebook runs from any folder), the chapter's setup, the exercises.
     ``solved``: the blanks filled with the reference solutions (what the tests run)."""
+    from .notebooks import check_parameters
+
     exs = exercises_of(chapter)  # ValueError naming the chapters that have exercises
     source = json.loads((ROOT / "notebooks" / f"{chapter}.ipynb").read_text())
-    code = [c for c in source["cells"] if c["cell_type"] == "code"]
-    params_cell, setup_cell = code[0], code[1]
-    names = [line.split("=")[0].strip() for line in "".join(params_cell["source"]).splitlines()
-             if "=" in line and not line.lstrip().startswith("#")]
-    fresh = {"id": None, "outputs": [], "execution_count": None}
+    setup = [c for c in source["cells"] if c["cell_type"] == "code"][1]
+    params = check_parameters(chapter, {}, quick)
+    lines = "\n".join(f"{k} = {v!r}" for k, v in params.items())
+    folder_line = ', results_folder=str(out)' if "out = compute(" in "".join(setup["source"]) else ""
     cells = [_cell("markdown", f"# Exercises: {chapter}\n\nFill in each blank and run the check under it: it "
                                "computes the answer itself and says how far off yours is. The levels: "
                    + "; ".join(f"*{k}*, {v}" for k, v in LEVELS.items()) + "."),
-             {**params_cell, **fresh, "id": uuid.uuid4().hex[:8]},
-             {**setup_cell, **fresh, "id": uuid.uuid4().hex[:8], "metadata": {}},
+             {**_cell("code", "# Parameters (the book's" + (" quick build's" if quick else "") + ")\n" + lines),
+              "metadata": {"tags": ["parameters"]}},
+             {**_cell("code", "".join(setup["source"]))},
              _cell("code", "from legmodel.course.exercises import check\n\n"
-                           f"chapter_params = dict({', '.join(f'{n}={n}' for n in names)})")]
+                           f"chapter_params = dict({', '.join(f'{k}={k}' for k in params)}{folder_line})")]
     for e in exs:
         cells.append(_cell("markdown", f"## {e.number}. {e.title} ({e.level})\n\n{e.question}"))
         cells.append(_cell("code", e.solution if solved else e.blank))

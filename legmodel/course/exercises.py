@@ -102,6 +102,50 @@ def _heavier_k(params: dict) -> float:
     return solve(Pendulum(m=2.0, A=p.A, T=p.T, N=p.N))["k"]
 
 
+def _knee_hold(params: dict, m4: float | None = None) -> float:
+    from ..model.leg import gravity_torque
+    from ..model.params import LegParams
+
+    leg = LegParams() if m4 is None else LegParams(m4=m4)
+    return float(-gravity_torque(np.array([-0.3, 0.7, -0.6]), leg)[1])
+
+
+def _muscles(params: dict) -> float:
+    from ..model.configurations import configuration
+
+    return float(len(configuration(3).muscles))
+
+
+def _summary(params: dict) -> dict:
+    """The chapter's results (``params["results_folder"]``, the folder its setup computed)."""
+    from ..results import ResultsFolder
+
+    return ResultsFolder(params["results_folder"]).summary()
+
+
+def _starts(params: dict, config: str) -> list[dict]:
+    from ..results import ResultsFolder
+
+    return ResultsFolder(params["results_folder"]).read(config).attrs["starts"]
+
+
+def _order_hs(params: dict) -> float:
+    from ..ocp.collocation import convergence_study
+
+    return float(convergence_study()["orders"]["hermite-simpson"])
+
+
+def _segments(params: dict) -> float:
+    from ..model.tasks import load_tasks
+
+    return float(load_tasks(params["tasks"]).n_tasks * params["segments"])
+
+
+def _spread(params: dict, config: str) -> float:
+    obj = [r["objective"] for r in _starts(params, config) if r["converged"]]
+    return 100 * (max(obj) / min(obj) - 1)
+
+
 EXERCISES: tuple[Exercise, ...] = (
     Exercise("pendulum", 1, "read", "The free swing",
              "Step 2 lets the pendulum go at +A with the motor off. How long does it take to reach the far side "
@@ -142,6 +186,57 @@ EXERCISES: tuple[Exercise, ...] = (
              "Predict first: should k* double? Then solve.",
              "k_heavy = ...  # [N m/rad]", "k_heavy = solve(Pendulum(m=2.0, A=p.A, T=p.T, N=p.N))['k']",
              "k_heavy", _heavier_k, rtol=0.005),
+    Exercise("modelling", 3, "compute", "The knee's share",
+             "At the pose θ = (-0.3, 0.7, -0.6) rad, what torque must the knee supply to hold the leg still "
+             "[N m]? The model's gravity vector gives it: `-lm.gravity_torque(q)`.",
+             "tau_knee = ...  # [N m]", "tau_knee = float(-lm.gravity_torque(np.array([-0.3, 0.7, -0.6]))[1])",
+             "tau_knee", _knee_hold, rtol=1e-6),
+    Exercise("modelling", 4, "design", "Half the load",
+             "The same pose with a 5 kg load instead of 10 kg (`lm.LegParams(m4=5.0)`): the knee's torque "
+             "[N m]? Predict first: does it halve?",
+             "tau_knee_light = ...  # [N m]",
+             "tau_knee_light = float(-lm.gravity_torque(np.array([-0.3, 0.7, -0.6]), lm.LegParams(m4=5.0))[1])",
+             "tau_knee_light", lambda prm: _knee_hold(prm, 5.0), rtol=1e-6),
+    Exercise("modelling", 5, "read", "Counting muscles",
+             "How many muscle-like actuators does config 3 add to the three SEAs?",
+             "n_muscles = ...", "n_muscles = len(lm.configuration(3).muscles)", "n_muscles", _muscles, rtol=0.0,
+             atol=0.5),
+    Exercise("trajectory_optimisation", 3, "read", "The measured order",
+             "What order does the convergence study measure for Hermite-Simpson?",
+             "order_hs = ...", "from legmodel.ocp.collocation import convergence_study\n\n"
+             "order_hs = convergence_study()['orders']['hermite-simpson']", "order_hs", _order_hs, rtol=0.01),
+    Exercise("trajectory_optimisation", 4, "compute", "The size of the mesh",
+             "How many collocation segments does this page's problem have in all (tasks times segments per task)?",
+             "n_segments = ...", "from legmodel.model.tasks import load_tasks\n\n"
+             "n_segments = load_tasks(tasks).n_tasks * segments", "n_segments", _segments, rtol=0.0, atol=0.5),
+    Exercise("results", 3, "compute", "Config 2's saving",
+             "By how many per cent does config 2 reduce E_total against config 0 in this build?",
+             "saving_2 = ...  # [%]", "saving_2 = 100 * (1 - summary[2]['E_total'] / summary[0]['E_total'])",
+             "saving_2", lambda prm: 100 * (1 - _summary(prm)["2"]["E_total"] / _summary(prm)["0"]["E_total"]),
+             rtol=0.002),
+    Exercise("results", 4, "read", "The baseline's time",
+             "How long does config 0 take for the whole sequence [s] (Table IV)?",
+             "t_0 = ...  # [s]", "t_0 = summary[0]['T_total']", "t_0", lambda prm: _summary(prm)["0"]["T_total"],
+             rtol=0.002),
+    Exercise("results", 5, "compute", "What the muscles use",
+             "What share of config 3's E_total do its muscle-like actuators use [%] (E_MA / E_total)?",
+             "share_3 = ...  # [%]", "share_3 = 100 * summary[3]['E_MA'] / summary[3]['E_total']", "share_3",
+             lambda prm: 100 * _summary(prm)["3"]["E_MA"] / _summary(prm)["3"]["E_total"], rtol=0.01, atol=0.05),
+    Exercise("results", 6, "read", "VAS's spring",
+             "What stiffness does config 1 give VAS [N/m] (Table III)?",
+             "k_vas = ...  # [N/m]", "k_vas = summary[1]['k']['VAS']", "k_vas",
+             lambda prm: _summary(prm)["1"]["k"]["VAS"], rtol=0.002),
+    Exercise("search", 3, "read", "Converged starts",
+             "How many of config 4's starts converged on the coarse mesh (Figure 1 and the table under it)?",
+             "converged_4 = ...", "converged_4 = int(((table.config == '4') & table.converged).sum())",
+             "converged_4", lambda prm: float(sum(r["converged"] for r in _starts(prm, "4"))), rtol=0.0, atol=0.5),
+    Exercise("search", 4, "compute", "The spread of config 3",
+             "How far above config 3's best converged coarse optimum does its worst end [%]? Compute it from the "
+             "start records (`table`).",
+             "spread_3 = ...  # [%]",
+             "ok = table[(table.config == '3') & table.converged].objective\n"
+             "spread_3 = 100 * (ok.max() / ok.min() - 1)", "spread_3", lambda prm: _spread(prm, "3"), rtol=0.01,
+             atol=0.01),
 )
 
 
