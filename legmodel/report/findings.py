@@ -99,7 +99,8 @@ def _ranking(summary: Mapping[str, Mapping], starts: pd.DataFrame, quick: bool) 
     ours = (" < ".join(f"config {c}" for c in order) + " in E_total"
             + (f" (config 2 ties with config {', '.join(tied)}: within 0.1 %)" if tied else ""))
     if counts:
-        ours += "; of the paper's pairwise rankings " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
+        ours += ("; the paper's pairwise rankings, here: "
+                 + ", ".join(f"{v} {n}" for v, n in sorted(counts.items(), key=lambda vn: -vn[1])))
     if order[0] == "2" and not tied:
         verdict = "reproduced" if counts.get("depends on the basin", 0) == 0 else "depends on the basin"
     else:
