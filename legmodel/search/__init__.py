@@ -23,7 +23,7 @@ from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, Sta
 from .embedding import embed_result, embed_solution
 from .archive import DamagedUnit, UnitStore, archive_key, read_unit, search_key, unit_key, write_unit
 from .index import archive_index, candidate_files, kendall_tau, machine
-from .rebuild import ARCHIVES, Match, archive_folders, covers, find, rebuild_step, shipped
+from .rebuild import ARCHIVES, Ahead, Match, archive_folders, covers, find, rebuild_step, shipped
 from .deep import DEFAULT_STARTS, deep_search, distinct_optima, level_step, ranking_level
 
 __all__ = [
@@ -47,7 +47,7 @@ __all__ = [
     "write_unit", "read_unit", "search_key", "unit_key", "kendall_tau", "archive_index", "candidate_files",
     "archive_key", "machine",
     # reproduce from an archive
-    "ARCHIVES", "SOURCE_ATTR", "Match", "shipped", "archive_folders", "covers", "find", "rebuild_step",
+    "ARCHIVES", "SOURCE_ATTR", "Match", "Ahead", "shipped", "archive_folders", "covers", "find", "rebuild_step",
     # the basins found
     "starts_table", "basin_summary", "FINDINGS", "findings", "ROBUST", "rebuilt", "seeds_table", "unstarred",
 ]

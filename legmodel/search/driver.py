@@ -28,7 +28,7 @@ from ..runtime.progress import stamped, ticker
 from .groups import Contexts, Group, Slot, cached, todo
 from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, search_map, seed_job, start_job
 from .ranking import REFINE_MAX
-from .rebuild import Match, archive_folders, covers, find, rebuild_step, shipped
+from .rebuild import Ahead, Match, archive_folders, covers, find, rebuild_step, shipped
 from .refinement import refine_step
 from .repair import repair_step
 from .starts import start_plan
@@ -239,13 +239,15 @@ def reproduce_groups(groups: list[Group], pool: Executor | object | None = None,
 
     slots, matches = _slots(groups, found, held, say)
     if slots:
+        rebuilt = [i for i, sl in enumerate(slots) if sl.archived]
+        archived, by_index = [slots[i] for i in rebuilt], {k: matches[i] for k, i in enumerate(rebuilt)}
+        ahead = Ahead(archived, by_index, pool, contexts, say)  # the archive's finals, beside the starts
         coarse_step(slots, pool, contexts, say)
         seed_step(slots, pool, contexts, say)
         searched = [sl for sl in slots if not sl.archived]
         if searched:
             refine_step(searched, pool, contexts, say)
-        rebuilt = [i for i, sl in enumerate(slots) if sl.archived]
-        rebuild_step([slots[i] for i in rebuilt], {k: matches[i] for k, i in enumerate(rebuilt)}, pool, contexts, say)
+        rebuild_step(archived, by_index, pool, contexts, say, ahead)
     repair_step(groups, pool, contexts, say)
     out = _report(groups, say)
     say(f"search: {time.perf_counter() - t0:.0f} s")

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..model.spec import RunSpec, digest
+from ..runtime.parallel import in_process
 from ..runtime.progress import ticker
 from .archive import DamagedUnit, archive_key, read_unit
 from .groups import SOURCE_ATTR, Contexts, Slot
@@ -27,7 +29,8 @@ from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, start_records
 from .refinement import carry, passed, refine_chosen, result_objective
 from .starts import StartPlan
 
-__all__ = ["ARCHIVES", "SOURCE_ATTR", "Match", "shipped", "archive_folders", "covers", "find", "rebuild_step"]
+__all__ = ["ARCHIVES", "SOURCE_ATTR", "Match", "Ahead", "shipped", "archive_folders", "covers", "find",
+           "rebuild_step"]
 
 #: The archives shipped with the package (``search`` runs of the paper's problem, one folder each).
 ARCHIVES = Path(__file__).parent / "archives"
@@ -265,27 +268,69 @@ def _carry(slots: list[Slot], matches: dict[int, Match], pool, contexts: Context
     return {i: c[0] for i, c in out.items()}
 
 
+class Ahead:
+    """The archive's final results solved again on the final mesh in a thread of their own, started
+    before the paper's own starts (``driver.reproduce_groups``): the re-solve does not depend on
+    them, only whether its result is used does (``_paper_wins``), and the two fill the pool's
+    processes together (config 4's re-solve alone took 75 s after the rest had finished). On an
+    in-process pool (``--jobs 1`` in this process) nothing runs ahead: ``_warm`` solves them then."""
+
+    def __init__(self, slots: list[Slot], matches: dict[int, Match], pool, contexts: Contexts,
+                 say: Callable[[str], None]) -> None:
+        self.owner = [i for i in range(len(slots)) if matches[i].final is not None]
+        self.done: dict[int, object] = {}
+        self._error: BaseException | None = None
+        self._thread = None
+        if not self.owner or in_process(pool):
+            return
+        todo = [ResolveJob(contexts(slots[i].spec), matches[i].final, []) for i in self.owner]
+        say(f"archive: {len(todo)} final result(s) of the archive solved again on the final mesh, beside the "
+            "paper's own starts")
+        self._thread = threading.Thread(target=self._run, args=(todo, pool, say), daemon=True)
+        self._thread.start()
+
+    def _run(self, todo: list, pool, say: Callable[[str], None]) -> None:
+        tick = ticker(len(todo))
+        try:
+            got = search_map(resolve_job, todo, pool, lambda ds: say(
+                tick() + f"config {ds.attrs['configuration']} from the archive's final result: "
+                f"{result_objective(ds):.6g} {ds.attrs['status']}"))
+            self.done = dict(zip(self.owner, got, strict=True))
+        except BaseException as err:  # noqa: BLE001 (raised again in the main thread by ``results``)
+            self._error = err
+
+    def results(self) -> dict[int, object] | None:
+        """The re-solved results by slot index, once they are all done; None where nothing ran ahead."""
+        if self._thread is None:
+            return None
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self.done
+
+
 def _warm(slots: list[Slot], matches: dict[int, Match], paper: dict[int, Coarse], pool, contexts: Contexts,
-          say: Callable[[str], None]) -> dict[int, object]:
+          say: Callable[[str], None], ahead: Ahead | None = None) -> dict[int, object]:
     """The slots whose archive ships its search's final result, and whose paper start did not beat
-    the archive on the level: that result solved again on the final mesh (``resolve_job``) and
-    verified. Those that pass, by slot index; the others go to ``refine_chosen``."""
-    todo, owner = [], []
-    for i, sl in enumerate(slots):
-        m = matches[i]
-        if m.final is not None and not _paper_wins(m, paper[i]):
-            records = start_records(sl.starts, {}, -1, sl.spec.config.muscles)
-            todo.append(ResolveJob(contexts(sl.spec), m.final, records))
-            owner.append(i)
-    if not todo:
-        return {}
-    say(f"archive: {len(todo)} final result(s) of the archive solved again on the final mesh")
-    tick = ticker(len(todo))
-    done = search_map(resolve_job, todo, pool, lambda ds: say(
-        tick() + f"config {ds.attrs['configuration']} from the archive's final result: {result_objective(ds):.6g} "
-        f"{ds.attrs['status']}"))
+    the archive on the level: that result solved again on the final mesh (``resolve_job``; by
+    ``ahead`` where it ran ahead) and verified. Those that pass, by slot index; the others go to
+    ``refine_chosen``."""
+    keep = [i for i in range(len(slots)) if matches[i].final is not None and not _paper_wins(matches[i], paper[i])]
+    early = ahead.results() if ahead is not None else None
+    if early is not None:
+        done = {i: early[i] for i in keep}
+    else:
+        todo = [ResolveJob(contexts(slots[i].spec), matches[i].final, []) for i in keep]
+        if not todo:
+            return {}
+        say(f"archive: {len(todo)} final result(s) of the archive solved again on the final mesh")
+        tick = ticker(len(todo))
+        got = search_map(resolve_job, todo, pool, lambda ds: say(
+            tick() + f"config {ds.attrs['configuration']} from the archive's final result: "
+            f"{result_objective(ds):.6g} {ds.attrs['status']}"))
+        done = dict(zip(keep, got, strict=True))
     out = {}
-    for i, ds in zip(owner, done, strict=True):
+    for i, ds in done.items():
         if passed(ds):
             out[i] = ds
         else:
@@ -306,11 +351,12 @@ def _paper_wins(m: Match, paper: Coarse) -> bool:
 
 
 def rebuild_step(slots: list[Slot], matches: dict[int, Match], pool, contexts: Contexts,
-                 say: Callable[[str], None]) -> None:
+                 say: Callable[[str], None], ahead: Ahead | None = None) -> None:
     """The slots covered by an archive (``matches``, by slot index; each slot holds the paper's own
     coarse optimum, start 0): the paper start carried to the archive's level, then the archive's final
     result solved again on the final mesh where it ships one and the paper start does not beat it
-    (``_warm``), else the best on the level of the paper start and the archive's candidates refined
+    (``_warm``; ``ahead``: the re-solves started before the paper's starts), else the best on the level
+    of the paper start and the archive's candidates refined
     (its runner-up where it fails); verified and written with its source, one line per configuration
     saying where its optimum came from."""
     if not slots:
@@ -318,7 +364,7 @@ def rebuild_step(slots: list[Slot], matches: dict[int, Match], pool, contexts: C
     paper = _carry(slots, matches, pool, contexts, say)
     for i, sl in enumerate(slots):
         sl.starts.extend(matches[i].candidates)
-    results = _warm(slots, matches, paper, pool, contexts, say)
+    results = _warm(slots, matches, paper, pool, contexts, say, ahead)
     chosen, middle = {}, {}
     for i in (i for i in range(len(slots)) if i not in results):
         m = matches[i]  # the candidates in the final mesh's order; the paper start first only where it won
