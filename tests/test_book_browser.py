@@ -365,10 +365,11 @@ def test_every_figure_has_an_alt_text_from_its_caption_and_is_drawn_at_200_dpi()
             src = re.search(r'src="([^"]+)"', tag).group(1)
             alt = unescape(re.search(r'alt="([^"]*)"', tag).group(1)) if 'alt="' in tag else ""
             assert alt and not re.search(r"[0-9a-f]{16,}", alt), (p.name, src, alt)
-            width = re.search(r'width="(\d+)', tag)
+            width = re.search(r'width="(\d+)|width: (\d+)px', tag)  # myst-nb writes the retina size as a style
             path = (p.parent / src).resolve()
             if src.endswith(".png") and width and path.exists() and "_images" in src:
                 png_width = struct.unpack(">I", path.read_bytes()[16:20])[0]
-                assert png_width >= 1.9 * int(width.group(1)), (p.name, src, png_width, width.group(1))
+                shown_px = int(width.group(1) or width.group(2))
+                assert png_width >= 1.9 * shown_px, (p.name, src, png_width, shown_px)
                 shown += 1
     assert shown, "no figure found to check"

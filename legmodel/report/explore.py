@@ -84,11 +84,19 @@ def _figure_html(fig: go.Figure, config: dict | None = None, div_id: str | None 
                        auto_play=False, config={"typesetMath": False, "displaylogo": False, **(config or {})})
 
 
+#: plotly.js rejects an animation's promise, with no reason, when Pause interrupts it, and its buttons
+#: do not catch it: the page then logs an uncaught error. This handler drops exactly those.
+_QUIET_INTERRUPTS = ("<script>if (!window.legmodelQuiet) { window.legmodelQuiet = true;"
+                     " window.addEventListener('unhandledrejection', function (e) {"
+                     " if (e.reason === undefined) e.preventDefault(); }); }</script>")
+
+
 def html(fig: go.Figure, config: dict | None = None):
-    """A figure as HTML that uses the book's local plotly.js (no CDN); ``config``: plotly's options."""
+    """A figure as HTML that uses the book's local plotly.js (no CDN); ``config``: plotly's options.
+    An animation (a figure with frames) comes with the handler that keeps Pause from logging an error."""
     from IPython.display import HTML
 
-    return HTML(_figure_html(fig, config))
+    return HTML((_QUIET_INTERRUPTS if fig.frames else "") + _figure_html(fig, config))
 
 
 def slider_html(fig: go.Figure, label: str):
