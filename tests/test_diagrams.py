@@ -22,11 +22,14 @@ def test_each_diagram_names_its_parts():
 def _smallest_text_px(fig) -> float:
     """The smallest text of ``fig`` in screen pixels as the book shows it at 1280 px: figures are
     drawn at 100 dpi and shrunk to the text column where wider."""
+    import matplotlib.pyplot as plt
+
     from legmodel.report.plots import COLUMN_PX
 
     fig.canvas.draw()
     shrink = min(1.0, COLUMN_PX / (fig.get_figwidth() * 100))
     sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text().strip()]
+    plt.close(fig)
     return min(sizes) * 100 / 72 * shrink
 
 

@@ -132,6 +132,9 @@ def test_the_tornado_caption_names_what_the_tornado_draws(paper):
     assert "1 converged and failed a check of the verification (cross-hatched)" in said
     good_only = {**data, "points": points[:3]}
     assert "hollow" not in tornado_caption(good_only, paper)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
 
 
 @pytest.mark.slow

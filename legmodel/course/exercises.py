@@ -276,6 +276,15 @@ def check(chapter: str, number: int, value: object, params: dict) -> bool:
     return ok
 
 
+def _value(e: Exercise, params: dict) -> str:
+    """The reference value as the page shows it; where this page's selection lacks what it needs
+    (a configuration not shown), said so instead."""
+    try:
+        return f"{float(e.reference(params)):.6g}"
+    except (KeyError, FileNotFoundError):
+        return "(not computed on this page: it needs a configuration this page does not show)"
+
+
 def answer(ex: Exercise, params: dict) -> str:
     """The folded answer of the book's page: the reference value and the code that gets it."""
     return f"{ex.name} = {float(ex.reference(params)):.6g}, from `{ex.solution.splitlines()[-1]}`"
@@ -288,7 +297,7 @@ def section(chapter: str, params: dict) -> tuple[str, str]:
 
     exs = exercises_of(chapter)
     questions = "\n".join(f"{e.number}. **{e.title}** *({e.level}: {LEVELS[e.level]})*. {e.question}" for e in exs)
-    answers = "".join(f"<li>{escape(e.name)} = {float(e.reference(params)):.6g}, from "
+    answers = "".join(f"<li>{escape(e.name)} = {_value(e, params)}, from "
                       f"<code>{escape(e.solution.splitlines()[-1])}</code></li>" for e in exs)
     return questions, (f'<details class="answers"><summary><b>Answers (click to show)</b></summary>'
                        f'<ol start="{exs[0].number}">{answers}</ol></details>')

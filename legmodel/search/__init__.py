@@ -23,7 +23,8 @@ from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, Sta
 from .embedding import embed_result, embed_solution
 from .archive import DamagedUnit, UnitStore, archive_key, read_unit, search_key, unit_key, write_unit
 from .index import archive_index, candidate_files, kendall_tau, machine
-from .rebuild import ARCHIVES, Ahead, Match, archive_folders, covers, find, rebuild_step, shipped
+from .ahead import Ahead
+from .rebuild import ARCHIVES, Match, archive_folders, covers, find, rebuild_step, shipped
 from .deep import DEFAULT_STARTS, deep_search, distinct_optima, level_step, ranking_level
 
 __all__ = [

@@ -25,10 +25,11 @@ from ..ocp.problem import StageResult
 from ..results import cached_json, write_json
 from ..runtime.parallel import executor, in_process
 from ..runtime.progress import stamped, ticker
+from .ahead import Ahead
 from .groups import Contexts, Group, Slot, cached, todo
 from .jobs import FixedJob, JobContext, SeedJob, StartJob, fixed_job, rigid_job, search_map, seed_job, start_job
 from .ranking import REFINE_MAX
-from .rebuild import Ahead, Match, archive_folders, covers, find, rebuild_step, shipped
+from .rebuild import Match, archive_folders, covers, find, rebuild_step, shipped
 from .refinement import refine_step
 from .repair import repair_step
 from .starts import start_plan
