@@ -19,6 +19,9 @@ sphinx:
     offline: book/_ext
   config:
     html_favicon: "book/favicon.png"
+    # the figures are 200-dpi PNGs shown at half their pixels: Sphinx would wrap each in a link to
+    # the file, and a click would leave the page instead of opening the enlarge overlay
+    html_scaled_image_link: false
     html_context: {"default_mode": "light"}
     html_extra_path: ["book/_vendor"]
     mathjax_path: "../mathjax/tex-chtml.js"
