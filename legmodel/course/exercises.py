@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["Level", "Exercise", "EXERCISES", "exercises_of", "check", "answer", "section", "LEVELS"]
+__all__ = ["Level", "Exercise", "EXERCISES", "exercises_of", "check", "section", "LEVELS"]
 
 Level = Literal["read", "compute", "design"]
 #: The levels in the reader's words: what a student does at each.
@@ -283,11 +283,6 @@ def _value(e: Exercise, params: dict) -> str:
         return f"{float(e.reference(params)):.6g}"
     except (KeyError, FileNotFoundError):
         return "(not computed on this page: it needs a configuration this page does not show)"
-
-
-def answer(ex: Exercise, params: dict) -> str:
-    """The folded answer of the book's page: the reference value and the code that gets it."""
-    return f"{ex.name} = {float(ex.reference(params)):.6g}, from `{ex.solution.splitlines()[-1]}`"
 
 
 def section(chapter: str, params: dict) -> tuple[str, str]:

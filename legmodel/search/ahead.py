@@ -12,7 +12,7 @@ from .groups import Contexts, Slot
 from .jobs import ResolveJob, resolve_job, search_map
 from .refinement import result_objective
 
-__all__ = ["Ahead"]
+__all__ = ["Ahead", "resolve_all"]
 
 
 class Ahead:
@@ -37,12 +37,8 @@ class Ahead:
         self._thread.start()
 
     def _run(self, todo: list, pool, say: Callable[[str], None]) -> None:
-        tick = ticker(len(todo))
         try:
-            got = search_map(resolve_job, todo, pool, lambda ds: say(
-                tick() + f"config {ds.attrs['configuration']} from the archive's final result: "
-                f"{result_objective(ds):.6g} {ds.attrs['status']}"))
-            self.done = dict(zip(self.owner, got, strict=True))
+            self.done = dict(zip(self.owner, resolve_all(todo, pool, say), strict=True))
         except BaseException as err:  # noqa: BLE001 (raised again in the main thread by ``results``)
             self._error = err
 
@@ -54,3 +50,11 @@ class Ahead:
         if self._error is not None:
             raise self._error
         return self.done
+
+
+def resolve_all(todo: list[ResolveJob], pool, say: Callable[[str], None]) -> list:
+    """The archive's final results of ``todo`` solved again on the final mesh, one line each."""
+    tick = ticker(len(todo))
+    return search_map(resolve_job, todo, pool, lambda ds: say(
+        tick() + f"config {ds.attrs['configuration']} from the archive's final result: "
+        f"{result_objective(ds):.6g} {ds.attrs['status']}"))

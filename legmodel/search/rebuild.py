@@ -19,11 +19,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..model.spec import RunSpec, digest
-from ..runtime.progress import ticker
-from .ahead import Ahead
+from .ahead import Ahead, resolve_all
 from .archive import DamagedUnit, archive_key, read_unit
 from .groups import SOURCE_ATTR, Contexts, Slot
-from .jobs import ResolveJob, resolve_job, search_map
+from .jobs import ResolveJob
 from .ranking import MIDDLE_ITER, REFINE_MAX, Coarse, start_records
 from .refinement import carry, passed, refine_chosen, result_objective
 from .starts import StartPlan
@@ -282,11 +281,7 @@ def _warm(slots: list[Slot], matches: dict[int, Match], paper: dict[int, Coarse]
         if not todo:
             return {}
         say(f"archive: {len(todo)} final result(s) of the archive solved again on the final mesh")
-        tick = ticker(len(todo))
-        got = search_map(resolve_job, todo, pool, lambda ds: say(
-            tick() + f"config {ds.attrs['configuration']} from the archive's final result: "
-            f"{result_objective(ds):.6g} {ds.attrs['status']}"))
-        done = dict(zip(keep, got, strict=True))
+        done = dict(zip(keep, resolve_all(todo, pool, say), strict=True))
     out = {}
     for i, ds in done.items():
         if passed(ds):
