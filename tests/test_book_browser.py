@@ -167,7 +167,7 @@ OVERFLOWING = """() => {
     while (c && c !== document.body && getComputedStyle(c).overflowX === 'visible') c = c.parentElement;
     return c || document.body; };
   document.querySelectorAll('.bd-article table, .bd-article .cell_output pre').forEach((el) => {
-    if (el.closest('.highlight')) return;  // a code listing scrolls sideways in its own box, on purpose
+    if (el.closest('.text_html .highlight')) return;  // a code listing scrolls sideways; printed text wraps
     const c = box(el);
     if (c.scrollWidth > c.clientWidth + 2)
       out.push([el.tagName + ' ' + (el.innerText || '').slice(0, 40).replace(/\\s+/g, ' '),
