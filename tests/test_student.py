@@ -9,6 +9,8 @@ from legmodel.book.student import student_notebook
 from legmodel.course.exercises import EXERCISES, LEVELS, check, exercises_of, section
 
 PARAMS = {"amplitude": 0.3, "swing_time": 0.5, "pendulum_segments": 30}
+#: The chapters whose exercises need no result file (``course.drills_model``).
+MODEL_ONLY = ("pendulum", "modelling", "trajectory_optimisation")
 
 
 def test_every_exercise_is_graded_numbered_and_names_what_its_solution_sets():
@@ -35,8 +37,8 @@ def test_the_page_shows_questions_with_levels_and_folds_the_answers():
 
 
 def test_a_chapter_without_exercises_is_refused_naming_those_with():
-    with pytest.raises(ValueError, match="'explore' has no graded exercises; choose one of modelling, pendulum"):
-        student_notebook("explore", "/tmp")
+    with pytest.raises(ValueError, match="'glossary' has no graded exercises; choose one of beyond, explore, fidelity"):
+        student_notebook("glossary", "/tmp")
 
 
 def _run(path, tmp_path) -> str:
@@ -65,7 +67,14 @@ def test_every_chapter_s_student_notebook_passes_with_the_reference_solutions(tm
     cannot run without them)."""
     from legmodel.book import defaults, results_dir
 
-    if chapter in ("results", "search") and not (results_dir(defaults(quick=True)) / "summary.json").exists():
+    if chapter not in MODEL_ONLY and not (results_dir(defaults(quick=True)) / "summary.json").exists():
         pytest.skip("the quick build's results are not computed (make book QUICK=1)")
     printed = _run(student_notebook(chapter, tmp_path, solved=True, quick=True), tmp_path)
     assert printed.count("✓") == len(exercises_of(chapter)), printed
+
+
+def test_the_course_has_enough_exercises_at_every_level():
+    """The issue's floor: 40 graded exercises, 15 of which change a parameter or ask for code."""
+    levels = [e.level for e in EXERCISES]
+    assert len(levels) >= 40 and levels.count("design") >= 15 and levels.count("read") >= 5
+    assert len({e.chapter for e in EXERCISES}) >= 9  # every chapter with a notebook has some

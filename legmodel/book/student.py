@@ -8,6 +8,7 @@ says how far off the student's value is. No answer is written into it.
 from __future__ import annotations
 
 import json
+import re
 import uuid
 from pathlib import Path
 
@@ -36,15 +37,19 @@ def student_notebook(chapter: str, out: str | Path, solved: bool = False, quick:
     setup = [c for c in source["cells"] if c["cell_type"] == "code"][1]
     params = check_parameters(chapter, {}, quick)
     lines = "\n".join(f"{k} = {v!r}" for k, v in params.items())
-    folder_line = ', results_folder=str(out)' if "out = compute(" in "".join(setup["source"]) else ""
+    # a chapter that shows results passes its folder and the book's accessors to the checks
+    # (``course.drills_studies``); the parameters are taken before the setup, which may reuse a name
+    shows = re.search(r"^out = (book\.)?compute\(", "".join(setup["source"]), re.M)
+    after = ("import legmodel.book\n\nchapter_params.update(results_folder=str(out), book=legmodel.book)\n"
+             if shows else "")
     cells = [_cell("markdown", f"# Exercises: {chapter}\n\nFill in each blank and run the check under it: it "
                                "computes the answer itself and says how far off yours is. The levels: "
                    + "; ".join(f"*{k}*, {v}" for k, v in LEVELS.items()) + "."),
              {**_cell("code", "# Parameters (the book's" + (" quick build's" if quick else "") + ")\n" + lines),
               "metadata": {"tags": ["parameters"]}},
+             _cell("code", f"chapter_params = dict({', '.join(f'{k}={k}' for k in params)})"),
              {**_cell("code", "".join(setup["source"]))},
-             _cell("code", "from legmodel.course.exercises import check\n\n"
-                           f"chapter_params = dict({', '.join(f'{k}={k}' for k in params)}{folder_line})")]
+             _cell("code", after + "from legmodel.course.exercises import check")]
     for e in exs:
         cells.append(_cell("markdown", f"## {e.number}. {e.title} ({e.level})\n\n{e.question}"))
         cells.append(_cell("code", e.solution if solved else e.blank))

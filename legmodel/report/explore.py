@@ -15,6 +15,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from ..model.params import ActuatorParams
+from ..studies.sweep import largest_change
 from .plots import colour
 
 __all__ = ["other_optimum", "slider_figure", "html", "slider_html", "live_explorer", "step_table", "influence",
@@ -218,17 +219,6 @@ def step_table(data: dict, weight: str, bounds: Mapping[str, ActuatorParams] | N
 
 #: A weight whose sweep moves no configuration's E_total by more than this fraction barely matters.
 BARELY = 0.01
-
-
-def largest_change(data: dict, weight: str) -> tuple[str, float]:
-    """The configuration whose E_total ``weight`` moves most over the sweep, and by what fraction
-    of its value at the paper's weight (converged points only)."""
-    points = [p for p in data["points"] if p["weight"] == weight and p["converged"]]
-    ref = data["base_weights"][weight]
-    base = {p["config"]: p["E_total"] for p in points if p["value"] == ref}
-    change = {c: max(abs(p["E_total"] / base[c] - 1) for p in points if p["config"] == c) for c in base}
-    worst = max(change, key=change.get)
-    return worst, change[worst]
 
 
 def influence(data: dict, weight: str) -> str:

@@ -30,7 +30,7 @@ from ..solve.stages import stage_problem
 from .protocol import SEARCH, Setting, Study
 
 __all__ = ["SWEPT", "FACTORS", "sweep_jobs", "sweep_segments", "run_sweep", "solve_point", "energies_at", "point_job",
-           "cached_problem", "from_setting", "planned", "STUDY"]
+           "cached_problem", "largest_change", "from_setting", "planned", "STUDY"]
 
 #: The weights on the sliders and the factors applied to their paper values.
 SWEPT = ("w_time", "w_zmp", "w_delta_ma")
@@ -195,6 +195,17 @@ def energies_at(data: dict, weight: str, value: float) -> dict[str, float]:
     """E_total per configuration at one slider value."""
     return {p["config"]: p["E_total"] for p in data["points"]
             if p["weight"] == weight and np.isclose(p["value"], value)}
+
+
+def largest_change(data: dict, weight: str) -> tuple[str, float]:
+    """The configuration whose E_total ``weight`` moves most over the sweep, and by what fraction
+    of its value at the paper's weight (converged points only)."""
+    points = [p for p in data["points"] if p["weight"] == weight and p["converged"]]
+    ref = data["base_weights"][weight]
+    base = {p["config"]: p["E_total"] for p in points if p["value"] == ref}
+    change = {c: max(abs(p["E_total"] / base[c] - 1) for p in points if p["config"] == c) for c in base}
+    worst = max(change, key=change.get)
+    return worst, change[worst]
 
 
 def from_setting(setting: Setting, pool: Executor | None, progress: Callable[[str], None] | None, inputs: dict) -> dict:
