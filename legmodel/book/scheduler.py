@@ -13,13 +13,14 @@ from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 
+from ..runtime.priority import urgency
 from ..runtime.progress import phase, phase_over
 from ..studies.protocol import SEARCH, Setting, Study, needed, ordered
 from .notebooks import NOTEBOOKS
 from .params import setting_for
 from .registry import REGISTRY
 
-__all__ = ["compute", "run_steps", "planned_jobs", "study", "whole_lines"]
+__all__ = ["compute", "run_steps", "planned_jobs", "study", "whole_lines", "chain_lengths"]
 
 
 def compute(params: dict, jobs: int | None = None, progress: Callable[[str], None] | None = print,
@@ -56,6 +57,7 @@ def run_steps(steps: Sequence[Study], setting: Setting, pool: object | None,
     are its ``inputs``); a step whose input failed is not started. Returns the results by step;
     raises the first failure once every step that could run has finished."""
     order = ordered(steps)
+    chains = chain_lengths(order)
     say = progress or (lambda _: None)
     results: dict[str, object] = {}
     failed: dict[str, BaseException] = {}
@@ -72,7 +74,7 @@ def run_steps(steps: Sequence[Study], setting: Setting, pool: object | None,
                 waiting.remove(s)
                 say(f"book: solves, {s.name}: {s.title}")
                 inputs = {a: results[a] for a in s.after}
-                running[threads.submit(_step, s, setting, pool, progress, inputs)] = s
+                running[threads.submit(_step, s, setting, pool, progress, inputs, chains[s.name])] = s
             if not running:
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -95,12 +97,28 @@ class _Skipped(Exception):
     """A step not started because a step it runs after failed."""
 
 
+def chain_lengths(order: Sequence[Study]) -> dict[str, float]:
+    """Each step's urgency on the shared pool: the number of steps in the longest chain of steps
+    that wait on each other through it (what runs before it, it, what runs after it), less a
+    fraction by its place in ``order`` among equals. The jobs of the longest chain go first: its
+    rounds of solves wait on each other, while the other steps' jobs can fill any core."""
+    before: dict[str, int] = {}
+    for s in order:  # ``order`` has every step after those it runs after
+        before[s.name] = 1 + max((before[a] for a in s.after), default=0)
+    below: dict[str, int] = {}
+    for s in reversed(order):
+        below[s.name] = 1 + max((below[t.name] for t in order if s.name in t.after), default=0)
+    return {s.name: before[s.name] + below[s.name] - 1 - i / (len(order) + 1) for i, s in enumerate(order)}
+
+
 def _step(s: Study, setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
-          inputs: Mapping[str, object]) -> object:
-    """One step in its own thread, counted in the build's account under its name."""
+          inputs: Mapping[str, object], level: float = 0.0) -> object:
+    """One step in its own thread, counted in the build's account under its name, its jobs on the
+    shared pool at its ``level`` of urgency (``chain_lengths``)."""
     phase(s.name)
     try:
-        return s.compute(setting, pool, progress, inputs)
+        with urgency(level):
+            return s.compute(setting, pool, progress, inputs)
     finally:
         phase_over()
 

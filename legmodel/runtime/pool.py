@@ -25,6 +25,7 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 
 from .lifeline import start_server, worker_started
+from .priority import PriorityPool
 
 __all__ = ["process_pool", "kill_workers"]
 
@@ -37,22 +38,24 @@ _LIVE: list[ProcessPoolExecutor] = []
 
 
 @contextlib.contextmanager
-def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
-    """A pool of ``workers`` processes, each forked from the clean forkserver process; on leaving,
-    waits for its jobs, or after an exception kills its workers."""
+def process_pool(workers: int) -> Iterator[PriorityPool]:
+    """A pool of ``workers`` processes, each forked from the clean forkserver process, that runs the
+    most urgent waiting job first (``priority``); on leaving, waits for its jobs, or after an
+    exception kills its workers."""
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(PRELOAD)
     start_server(context)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=worker_started)
+    fed = PriorityPool(pool, workers)
     _LIVE.append(pool)
     try:
-        yield pool
+        yield fed
     except BaseException:
         _kill(pool)
-        pool.shutdown(wait=True, cancel_futures=True)
+        fed.shutdown(wait=True, cancel_futures=True)
         raise
     else:
-        pool.shutdown(wait=True)
+        fed.shutdown(wait=True)
     finally:
         _LIVE.remove(pool)
 

@@ -7,6 +7,7 @@ import threading
 from collections.abc import Callable
 
 from ..runtime.parallel import in_process
+from ..runtime.priority import carrying_urgency
 from ..runtime.progress import ticker
 from .groups import Contexts, Slot
 from .jobs import ResolveJob, resolve_job, search_map
@@ -33,7 +34,7 @@ class Ahead:
         todo = [ResolveJob(contexts(slots[i].spec), matches[i].final, []) for i in self.owner]
         say(f"archive: {len(todo)} final result(s) of the archive solved again on the final mesh, beside the "
             "paper's own starts")
-        self._thread = threading.Thread(target=self._run, args=(todo, pool, say), daemon=True)
+        self._thread = threading.Thread(target=carrying_urgency(self._run), args=(todo, pool, say), daemon=True)
         self._thread.start()
 
     def _run(self, todo: list, pool, say: Callable[[str], None]) -> None:
