@@ -197,3 +197,24 @@ def test_a_joint_limit_broken_between_the_points_is_held_there_and_solved_again(
     assert np.sum(strict.nlp.lbg == -LIMIT_HULL_RAD) > 0
     assert "solved again with eq. (43) held there" in lines[0]
     assert more[0].objective >= r.objective - 1e-6 * abs(r.objective)  # more constraints: not lower
+
+
+def test_the_limits_re_solve_has_its_budget_and_a_failed_one_leaves_the_result(monkeypatch):
+    """The re-solve with eq. (43) between the points stops at ``LIMITS_ITER`` (config 4 with
+    pretension crept to the 3,000-iteration cap without converging); then the result stands."""
+    from types import SimpleNamespace
+
+    from legmodel.ocp import verify
+    from legmodel.solve import stages
+
+    seen = {}
+    monkeypatch.setattr(verify, "limits_broken", lambda p, sol: 3.1e-3)
+    monkeypatch.setattr(stages, "stage_problem", lambda *a, **k: "strict")
+    monkeypatch.setattr(stages, "refine", lambda *a, **k: seen.update(k) or SimpleNamespace(
+        success=False, status="Maximum_Iterations_Exceeded"))
+    problem = SimpleNamespace(limits_between=False, stage="codesign", N=50, gamma_fixed=None)
+    last = SimpleNamespace(success=True, solution=None, objective=203.4)
+    lines = []
+    same, more = stages.limits_step(spec(4, ProblemSettings()), problem, last, lambda tag: None, lines.append)
+    assert seen["budget"] == stages.LIMITS_ITER <= 1000 and same is problem and more == []
+    assert "the result stands" in lines[-1]

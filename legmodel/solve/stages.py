@@ -26,7 +26,7 @@ from ..ocp.problem import Guess, StageProblem, StageResult
 
 __all__ = ["refine", "release", "switched_off", "rigid_guess", "actuator_guess", "retimed",
            "estimated_design", "stage_problem", "fixed_stage", "continue_mesh", "scale_from", "TABLE_III", "Log",
-           "limits_step"]
+           "limits_step", "LIMITS_ITER"]
 
 #: Where a solve writes its IPOPT log: a name suffix -> a path, or None for no log.
 Log = Callable[[str], "Path | None"]
@@ -283,6 +283,14 @@ def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log
     return problem, stages
 
 
+#: Iteration budget of the re-solve with eq. (43) held between the points. It starts at a converged
+#: point with a few rows more; those that converged took 31-542 iterations (the prediction's configs
+#: 0, 3 and 4, 10 segments), while config 4 with periodic pretension on 50 segments crept through
+#: ten rounds of approach and polish (2,000 iterations, 25 core-minutes, the book's longest solve)
+#: without converging. Past the budget the result stands, as after any failed re-solve.
+LIMITS_ITER = 800
+
+
 def limits_step(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: Log,
                 progress: Callable[[str], None] | None) -> tuple[StageProblem, list[StageResult]]:
     """The final solve again with eq. (43) held between the points (``path.limits_between``) where
@@ -306,7 +314,7 @@ def limits_step(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: 
                  "held there")
     name = f"{problem.stage}-{problem.N}-limits"
     r = refine(strict, r_last.solution, scale_from(r_last), lambda tag: log(name + tag), progress,
-               converged_start=True)
+               converged_start=True, budget=LIMITS_ITER)
     if not r.success:
         if progress is not None:
             progress(f"  the re-solve with the limits held between the points ended {r.status}: the result stands")
