@@ -373,3 +373,12 @@ def test_every_figure_has_an_alt_text_from_its_caption_and_is_drawn_at_200_dpi()
                 assert png_width >= 1.9 * shown_px, (p.name, src, png_width, shown_px)
                 shown += 1
     assert shown, "no figure found to check"
+
+
+def test_no_figure_is_too_small_to_read_at_the_column_width():
+    """Every figure shown was measured in its kernel (``report.legibility``): none says under it that
+    its smallest text is under 9 px where the book shows it."""
+    from legmodel.report.legibility import ILLEGIBLE
+
+    small = [(p.name, m) for p in pages() for m in re.findall(ILLEGIBLE + r"[^<]*", unescape(p.read_text()))]
+    assert not small, small

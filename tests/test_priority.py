@@ -44,7 +44,7 @@ def test_results_and_errors_come_back_and_a_cancelling_shutdown_cancels_what_wai
     assert ok.cancelled() and bad.cancelled() and late.cancelled()
     pool = PriorityPool(ThreadPoolExecutor(2), workers=2)
     assert pool.submit(pow, 2, 10).result(5) == 1024
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="invalid literal"):
         pool.submit(int, "x").result(5)
     pool.shutdown()
 

@@ -75,6 +75,9 @@ def crisp_figures() -> None:
     from matplotlib_inline.backend_inline import set_matplotlib_formats
 
     set_matplotlib_formats("retina")
+    from .legibility import watch
+
+    watch()  # a figure whose text is too small at its shown size says so under it
 
 
 def header(params: dict) -> str:
