@@ -121,7 +121,8 @@ def test_the_table_prices_the_holds_and_the_answer_names_passive_muscles():
     text = holds.answer([one, two], data)
     assert "Holding the bottom of each of the 9 squats 2 s costs config 1 +120 J (+300 %), config 2 +115 J" in text
     assert "config 2 needs the least energy (150 J)" in text
-    assert "VAS stays passive (n at its bound) in config 1." in text and "leaves its bound" in text
+    assert "VAS stays passive (n at its bound) in config 1." in text
+    assert "VAS leaves its bound (an active tension) in config 2 (n/n_max 1.000 without, 0.000 with)." in text
     assert "(indicative)" not in text
     assert holds.cost_s(data) == pytest.approx(4 * 2.5 + 2 * 1.0)
     data["rows"][1]["with"] = _rec(150.0, passed=False, E_holds=90.0)

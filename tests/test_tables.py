@@ -100,7 +100,9 @@ def test_the_stage_notes_explain_only_what_the_stage_table_holds():
               {"stage": "codesign", "segments": 50}]
     said = stage_notes({0: result(coarse[:1]), 2: result(coarse)})
     assert "searched in this build" in said and "config 0, has no design" in said
-    assert "held" not in said and "rebuilt" not in said and "repair" not in said
+    assert "held" not in said and "rebuilt" not in said and "repair" not in said and "nothing is refined" not in said
+    one_mesh = stage_notes({2: result(coarse[:2])})  # the quick build: no finer mesh, so nothing refined
+    assert "the only one of this build: nothing is refined" in one_mesh and "finer meshes" not in one_mesh
     held = [{"stage": "codesign", "segments": 50, "held": ["GAS"], "held_gradient": 3e-7}]
     said = stage_notes({2: result(held, optimum_source="archive:abc"), 1: result(held, seeded_from="2")})
     assert "Config 2 was rebuilt from the search's archive" in said and "searched in this build" not in said
@@ -121,4 +123,4 @@ def test_the_diagnostics_summary_says_what_holds_and_what_does_not():
     assert "configs 0, 2 every constraint holds" in said and "0.4 s at the shortest" in said
     assert "unverified" not in said and "fine grid the energy balance" not in said
     said = diagnostics_summary({0: entry(True, [0.5], 1e-6), 2: entry(False, [0.6], 0.97)})
-    assert "config 0 every" in said and "Config 2 failed a check" in said and "off by up to 0.97" in said
+    assert "config 0 every" in said and "Config 2 failed a check" in said and "off by up to 97 % of the energy" in said

@@ -194,13 +194,14 @@ MODELLING: tuple[Exercise, ...] = (
              lambda prm: _com_x(POSE), rtol=1e-6),
     Exercise("modelling", 7, "design", "Lean forward",
              "Change the ankle angle of the pose from -0.3 to -0.6 rad (angles are counter-clockwise positive, "
-             "so the shank leans further forward) and compute the centre of mass's x again. How far is it now "
-             "from the toe, and which way would accelerating the load forward move the ZMP?",
+             "so the shank leans further forward) and compute the centre of mass's x again (the check reads it). "
+             "Then say how far it is from the toe (0.4 m), and which way accelerating the load forward would move "
+             "the ZMP.",
              "x_com_lean = ...  # [m]", "x_com_lean = float(lm.com(np.array([-0.6, 0.7, -0.6]))[0])",
              "x_com_lean", lambda prm: _com_x((-0.6, 0.7, -0.6)), rtol=1e-6),
     Exercise("modelling", 8, "compute", "GAS's pull",
              "GAS has Table II's radii r = (-0.075, -0.035, 0) m. Stretched by 1 cm at k = 2.5e4 N/m, what "
-             "torque does it put on the ankle [N m], eq. (7): τ = -r k Δ? "
+             "torque does it put on the ankle [N m], eq. (11): τ = -r k Δ? "
              "(`from legmodel.model.actuators import actuator_torque, muscle`.)",
              "tau_ankle_gas = ...  # [N m]",
              "from legmodel.model.actuators import actuator_torque, muscle\n\n"

@@ -96,8 +96,8 @@ def _variant_largest(params: dict) -> float:
 
 FIDELITY: tuple[Exercise, ...] = (
     Exercise("fidelity", 5, "read", "The fitted depth",
-             "By what factor does the fit under the summed cost scale our squats' depth (the table of its "
-             "evaluations, the last row)?",
+             "By what factor does the fit under the summed cost scale our squats' depth at its best evaluation "
+             "(`cal['sum']['best']`, the one nearest the paper's point; the table lists every evaluation)?",
              "depth_fit = ...", "depth_fit = cal['sum']['best']['changes']['depth']", "depth_fit", _depth,
              rtol=1e-4),
     Exercise("fidelity", 6, "design", "The strongest unknown, by code",

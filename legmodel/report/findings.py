@@ -137,7 +137,7 @@ def _gas(summary: Mapping[str, Mapping], quick: bool) -> Claim | None:
                + (", so configs 1 and 2 end as the same machine: the SEAs and VAS" if same else "")
                + ". The search chapter maps what a stiff GAS costs config 2 here; the chapter beyond the paper "
                "asks which tasks make GAS pay.")
-    paper = ("GAS carries energy from the knee to the ankle, which makes config 2 best; it draws "
+    paper = ("GAS carries most of the muscles' energy (the ranking is the claim above): it draws "
              + ", ".join(f"{v:g} %" for c, v in GAS_POWER_SHARE.items() if str(c) in with_gas)
              + " of the MAs' power in configs " + ", ".join(str(c) for c in GAS_POWER_SHARE if str(c) in with_gas))
     return Claim("GAS", paper, ours, verdict, why, ("generated/search", "How global are the optima?"))

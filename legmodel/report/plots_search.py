@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import LogNorm
 
-__all__ = ["plot_basins", "plot_landscape", "plot_levels", "KIND_STYLE"]
+__all__ = ["plot_basins", "basins_caption", "plot_landscape", "plot_levels", "KIND_STYLE"]
 
 #: Marker and colour per kind of start.
 KIND_STYLE = {"paper": ("o", "#4c4c4c"), "design": ("s", "#1f77b4"), "motion": ("^", "#ff7f0e"),
@@ -44,14 +44,36 @@ def plot_basins(table: pd.DataFrame) -> plt.Figure:
         ax.set_xticks(range(len(configs)), [f"config {c}" for c in configs])
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    drawn = table[table.converged].kind
-    kinds = {"seed" if k.startswith("from") else k for k in drawn}  # only the kinds drawn
+    kinds = _drawn_kinds(table)  # only the kinds drawn
     handles = [plt.Line2D([], [], ls="", marker=m, color=c, label=k if k != "seed" else "from another config")
                for k, (m, c) in KIND_STYLE.items() if k in kinds]
     handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", mec="black", ms=10, label="refined further"),
                 plt.Line2D([], [], ls="", marker="*", color="gold", mec="black", ms=14, label="reported")]
     fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=9, frameon=False)
     return fig
+
+
+#: What each kind of start is, in the caption's words.
+KIND_WORDS = {"paper": "Table III's design on the motion of stage (c), the paper's own pipeline",
+              "design": "other starting designs on that motion",
+              "motion": "the motion retimed task by task with a drawn design",
+              "seed": "another configuration's best coarse optimum where it is a point of this one"}
+
+
+def _drawn_kinds(table: pd.DataFrame) -> set[str]:
+    return {"seed" if k.startswith("from") else k for k in table[table.converged].kind}
+
+
+def basins_caption(table: pd.DataFrame) -> str:
+    """Figure 1's caption, naming only the kinds of start ``plot_basins`` draws."""
+    kinds = _drawn_kinds(table)
+    named = "; ".join(f"*{'from another config' if k == 'seed' else k}*, {KIND_WORDS[k]}" for k in KIND_WORDS
+                      if k in kinds)
+    return ("**Figure 1.** Every converged start of the search on the coarse mesh, one column per configuration, "
+            f"marked by the kind of start: {named}. Left: its objective, in per cent above the configuration's best "
+            "start. Right: the same starts' E_total, in per cent above the lowest E_total among them; an optimum can "
+            "be best in objective and not in energy when it is faster. Click to enlarge. The table below counts them, "
+            "one column per configuration.")
 
 
 def plot_landscape(data: dict, paper: tuple[float, float | None] | None = None) -> plt.Figure:

@@ -145,10 +145,13 @@ def stage_notes(results: dict) -> str:
     out = ["The table lists the solver stages of each reported result, in the order they ran; *dual inf.* is the "
            "first-order optimality error of the stage as solved."]
     if searched:
+        meshes = {s.get("segments") for c in searched for s in stages[c]}
+        refined = len(meshes - {None}) > 1  # a one-mesh build (the quick one) refines nothing
         out.append(f"For {configs(searched)}, searched in this build: stages (a)-(c) and the co-design on the coarse "
-                   "mesh, then the co-design refined on the finer meshes"
-                   + ("; the baseline, config 0, has no design, so its stage (c) is refined instead" if 0 in searched
-                      or "0" in searched else "") + ".")
+                   + ("mesh, then the co-design refined on the finer meshes"
+                      + ("; the baseline, config 0, has no design, so its stage (c) is refined instead"
+                         if 0 in searched or "0" in searched else "") if refined else
+                      "mesh, the only one of this build: nothing is refined") + ".")
     if again:
         out.append(f"{configs(again).capitalize()} {'was' if len(again) == 1 else 'were'} rebuilt from the search's "
                    "archive: its stages solve the archive's final result again on the final mesh with this code; "
@@ -261,7 +264,7 @@ def diagnostics_summary(summary: dict[int, dict]) -> str:
             if "fine_grid_relative_residual" in ver[c].get("energy_balance", {})]
     if fine and max(fine) > 0.1:
         out.append(f"Between the points the interpolant is only approximate: on the fine grid the energy balance is "
-                   f"off by up to {max(fine):.2g} of the energy turned over, so read power traces between the "
+                   f"off by up to {100 * max(fine):.2g} % of the energy turned over, so read power traces between the "
                    "points as the mesh's resolution, not as physics.")
     return " ".join(out)
 

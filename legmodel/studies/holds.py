@@ -206,8 +206,9 @@ def table(data: dict) -> list[HoldsRow]:
     return out
 
 
-def _passive(m: str, done: list[HoldsRow]) -> str:
-    """Whether muscle ``m`` stays at its bound, becomes passive or leaves it with the holds."""
+def _passive(m: str, done: list[HoldsRow], n_max: dict[str, float]) -> str:
+    """Whether muscle ``m`` stays at its bound, becomes passive or leaves it with the holds; where it
+    moves, by how much (n / n_max without and with: a figure on a log axis cannot show 0.98 from 1)."""
     have = [r for r in done if m in r.passive]
     if not have:
         return f" {m} is in none of these configurations."
@@ -218,7 +219,9 @@ def _passive(m: str, done: list[HoldsRow]) -> str:
         key = ("stays passive (n at its bound)" if now and before else
                "becomes passive (n at its bound only with the holds)" if now else
                "leaves its bound (an active tension)" if before else "stays off its bound")
-        groups[key].append(r.config + ("" if r.passed else " (indicative)"))
+        moved = "" if now == before else (f" (n/n_max {r.n_without[m] / n_max[r.config]:.3f} without, "
+                                          f"{r.n[m] / n_max[r.config]:.3f} with)")
+        groups[key].append(r.config + moved + ("" if r.passed else " (indicative)"))
     return "".join(f" {m} {key} in config{'s' * (len(cs) > 1)} {', '.join(cs)}." for key, cs in groups.items() if cs)
 
 
@@ -238,7 +241,7 @@ def answer(rows: list[HoldsRow], data: dict, muscles: tuple[str, ...] = ("VAS", 
                  "for the moves than the one without.")
     best = min(done, key=lambda r: r.E_with)
     text += f" With the holds config {best.config} needs the least energy ({best.E_with:.3g} J){mark(best)}."
-    text += "".join(_passive(m, done) for m in muscles) + left_out(rows, done)
+    text += "".join(_passive(m, done, data["n_max"]) for m in muscles) + left_out(rows, done)
     return "**Answer.** " + text
 
 
