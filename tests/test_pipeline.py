@@ -218,3 +218,33 @@ def test_the_limits_re_solve_has_its_budget_and_a_failed_one_leaves_the_result(m
     same, more = stages.limits_step(spec(4, ProblemSettings()), problem, last, lambda tag: None, lines.append)
     assert seen["budget"] == stages.LIMITS_ITER <= 1000 and same is problem and more == []
     assert "the result stands" in lines[-1]
+
+
+def test_a_re_solve_from_nearby_stops_after_a_first_approach_that_is_not_even_acceptable():
+    """``refine(near_first=True)``: a first approach at its cap without the acceptable level ends the
+    loop (config 4 with pretension crept 3,000 iterations from there); an acceptable one goes on."""
+    from legmodel.ocp.problem import StageResult
+    from legmodel.solve.stages import refine
+
+    class Problem:
+        settings = ProblemSettings()
+
+        def __init__(self, statuses):
+            self.statuses, self.calls = list(statuses), 0
+
+        def solve(self, guess, log_file=None, options=None, objective_scale=None, progress=None):
+            self.calls += 1
+            status = self.statuses.pop(0)
+            return StageResult(stage="codesign", status=status, success=status == "Solve_Succeeded",
+                               iterations=options["max_iter"],
+                               wall_s=1.0, objective=1.0, infeasibility=0.0, dual_infeasibility=0.0, solution=None)
+
+    creeping = Problem(["Maximum_Iterations_Exceeded"] * 8)
+    lines = []
+    r = refine(creeping, None, 1.0, lambda tag: None, lines.append, converged_start=True, budget=800,
+               near_first=True)
+    assert creeping.calls == 1 and not r.success and "not continued" in lines[-1]
+    nearly = Problem(["Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded", "Maximum_Iterations_Exceeded",
+                      "Solve_Succeeded"])
+    assert refine(nearly, None, 1.0, lambda tag: None, None, converged_start=True, budget=800,
+                  near_first=True).success and nearly.calls == 4

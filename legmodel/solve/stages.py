@@ -142,7 +142,8 @@ def scale_from(previous: StageResult) -> float:
 
 def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Callable[[str], Path | None],
            progress: Callable[[str], None] | None = None, before: StageResult | None = None,
-           converged_start: bool = False, budget: int | None = None, polish_first: bool = False) -> StageResult:
+           converged_start: bool = False, budget: int | None = None, polish_first: bool = False,
+           near_first: bool = False) -> StageResult:
     """One mesh-refinement solve, warm-started from an interpolated solution.
 
     IPOPT's inertia check regularises the Hessian in nearly every iteration on this problem: it
@@ -160,6 +161,8 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
     ``polish_first``: ``start`` is an optimum of this very problem (an archive's result solved again),
     so the first attempt is the polish, whose barrier parameter stays small: from config 3's optimum on
     50 segments (83.0138) the continued approach raised it and ended at another, 83.0273.
+    ``near_first``: give up when the first approach ends neither converged nor at IPOPT's acceptable
+    level (``limits_step``: the start solves a problem a few rows away).
     """
     budget, st = budget or problem.settings.max_iter, problem.settings
     spent, iters, result = 0.0, 0, None
@@ -173,6 +176,10 @@ def refine(problem: StageProblem, start: Guess, objective_scale: float, log: Cal
                                options=opts, objective_scale=objective_scale, progress=progress)
         spent, iters, k = spent + result.wall_s + result.build_s, iters + result.iterations, k + 1
         if result.success:
+            break
+        if near_first and k == k0 + 1 and result.status != "Solved_To_Acceptable_Level":
+            if progress is not None:
+                progress(f"  {result.status} (approach), not even at the acceptable level: not continued")
             break
         if not polish or (base is not None and result.objective < base.objective and result.infeasibility < 1e-4):
             base = result  # the next attempt starts from the better of the two ends
@@ -285,9 +292,12 @@ def continue_mesh(spec: RunSpec, problem: StageProblem, r_last: StageResult, log
 
 #: Iteration budget of the re-solve with eq. (43) held between the points. It starts at a converged
 #: point with a few rows more; those that converged took 31-542 iterations (the prediction's configs
-#: 0, 3 and 4, 10 segments), while config 4 with periodic pretension on 50 segments crept through
-#: ten rounds of approach and polish (2,000 iterations, 25 core-minutes, the book's longest solve)
-#: without converging. Past the budget the result stands, as after any failed re-solve.
+#: 0, 3 and 4, 10 segments), each at least at IPOPT's acceptable level after its first approach (31,
+#: 61, 120 iterations), while config 4 with periodic pretension on 50 segments crept through its
+#: first 300 iterations and then ten more rounds of approach and polish to the 3,000-iteration cap
+#: (39 core-minutes, the book's longest solve) without converging. So the re-solve stops after a first
+#: approach that is not even acceptable (``refine``'s ``near_first``), else at this budget; then the
+#: result stands, as after any failed re-solve.
 LIMITS_ITER = 800
 
 
@@ -314,7 +324,7 @@ def limits_step(spec: RunSpec, problem: StageProblem, r_last: StageResult, log: 
                  "held there")
     name = f"{problem.stage}-{problem.N}-limits"
     r = refine(strict, r_last.solution, scale_from(r_last), lambda tag: log(name + tag), progress,
-               converged_start=True, budget=LIMITS_ITER)
+               converged_start=True, budget=LIMITS_ITER, near_first=True)
     if not r.success:
         if progress is not None:
             progress(f"  the re-solve with the limits held between the points ended {r.status}: the result stands")
