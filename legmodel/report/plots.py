@@ -171,7 +171,7 @@ def _task_boundaries(ax: plt.Axes, ds: xr.Dataset) -> None:
         ax.axvline(t, color="0.85", lw=0.7, zorder=0)
 
 
-def _rows(n: int, cols: int, height: float = 1.9, width: float = 9.0):
+def _rows(n: int, cols: int, height: float = 1.9, width: float = FIGURE_WIDTH_IN):
     return plt.subplots(n, cols, figsize=(width, height * n + 0.4), squeeze=False, sharex="row",
                         layout="constrained")
 
@@ -264,7 +264,7 @@ def plot_torques(results: Mapping[int, xr.Dataset]) -> plt.Figure:
     """Fig. 9: torque of each actuator on each joint (columns), one configuration per row, and
     the total (dotted); each panel on its own y axis."""
     rows = sorted(results)
-    fig, axes = _rows(len(rows), 3, height=1.8, width=10.0)
+    fig, axes = _rows(len(rows), 3, height=1.9)
     for i, c in enumerate(rows):
         ds = results[c]
         for j, jn in enumerate(JOINTS):
@@ -291,7 +291,7 @@ def plot_gas_transfer(ds: xr.Dataset) -> plt.Figure:
     Positive: GAS does work on that joint. Knee power negative while ankle power is positive
     is energy taken from the knee and delivered to the ankle.
     """
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 5), sharex=True)
     t = ds.time.values
     for jn in ("ankle", "knee"):
         c = JOINT_COLOURS[jn]

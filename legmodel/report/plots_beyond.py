@@ -25,8 +25,8 @@ def plot_startup(zero: Mapping[str, xr.Dataset], periodic: Mapping[str, xr.Datas
     """The muscles' summed electrical power over the first tasks, without and with pretension, one
     panel per configuration: where the paper's Fig. 7 shows a peak at the start."""
     configs = [c for c in zero if c in periodic]
-    fig, axes = plt.subplots(len(configs), 1, figsize=(9.0, 1.9 * max(len(configs), 1) + 0.6), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(len(configs), 1, figsize=(FIGURE_WIDTH_IN, 1.9 * max(len(configs), 1) + 0.6),
+                             squeeze=False, layout="constrained")
     for ax, c in zip(axes[:, 0], configs, strict=True):
         for ds, label, style in ((zero[c], "without pretension", {"color": "0.55", "ls": "--"}),
                                  (periodic[c], "with periodic pretension", {"color": "C3", "ls": "-"})):
@@ -48,7 +48,7 @@ def plot_robustness(table: Sequence[RobustnessRow], design: Mapping[str, Mapping
     dashed: what an iterative design would follow. Conditions without a load are left out."""
     rows = sorted((r for r in table if r.load_kg is not None), key=lambda r: r.load_kg)
     m = [r.load_kg for r in rows]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.0, 3.3), layout="constrained")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 3.6), layout="constrained")
     ax.plot(m, [r.E_held for r in rows], "o-", color="C3", label="design held")
     ax.plot(m, [r.E_codesigned for r in rows], "s--", color="0.35", label="co-designed for the load")
     for r in rows:  # ringed: a solve that did not converge or failed a check, or a co-design above the held one

@@ -7,6 +7,7 @@ import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..studies.sensitivity import good, grid_good, grid_values, reach, value_text
+from .plots import FIGURE_WIDTH_IN
 
 __all__ = ["plot_tornado", "tornado_caption", "plot_map", "plot_fits", "plot_transfer"]
 
@@ -35,7 +36,7 @@ def plot_tornado(data: dict, paper: bool = True) -> plt.Figure:
     names = sorted({u["name"] for u in data["unknowns"]}, key=lambda n: reach(data, n))
     rows = [p for n in names for p in data["points"] if list(p["changes"]) == [n]]
     labels = [f"{n}: {value_text(v)}" for p in rows for n, v in p["changes"].items()]
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 0.3 * len(rows) + 1.4), layout="constrained", sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 0.3 * len(rows) + 1.4), layout="constrained", sharey=True)
     for ax, q, unit, colour in zip(axes, ("E_total", "T_total"), ("J", "s"), _COLOURS, strict=True):
         r = np.log10([p[q] / ours[q] for p in rows])
         for y, (p, x) in enumerate(zip(rows, r, strict=True)):
@@ -131,7 +132,7 @@ def plot_fits(fits: dict[str, dict], ours: dict | None = None, paper: bool = Tru
     check, so that a reader sees where the fit could not go."""
     from ..studies.calibration import READING_WORDS, TARGET_WITHIN, evaluations
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 5.0), layout="constrained")
     target = next(iter(fits.values()))["target"]
     if paper:
         lo, hi = 1 / (1 + TARGET_WITHIN), 1 + TARGET_WITHIN  # the fit's test: |ln(x / x*)| <= ln 1.1
@@ -168,7 +169,7 @@ def plot_transfer(ds, muscle: str) -> plt.Figure:
     from ..studies.mechanism import joint_powers
 
     t, P = joint_powers(ds, muscle)
-    fig, ax = plt.subplots(figsize=(8.0, 3.4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.6), layout="constrained")
     ax.fill_between(t, 0, 1, where=P[0] * P[1] < 0, color="0.9", transform=ax.get_xaxis_transform(),
                     label="energy moved between the joints")
     for row, name, colour in ((0, "to the ankle", _COLOURS[0]), (1, "to the knee", _COLOURS[1])):

@@ -10,6 +10,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import LogNorm
 
+from .plots import FIGURE_WIDTH_IN
+
 __all__ = ["plot_basins", "basins_caption", "plot_landscape", "plot_levels", "KIND_STYLE"]
 
 #: Marker and colour per kind of start.
@@ -25,7 +27,7 @@ def plot_basins(table: pd.DataFrame) -> plt.Figure:
     """Every converged coarse optimum per configuration, as % above the configuration's best
     (objective and E_total): the ones compared on the middle mesh ringed, the reported one starred."""
     configs = sorted(table.config.unique(), key=str)
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 3.8), layout="constrained")
     rng = np.random.default_rng(0)
     for ax, col, label in ((axes[0], "objective", "objective above the best start [%]"),
                            (axes[1], "E_total", "E_total above the lowest start [%]")):
@@ -131,9 +133,13 @@ def plot_levels(records: dict[str, list[dict]], first: int, level: int) -> plt.F
     from ..search.index import kendall_tau
 
     configs = sorted(records, key=str)
-    fig, axes = plt.subplots(1, len(configs), figsize=(2.3 * len(configs) + 0.8, 3.0), layout="constrained",
+    cols = min(3, len(configs))  # at most three panels a row: drawn at the column's width
+    rows = -(-len(configs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(FIGURE_WIDTH_IN, 2.5 * rows + 0.3), layout="constrained",
                              squeeze=False)
-    for ax, c in zip(axes[0], configs, strict=True):
+    for ax in axes.flat[len(configs):]:
+        ax.set_visible(False)
+    for ax, c in zip(axes.flat, configs, strict=False):
         pairs = []
         for r in records[c]:
             a, b = (r.get("levels", {}).get(str(n), {}) for n in (first, level))
@@ -152,5 +158,6 @@ def plot_levels(records: dict[str, list[dict]], first: int, level: int) -> plt.F
         ax.set_title(f"config {c}: tau = {'n/a' if tau is None else f'{tau:.2f}'} ({len(pairs)})", fontsize=10)
         ax.set_xlabel(f"on {first} segments [%]", fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel(f"on {level} segments [%]", fontsize=9)
+    for row in axes:
+        row[0].set_ylabel(f"on {level} segments [%]", fontsize=9)
     return fig
