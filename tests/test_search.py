@@ -274,8 +274,10 @@ def test_the_executor_runs_one_worker_here_and_more_on_local_processes():
     from concurrent.futures import ProcessPoolExecutor
 
     from legmodel.runtime import executor, in_process, on_cluster
+    from legmodel.runtime.priority import PriorityPool
 
     with executor(1) as pool:
         assert pool is None and in_process(pool) and not on_cluster(pool)
-    with executor(2) as pool:
-        assert isinstance(pool, ProcessPoolExecutor) and not in_process(pool) and not on_cluster(pool)
+    with executor(2) as pool:  # local processes, fed the most urgent job first
+        assert isinstance(pool, PriorityPool) and isinstance(pool.pool, ProcessPoolExecutor)
+        assert not in_process(pool) and not on_cluster(pool)

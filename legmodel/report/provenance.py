@@ -27,7 +27,9 @@ def _search_line(archives: list[dict]) -> str:
         commit = (a.get("git_commit") or "unknown")[:8]
         wall = a.get("wall_s")
         final = f" and ranked on {a['mesh'][-1]}" if a.get("mesh") and a["mesh"][-1] != a["level"] else ""
-        parts.append(f"seed {a['seed']}, {a['starts']} starts per configuration, carried to {a['level']} "
+        counts = a.get("starts_all") or [a["starts"]]  # config 0, without a design, has fewer
+        many = f"{min(counts)}" if min(counts) == max(counts) else f"{min(counts)}-{max(counts)}"
+        parts.append(f"seed {a['seed']}, {many} starts per configuration, carried to {a['level']} "
                      f"segments{final} "
                      f"(archive {a['archive']}, written {when} at commit {commit}"
                      + (f", {wall / 60:.0f} min on its machine)" if wall else ")"))
@@ -50,7 +52,7 @@ def provenance_text(results: Mapping[str, Mapping]) -> str:
     seen: dict[str, dict] = {}
     for a in archived.values():
         for s in _archives(a):
-            seen.setdefault(s["archive"], s)
+            seen.setdefault(s["archive"], {**s, "starts_all": []})["starts_all"].append(s["starts"])
     lines = [f"The global search was run once, deeply, and its basins shipped as an archive: "
              f"{_search_line(list(seen.values()))}. This build did not search again: for each configuration it "
              "solved only the paper's own start on the first mesh and carried it to the archive's ranking level, "
@@ -93,8 +95,8 @@ def levels_caption(records: Mapping[str, list[dict]], first: int, level: int, n_
     pooled = (f"(its {len(seeds)} seeds' searches together)" if len(seeds) > 1 else
               f"(seed {seeds[0]})" if seeds else "")
     return (f"**Figure {n_figure}.** Every start the archive's search {pooled} carried to the ranking level"
-            + (", and this build's own paper start where it won," if own else "")
-            + f" one panel per configuration: its objective on the first mesh ({first} segments per task, across) "
+            + (", and this build's own paper start where it won" if own else "")
+            + f", one panel per configuration: its objective on the first mesh ({first} segments per task, across) "
             f"against the one on {level} segments (up), each in per cent above the best start there; marker by "
             "kind of start as in Figure 1, the star the start behind the reported result. The title gives Kendall's "
             "tau between the two rankings (1: the same order; 0: no agreement) and how many starts it counts. "
