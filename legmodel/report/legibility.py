@@ -25,8 +25,8 @@ def smallest_text(fig) -> tuple[float, str]:
     """The smallest visible text of ``fig`` in CSS px as the book shows it, and that text."""
     from matplotlib.text import Text
 
-    fig.canvas.draw()
-    shown_px = fig.get_tightbbox(fig.canvas.get_renderer()).width * fig.dpi
+    fig.draw_without_rendering()  # the layout without the pixels: the PNG is rendered once, after
+    shown_px = fig.get_tightbbox().width * fig.dpi
     scale = min(1.0, COLUMN_PX / shown_px) if shown_px > 0 else 1.0
     texts = [t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
     if not texts:
