@@ -69,6 +69,17 @@ def test_a_unit_file_reads_back_as_written(tmp_path):
     assert back.stages[0].solution.gamma is None and back.stages[0].solution.mid is None
 
 
+def test_a_unit_file_writes_while_a_dask_client_is_open(tmp_path):
+    """``search --scheduler`` writes its units with a client open: xarray then wants a cluster-wide
+    lock named for the target, which an in-memory buffer cannot name (measured: the first unit failed)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0",
+                                    protocol="tcp://") as c, \
+            distributed.Client(c):
+        write_unit(coarse(), "abc", "start-003", tmp_path / "u.nc")
+    assert read_unit(tmp_path / "u.nc")[1] == "abc"
+
+
 def test_a_damaged_unit_is_set_aside_and_counts_as_missing(tmp_path, capsys):
     store = UnitStore(tmp_path, lambda line: None)
     unit = coarse()

@@ -54,7 +54,7 @@ def test_landscape_and_search_run_on_a_dask_cluster(config2, tmp_path):
     from legmodel.cli import main
 
     out, _ = config2
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0")
     with cluster:
         argv = ["landscape", "--results", str(out), "--muscle", "VAS", "--size", "2", "--segments", "6",
                 "--scheduler", cluster.scheduler_address]

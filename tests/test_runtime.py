@@ -221,7 +221,7 @@ def test_on_a_cluster_the_jobs_logs_and_lines_come_back_to_the_client(tmp_path, 
     logs = tmp_path / "logs"
     jobs = [_Logging(JobContext(RunSpec(0, "short"), str(logs), verbose=True), n) for n in range(3)]
     seen = []
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c, \
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
             distributed.Client(c) as client:
         results = search_map(_logging_job, jobs, client, seen.append)
     assert [n for n, _ in results] == [0, 1, 2] and sorted(n for n, _ in seen) == [0, 1, 2]
@@ -241,7 +241,7 @@ def test_a_run_on_a_dask_cluster_keeps_the_logs_and_lines_of_a_local_one(tmp_pat
     argv = [sys.executable, "-m", "legmodel", "reproduce", "--tasks", "short", "--segments", "10", "--configs", "0"]
     local = subprocess.run([*argv, "--out", str(tmp_path / "local"), "--jobs", "2"], env=env, cwd=ROOT,
                            capture_output=True, text=True, timeout=300)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         dask = subprocess.run([*argv, "--out", str(tmp_path / "dask"), "--scheduler", c.scheduler_address], env=env,
                               cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert local.returncode == dask.returncode == 0, dask.stderr

@@ -263,7 +263,7 @@ def label_and_weight(job):
 def test_run_map_on_dask_returns_the_jobs_order():
     distributed = pytest.importorskip("distributed")
     jobs = [RefineJob(JobContext(spec(c)), start(i, 1.0), []) for i, c in enumerate([0, 4, 2])]
-    with (distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c,
+    with (distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c,
           distributed.Client(c) as client):
         seen = []
         assert run_map(label_and_weight, jobs, client, seen.append) == [("0", 0), ("4", 3), ("2", 2)]

@@ -37,7 +37,7 @@ def test_local_sweep_is_solved_then_cached(base):
 
 def test_dask_scheduler(base, tmp_path):
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0")
     with cluster:
         data = run_sweep(base, [0], out=tmp_path / "sweep.json", swept=("w_zmp",), factors=(1.0, 2.0),
                          scheduler=cluster.scheduler_address, progress=None)

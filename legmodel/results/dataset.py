@@ -133,7 +133,7 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
             path = path.with_suffix(".unconverged.nc")
     ds = ds.assign_attrs(checksums(ds))
 
-    data = _serialised(ds)
+    data = netcdf_bytes(ds)
 
     def write(tmp: str) -> None:
         Path(tmp).write_bytes(data)
@@ -146,16 +146,18 @@ def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
 TRANSIENT = frozenset({errno.EAGAIN, errno.EWOULDBLOCK, errno.EMFILE, errno.ENFILE, errno.ENOMEM, errno.EINTR})
 
 
-def _serialised(ds: xr.Dataset) -> bytes:
+def netcdf_bytes(ds: xr.Dataset, enc: dict | None = None) -> bytes:
     """The file's bytes, made in memory: a full disk is then the OSError of a plain write, not a
     crash inside HDF5. Under a Dask client xarray would guard the write with a cluster-wide lock
     named for its target, which an in-memory buffer cannot name; this process's lock is the right one."""
+    enc = encoding(ds) if enc is None else enc
     try:
         import dask
     except ImportError:
-        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
+        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=enc))
     with dask.config.set(scheduler="synchronous"):
-        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=encoding(ds)))
+        return bytes(ds.to_netcdf(engine="h5netcdf", encoding=enc))
+
 
 def _opened(path: Path, load: bool) -> tuple[xr.Dataset, dict]:
     """The file's Dataset (its arrays read, so checked, when ``load``) and its JSON attributes decoded."""

@@ -26,6 +26,7 @@ from ..model.configurations import Configuration
 from ..model.spec import RunSpec, digest
 from ..ocp.layout import Guess
 from ..ocp.problem import StageResult
+from ..results.dataset import netcdf_bytes
 from ..results.integrity import arrays_checksum, checksums, damage_of, discard_quietly, metadata_checksum
 from ..results.store import atomic, report, set_aside
 from .jobs import FixedJob, MiddleJob, SeedJob, StartJob, rigid_job, search_map
@@ -102,7 +103,7 @@ def write_unit(unit: Coarse, key: str, name: str, path: str | Path) -> Path:
     """Write a unit file atomically (``results.store.atomic``), compressed, with its checksums."""
     ds = _dataset(unit, key, name)
     enc = {v: {"zlib": True, "complevel": 4, "fletcher32": True} for v in ds.data_vars}
-    data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=enc))
+    data = netcdf_bytes(ds, enc)  # under a Dask client too
     path = Path(path)
     atomic(path, lambda tmp: Path(tmp).write_bytes(data))
     return path
