@@ -1,4 +1,5 @@
-"""Solve commands of the command line: ``reproduce``, ``landscape``, ``book``, ``notebook``, ``exercises``."""
+"""Solve commands of the command line: ``reproduce``, ``search``, ``bias``, ``landscape``, ``book``,
+``notebook``, ``exercises``."""
 
 from __future__ import annotations
 
@@ -194,6 +195,20 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                         "before the last of --mesh, e.g. 25 of 10,25,50)")
     q.set_defaults(run=_search, starts=None)  # None: deep.DEFAULT_STARTS
 
+    bp = sub.add_parser("bias", help="the paper's bias test: random task sequences, every configuration co-designed "
+                                     "on each, into an archive (DIR/bias.json); resumable")
+    plan = _bias_plan()
+    bp.add_argument("--sequences", type=int, default=plan.sequences, help="random sequences to draw")
+    bp.add_argument("--seed", type=int, default=plan.seed, help="seed of the draw")
+    bp.add_argument("--segments", type=int, default=plan.segments, help="collocation segments per task")
+    bp.add_argument("--starts", type=int, default=plan.starts, help="starts per configuration")
+    bp.add_argument("--named", default=",".join(plan.named),
+                    help="packaged task files solved beside the drawn ones ('none': no others)")
+    bp.add_argument("--out", default="runs/bias", help="output folder")
+    bp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
+    bp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the solves on this Dask scheduler")
+    bp.set_defaults(run=_bias)
+
     lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
     lp.add_argument("--results", required=True, help="results folder of a reproduction")
     lp.add_argument("--config", default="2", help="configuration (number or name)")
@@ -235,6 +250,44 @@ def _exercises(args: argparse.Namespace) -> int:
     path = student_notebook(args.chapter, args.out, quick=args.quick)
     print(f"exercises: wrote {path}; open it in Jupyter, fill in each blank and run its check")
     return 0
+
+
+def _bias_plan(**kw: object) -> object:
+    from .studies.bias import Plan
+
+    return Plan(**kw)
+
+
+@_one_line
+def _bias(args: argparse.Namespace) -> int:
+    from .model.tasks import packaged
+    from .results.preflight import check_out
+    from .runtime.parallel import executor
+    from .studies import bias
+
+    jobs = _jobs(args)
+    named = () if args.named.strip() == "none" else tuple(_list(args.named))
+    if unknown := [n for n in named if not packaged(n)]:
+        from importlib import resources
+
+        names = sorted(f.name[6:-5] for f in resources.files("legmodel.model").joinpath("data").iterdir()
+                       if f.name.startswith("tasks-"))
+        raise ParameterError(f"--named {unknown[0]!r}: not a packaged task sequence; choose from "
+                             f"{', '.join(names)}, or 'none'")
+    try:
+        plan = bias.Plan(args.sequences, args.seed, args.segments, args.starts, named=named)
+    except ValueError as err:
+        raise ParameterError(str(err).replace("bias: ", "--").replace(" = ", " ")) from None
+    out = check_out(args.out, "--out", logs=2**24)
+    command = ["python", "-m", "legmodel", *sys.argv[1:]]
+    with executor(jobs, args.scheduler) as pool:
+        archive = bias.run(plan, out, pool, argv=command)
+    bad = [e["name"] for e in archive["sequences"] if not bias.fully_verified(e)]
+    counts = bias.best_counts(archive)
+    print(f"{out / 'bias.json'}: {len(archive['sequences'])} sequences, {len(bad)} not fully verified"
+          f"{' (' + ', '.join(bad) + ')' if bad else ''}; best by E_total over the verified drawn ones: "
+          + ", ".join(f"config {lb} {n}" for lb, n in counts.items()))
+    return 1 if bad else 0
 
 
 @_one_line

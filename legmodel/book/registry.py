@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from ..studies import (
+    bias_sample,
     calibration,
     holds,
     landscape,
@@ -72,6 +73,7 @@ REGISTRY: tuple[Study, ...] = (
     calibration.STUDY,
     prediction.STUDY,
     mechanism.STUDY,
+    bias_sample.STUDY,
 )
 
 

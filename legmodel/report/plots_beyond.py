@@ -9,13 +9,14 @@ import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 
+from ..studies import bias
 from ..studies.holds import HoldsRow
 from ..studies.pretension import muscle_power
 from ..studies.radii import RadiiRow
 from ..studies.robustness import RobustnessRow
-from .plots import FIGURE_WIDTH_IN
+from .plots import FIGURE_WIDTH_IN, colour
 
-__all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii"]
+__all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii", "plot_bias"]
 
 #: how many of the first tasks the start-up figure shows
 STARTUP_TASKS = 2
@@ -155,4 +156,40 @@ def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, floa
     bx.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=9)
     bx.set_ylabel("pulley radius |r| [cm]")
     bx.legend(fontsize=9, frameon=False, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3)
+    return fig
+
+
+#: The named sequences' markers in the bias figure.
+NAMED_MARKERS = {"paper": ("*", "k", "the paper's tasks (our reconstruction)"),
+                 "ankle-led": ("D", "C0", "ankle-led")}
+
+
+def plot_bias(archive: Mapping) -> plt.Figure:
+    """Left: on how many counted drawn sequences each configuration is best by E_total (within
+    ``bias.TIE``). Right: each muscle configuration's saving against config 0 on every counted drawn
+    sequence (grey dots, jittered), the named sequences marked. Sequences not fully verified are
+    left out of both."""
+    counts = bias.best_counts(archive)
+    good = bias.counted(archive)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 3.4), layout="constrained",
+                                 gridspec_kw={"width_ratios": [1, 1.6]})
+    labels = list("01234")
+    ax.bar(labels, [counts[lb] for lb in labels], color=[colour(m) for m in ("SEA1", "SOL", "GAS", "RF", "HAM")])
+    ax.set_xlabel("configuration")
+    ax.set_ylabel(f"best on (of {len(good)} sequences)")
+    ax.yaxis.set_major_locator(mticker.MaxNLocator(integer=True))
+    rng = np.random.default_rng(0)
+    for i, lb in enumerate("1234"):
+        vals = [v for e in good if (v := bias.savings(e)[lb]) is not None]
+        bx.plot(i + rng.uniform(-0.15, 0.15, len(vals)), vals, "o", color="0.45", ms=5, alpha=0.8,
+                label="drawn sequences" if i == 0 else None)
+    for e in bias.counted(archive, drawn=False):
+        marker, col, name = NAMED_MARKERS.get(e["name"], ("s", "C2", e["name"]))
+        save = bias.savings(e)
+        bx.plot([i for i, lb in enumerate("1234") if save[lb] is not None],
+                [save[lb] for lb in "1234" if save[lb] is not None], marker, color=col, ms=10, ls="none", label=name)
+    bx.set_xticks(range(4), [f"config {lb}" for lb in "1234"])
+    bx.set_ylabel("E_total saved against config 0 [%]")
+    bx.axhline(0, color="0.6", lw=0.8, zorder=0)
+    bx.legend(fontsize=9, frameon=False, loc="lower left")
     return fig

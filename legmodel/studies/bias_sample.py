@@ -1,0 +1,98 @@
+"""The bias test's sample: the shipped archive tested by every build (``studies.bias``).
+
+The build solves the archive's cheapest fully verified sequence again with this code (config
+0 alone in a quick build) and compares its objectives with the archive's; a disagreement, or a
+draw that no longer gives the archived poses, is said on the page. ``make book BIAS=1`` reruns the
+whole study instead (``legmodel bias``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .bias import cheapest, config_names, plan_of, shipped, specs, tasks_of
+from .protocol import Study
+
+__all__ = ["SAMPLE_RTOL", "sample", "sample_line", "sample_cost_s", "from_setting", "STUDY"]
+
+
+#: Objectives of a re-solved sequence agree with the archive's within this fraction.
+SAMPLE_RTOL = 1e-3
+
+
+def sample(archive: dict, out: str | Path, labels: Sequence[str] = tuple("01234"), pool: object | None = None,
+           progress: Callable[[str], None] | None = print) -> dict:
+    """The cheapest fully verified sequence solved again (``labels``) by this code, into ``out``, and its
+    objectives compared with the archive's: the archive tested by every build."""
+    from ..search.driver import Group, search_once
+
+    plan, pick = plan_of(archive), cheapest(archive)
+    if pick is None:
+        return {"name": None, "configs": {}, "agrees": False, "why": "no sequence of the archive is fully verified"}
+    tasks = tasks_of(pick, plan)
+    if tasks is None:
+        return {"name": pick["name"], "configs": {}, "agrees": False,
+                "why": f"this code makes other waypoints for {pick['name']} than the archive holds"}
+    todo = [s for s in specs(tasks, plan) if s.config.label in labels]
+    t0 = time.perf_counter()
+    got = search_once(Group(todo, Path(out)), pool, progress)
+    rows = {}
+    for lb, e in got.items():
+        old = pick["configs"][lb]["objective"]
+        rel = (e["objective"] - old) / abs(old)
+        rows[lb] = {"archived": old, "rebuilt": e["objective"], "rel_diff": rel, "agrees": abs(rel) <= SAMPLE_RTOL,
+                    "verified": bool(e["converged"] and (e.get("verification") or {}).get("passed")),
+                    "total_s": e.get("total_s")}
+    agrees = all(r["agrees"] and r["verified"] for r in rows.values())
+    return {"name": pick["name"], "configs": rows, "agrees": agrees, "why": None, "wall_s": time.perf_counter() - t0}
+
+
+def sample_line(data: dict) -> str:
+    """The sample's result in one sentence (the book's check of the archive)."""
+    if not data["configs"]:
+        return f"The archive could not be tested here: {data['why']}."
+    worst = max(abs(r["rel_diff"]) for r in data["configs"].values())
+    labels = ", ".join(data["configs"])
+    verb = "agree with" if data["agrees"] else "do NOT all agree with"
+    unverified = [lb for lb, r in data["configs"].items() if not r["verified"]]
+    return (f"This build solved {data['name']} again ({config_names(labels.split(', '))}): its objectives {verb} the "
+            f"archive's, within {100 * worst:.2g} % (the test: {100 * SAMPLE_RTOL:g} %)"
+            + (f"; {config_names(unverified)} failed verification here" if unverified else "") + ".")
+
+
+def sample_cost_s(data: dict) -> float:
+    """The sample's solver time [core-s]."""
+    return float(sum(r["total_s"] or 0.0 for r in data["configs"].values()))
+
+
+def from_setting(setting: object, pool: object | None, progress: Callable[[str], None] | None,
+                 inputs: dict) -> dict | None:
+    """The book's step: the shipped archive's cheapest sequence solved again (config 0 alone in a
+    quick build), under the build's folder; None where no archive is shipped."""
+    archive = shipped()
+    if archive is None:
+        return None
+    labels = ("0",) if setting.quick else tuple("01234")
+    return sample(archive, Path(setting.folder) / "bias-sample", labels, pool, progress)
+
+
+def _planned(setting: object) -> int:
+    from ..search.driver import Group, planned_jobs
+
+    archive = shipped()
+    pick = cheapest(archive) if archive else None
+    if pick is None:
+        return 0
+    plan = plan_of(archive)
+    tasks = tasks_of(pick, plan)
+    if tasks is None:
+        return 0
+    todo = specs(tasks, plan)
+    todo = todo[:1] if setting.quick else todo
+    return planned_jobs([Group(todo, Path(setting.folder) / "bias-sample")])
+
+
+STUDY = Study("bias", "the bias test's cheapest sequence solved again", from_setting, plan=_planned,
+              cost=lambda d: sample_cost_s(d) if d else 0.0, notebook="beyond")

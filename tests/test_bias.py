@@ -1,0 +1,169 @@
+"""The bias test: the draw (seeded, holdable, every task moves), the archive's records and
+statistics, a run that resumes, and the command's errors before any solve."""
+
+import json
+
+import pytest
+
+from legmodel.cli import main
+from legmodel.model.params import LegParams
+from legmodel.model.tasks import validate
+from legmodel.studies import bias
+
+
+def test_a_draw_is_seeded_holdable_and_every_task_moves():
+    a, b = bias.draw_tasks(0, 3), bias.draw_tasks(0, 3)
+    assert a == b and a != bias.draw_tasks(1, 3) and a != bias.draw_tasks(0, 4)
+    for i in range(20):
+        t = bias.draw_tasks(0, i)
+        validate(t, LegParams())  # joint limits, holdable statically, upright at the end
+        assert t.n_tasks == bias.WAYPOINTS + 1 and t.waypoints[-1] == (0.0, 0.0)
+        way = [(0.0, 0.0), *t.waypoints]
+        assert all(max(abs(x - y) for x, y in zip(p, q, strict=True)) >= bias.MIN_STEP for p, q in zip(way, way[1:]))
+        assert all(bias.THETA1[0] <= p[0] <= bias.THETA1[1] and bias.THETA2[0] <= p[1] <= bias.THETA2[1]
+                   for p in t.waypoints)
+
+
+def test_a_sequence_is_the_same_whatever_the_number_drawn():
+    few, many = bias.sequences(bias.Plan(2, named=())), bias.sequences(bias.Plan(5, named=("paper",)))
+    assert few == many[:2] and many[-1].name == "paper" and len(many) == 6
+
+
+def test_the_specs_bound_the_time_per_task_and_search_on_one_mesh():
+    specs = bias.specs(bias.draw_tasks(0, 0), bias.Plan(segments=8, starts=3))
+    assert [s.config.label for s in specs] == list("01234")
+    assert {s.settings.T_max for s in specs} == {bias.T_PER_TASK * 5}
+    assert {tuple(s.mesh) for s in specs} == {(8,)} and {s.strategy.starts for s in specs} == {3}
+
+
+@pytest.mark.parametrize("field,value", [("sequences", -1), ("segments", 1), ("starts", 0), ("seed", -2)])
+def test_a_plan_out_of_range_is_refused_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=f"bias: {field} = {value}"):
+        bias.Plan(**{field: value})
+
+
+def _entry(name, energies, passed=None, holds=True):
+    """An archive entry with the given E_total per configuration (objective = E_total + 1)."""
+    passed = passed or {}
+    return {"name": name, "waypoints": [[0, 0]], "T_max": 15.0, "wall_s": 10.0,
+            "configs": {lb: {"objective": e + 1, "E_total": e, "T_total": 5.0, "converged": True,
+                             "status": "Solve_Succeeded", "passed": passed.get(lb, True),
+                             "failed": [] if passed.get(lb, True) else ["zmp_m"], "k": {}, "n": {}, "total_s": 5.0,
+                             "nesting_holds": holds}
+                        for lb, e in zip("01234", energies, strict=True)}}
+
+
+def test_best_counts_leave_out_what_is_not_fully_verified():
+    archive = {"sequences": [_entry("random-00", [100, 30, 20, 25, 50]),
+                             _entry("random-01", [100, 30, 40, 25, 50]),
+                             _entry("random-04", [100, 30, 25.2, 25, 50]),  # 2 and 3 within 1 %: both best
+                             _entry("random-02", [100, 10, 40, 25, 50], passed={"1": False}),  # left out
+                             _entry("random-03", [100, 10, 40, 25, 50], holds=False),  # left out
+                             _entry("paper", [100, 30, 10, 25, 50])]}  # named: not drawn
+    assert bias.best_counts(archive) == {"0": 0, "1": 0, "2": 2, "3": 2, "4": 0}
+    assert bias.best(archive["sequences"][2]) == ["2", "3"] and bias.best(archive["sequences"][2], tie=0) == ["3"]
+    assert bias.best_counts(archive, drawn=False) == {"0": 0, "1": 0, "2": 1, "3": 0, "4": 0}
+    assert not bias.fully_verified(archive["sequences"][3]) and not bias.fully_verified(archive["sequences"][4])
+
+
+def test_savings_are_against_config_0_and_none_where_unverified():
+    s = bias.savings(_entry("random-00", [100, 30, 20, 25, 150], passed={"3": False}))
+    assert s == pytest.approx({"1": 70.0, "2": 80.0, "3": None, "4": -50.0})
+    assert bias.savings(_entry("random-00", [100, 30, 20, 25, 50], passed={"0": False})) == dict.fromkeys("1234")
+
+
+def _summary(tasks, plan):
+    """What ``reproduce_groups`` returns for one sequence: an entry per configuration."""
+    return {s.config.label: {"objective": 10.0 + i, "E_total": 5.0 + i, "T_total": 3.0, "converged": True,
+                             "status": "Solve_Succeeded", "k": {}, "n": {}, "total_s": 1.0, "nesting": [],
+                             "verification": {"passed": True, "failed_checks": []}}
+            for i, s in enumerate(bias.specs(tasks, plan))}
+
+
+def test_a_run_writes_the_archive_after_each_batch_and_resumes(tmp_path, monkeypatch):
+    import legmodel.search.driver as driver
+
+    plan, calls = bias.Plan(3, segments=4, starts=1, named=()), []
+
+    def fake(groups, pool, progress, archives=None):
+        calls.append([g.out.name for g in groups])
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the run stops in its second batch
+        return [_summary(g.specs[0].tasks, plan) for g in groups]
+
+    monkeypatch.setattr(driver, "reproduce_groups", fake)
+    with pytest.raises(KeyboardInterrupt):
+        bias.run(plan, tmp_path, progress=None, batch=2)
+    kept = json.loads((tmp_path / "bias.json").read_text())
+    assert [e["name"] for e in kept["sequences"]] == ["random-00", "random-01"]
+    archive = bias.run(plan, tmp_path, progress=None, batch=2)  # resumed: only the third is solved
+    assert calls == [["random-00", "random-01"], ["random-02"], ["random-02"]]
+    assert [e["name"] for e in archive["sequences"]] == ["random-00", "random-01", "random-02"]
+    assert len(archive["runs"]) == 2 and archive["plan"] == plan.key()
+    assert all(bias.fully_verified(e) for e in archive["sequences"])
+    other = bias.run(bias.Plan(1, seed=1, segments=4, starts=1, named=()), tmp_path, progress=None)
+    assert [e["name"] for e in other["sequences"]] == ["random-00"] and len(other["runs"]) == 1  # another plan
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--named", "nope"], "--named 'nope': not a packaged task sequence; choose from alt, ankle-led"),
+    (["--sequences", "-1"], "--sequences -1: must be a whole number >= 0"),
+    (["--segments", "1"], "--segments 1: must be a whole number >= 2"),
+    (["--jobs", "0"], "--jobs 0: must be a whole number >= 1"),
+])
+def test_the_command_refuses_bad_input_in_one_line_before_any_solve(tmp_path, capsys, argv, message):
+    assert main(["bias", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {message}") and "\n" not in err
+    assert not (tmp_path / "bias.json").exists()
+
+
+@pytest.mark.slow
+def test_the_command_solves_a_small_plan_and_says_what_is_verified(tmp_path, capsys):
+    """Two tiny sequences (4 segments, one start): every configuration solved, the archive written;
+    4 segments do not pass verification on the drawn tasks, so it exits 1 and names them."""
+    argv = ["bias", "--sequences", "1", "--segments", "4", "--starts", "1", "--named", "short", "--jobs", "1",
+            "--out", str(tmp_path)]
+    code = main(argv)
+    archive = json.loads((tmp_path / "bias.json").read_text())
+    assert [e["name"] for e in archive["sequences"]] == ["random-00", "short"]
+    assert all(set(e["configs"]) == set("01234") for e in archive["sequences"])
+    assert bias.fully_verified(archive["sequences"][1])  # the short tasks pass at 4 segments
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert code == (0 if bias.fully_verified(archive["sequences"][0]) else 1)
+    assert last.startswith(f"{tmp_path / 'bias.json'}: 2 sequences")
+    assert main(argv) == code  # resumed: nothing solved again
+    assert "bias: sequences" not in capsys.readouterr().out
+    from legmodel.studies import bias_sample
+
+    data = bias_sample.sample(archive, tmp_path / "sample", labels=("0", "2"), progress=None)
+    assert data["name"] == bias.cheapest(archive)["name"] and set(data["configs"]) == {"0", "2"}
+    assert data["agrees"], data  # the same code on the same tasks: the archive's objectives again
+    assert bias_sample.sample_line(data).startswith(f"This build solved {data['name']} again (configs 0, 2): its "
+                                                    "objectives agree with the archive's")
+
+
+def test_the_verdict_follows_the_counts_and_the_paper_tasks():
+    def archive(wins, n, paper_best2):
+        seqs = [_entry(f"random-{i:02d}", [100, 30, 20 if i < wins else 40, 25, 50]) for i in range(n)]
+        return {"sequences": seqs + [_entry("paper", [100, 30, 20 if paper_best2 else 40, 25, 50])]}
+
+    assert "suspected bias is not there" in bias.answer(archive(4, 4, True))
+    assert "suspicion of a bias is borne out" in bias.answer(archive(1, 4, True))
+    assert "favour it somewhat" in bias.answer(archive(3, 4, True))
+    text = bias.answer(archive(1, 4, False))
+    assert "depends on the tasks" in text and "not best either (config 3)" in text
+    assert "On the paper tasks config 3 is best." in text
+    assert bias.answer({"sequences": [_entry("random-00", [1, 1, 1, 1, 1], passed={"2": False})]}) == (
+        "**Answer.** None of the 1 drawn sequences has every result verified, so this archive gives no verdict.")
+
+
+def test_a_sample_whose_tasks_changed_says_so_without_solving(tmp_path):
+    from legmodel.studies import bias_sample
+
+    entry = _entry("random-00", [100, 30, 20, 25, 50])  # waypoints [[0, 0]]: not what the draw gives
+    archive = {"plan": bias.Plan(1, named=()).key(), "sequences": [entry]}
+    data = bias_sample.sample(archive, tmp_path, progress=None)
+    assert not data["agrees"] and not data["configs"] and not any(tmp_path.iterdir())
+    assert bias_sample.sample_line(data) == ("The archive could not be tested here: this code makes other "
+                                             "waypoints for random-00 than the archive holds.")
