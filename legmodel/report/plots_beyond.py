@@ -16,7 +16,7 @@ from ..studies.radii import RadiiRow
 from ..studies.robustness import RobustnessRow
 from .plots import FIGURE_WIDTH_IN, colour
 
-__all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii", "plot_bias"]
+__all__ = ["plot_startup", "plot_robustness", "plot_holds", "plot_radii", "plot_bias", "bias_caption"]
 
 #: how many of the first tasks the start-up figure shows
 STARTUP_TASKS = 2
@@ -193,3 +193,16 @@ def plot_bias(archive: Mapping) -> plt.Figure:
     bx.axhline(0, color="0.6", lw=0.8, zorder=0)
     bx.legend(fontsize=9, frameon=False, loc="lower left")
     return fig
+
+
+def bias_caption(archive: Mapping, number: int = 1) -> str:
+    """``plot_bias``'s caption, naming only the named sequences it draws (those fully verified)."""
+    n = len(bias.counted(archive))
+    named = [NAMED_MARKERS.get(e["name"], ("s", "C2", e["name"])) for e in bias.counted(archive, drawn=False)]
+    marks = {"*": "star", "D": "diamond", "s": "square"}
+    colours = {"k": "black", "C0": "blue", "C2": "green"}
+    also = (", with " + " and ".join(f"{name} ({colours[c]} {marks[m]})" for m, c, name in named)) if named else ""
+    return (f"**Figure {number}.** Left: on how many of the {n} fully verified drawn sequences each configuration "
+            "uses the least energy (E_total within 1 % of the least: a tie counts for each). Right: each muscle "
+            "configuration's E_total saved against config 0 on each of those sequences (grey dots, spread "
+            f"sideways to be seen){also}. Click to enlarge.")

@@ -37,7 +37,7 @@ from ..model.tasks import TaskError, TaskSequence, load_tasks, validate
 __all__ = ["THETA1", "THETA2", "MIN_STEP", "WAYPOINTS", "T_PER_TASK", "Plan", "draw_tasks", "sequences",
            "run", "record", "verified", "fully_verified", "best", "counted", "best_counts", "savings", "shipped",
            "SHIPPED", "table", "answer", "plan_of", "cheapest", "tasks_of",
-           "config_names"]
+           "config_names", "experiment_line"]
 
 #: The draw's ranges [rad]: the reconstructed Fig. 6's (``data/tasks-paper.json``), a little wider.
 THETA1 = (-0.85, 0.10)
@@ -330,3 +330,20 @@ def tasks_of(entry: dict, plan: Plan) -> TaskSequence | None:
     tasks = draw_tasks(plan.seed, int(name.split("-")[1]), plan.waypoints) if name.startswith("random-") \
         else load_tasks(name)
     return tasks if [list(w) for w in tasks.waypoints] == entry["waypoints"] else None
+
+
+def experiment_line(archive: dict, source: str = "shipped") -> str:
+    """What the archive holds and how it was made, in one sentence."""
+    plan, runs = plan_of(archive), archive.get("runs") or [{}]
+    named = [e["name"] for e in archive["sequences"] if not e["name"].startswith("random-")]
+    mesh = f"{plan.segments} segments per task" + (" (from 10)" if plan.segments > 10 else "")
+    m = runs[-1].get("machine") or {}
+    made = ("run again by this build" if source == "rerun" else
+            f"computed once by `{' '.join(runs[-1].get('command') or ['legmodel bias'])}` at commit "
+            f"{str(archive.get('git_commit'))[:8]}")
+    drawn = sum(e["name"].startswith("random-") for e in archive["sequences"])
+    return (f"The archive: {drawn} drawn sequences of {plan.waypoints + 1} tasks (seed {plan.seed})"
+            + (f" and the {' and '.join(named)} tasks" if named else "")
+            + f", every configuration on {mesh} from {plan.starts} starts, {made}, on {m.get('cores', '?')} cores "
+            f"({m.get('cpu', '?')}) in {archive.get('wall_s', 0) / 60:.0f} min of wall"
+            + (f" over {len(runs)} runs" if len(runs) > 1 else "") + ".")

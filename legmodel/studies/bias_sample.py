@@ -2,8 +2,9 @@
 
 The build solves the archive's cheapest fully verified sequence again with this code (config
 0 alone in a quick build) and compares its objectives with the archive's; a disagreement, or a
-draw that no longer gives the archived poses, is said on the page. ``make book BIAS=1`` reruns the
-whole study instead (``legmodel bias``).
+draw that no longer gives the archived poses, is said on the page. The notebook's ``bias_rerun``
+(``legmodel notebook beyond -p bias_rerun True``) runs the whole study again instead of reading the
+shipped archive (as ``legmodel bias`` does).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .bias import cheapest, config_names, plan_of, shipped, specs, tasks_of
+from .bias import Plan, cheapest, config_names, plan_of, run, shipped, specs, tasks_of
 from .protocol import Study
 
 __all__ = ["SAMPLE_RTOL", "sample", "sample_line", "sample_cost_s", "from_setting", "STUDY"]
@@ -57,8 +58,9 @@ def sample_line(data: dict) -> str:
     labels = ", ".join(data["configs"])
     verb = "agree with" if data["agrees"] else "do NOT all agree with"
     unverified = [lb for lb, r in data["configs"].items() if not r["verified"]]
+    within = "exactly" if worst == 0 else f"within {100 * worst:.2g} %"
     return (f"This build solved {data['name']} again ({config_names(labels.split(', '))}): its objectives {verb} the "
-            f"archive's, within {100 * worst:.2g} % (the test: {100 * SAMPLE_RTOL:g} %)"
+            f"archive's, {within} (the test: {100 * SAMPLE_RTOL:g} %)"
             + (f"; {config_names(unverified)} failed verification here" if unverified else "") + ".")
 
 
@@ -69,13 +71,20 @@ def sample_cost_s(data: dict) -> float:
 
 def from_setting(setting: object, pool: object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> dict | None:
-    """The book's step: the shipped archive's cheapest sequence solved again (config 0 alone in a
-    quick build), under the build's folder; None where no archive is shipped."""
-    archive = shipped()
+    """The book's step: the archive the chapter draws (``archive``: the shipped one, or with the
+    notebook's ``bias_rerun`` the whole study run again under the build's folder, ``source`` says
+    which) and its cheapest sequence solved again (``sample``: config 0 alone in a quick build);
+    None where no archive is shipped and none is asked for."""
+    archive, source = shipped(), "shipped"
+    if setting.params.get("bias_rerun"):
+        archive = run(plan_of(archive) if archive else Plan(), Path(setting.folder) / "bias", pool, progress,
+                      argv=["legmodel notebook beyond -p bias_rerun True"])
+        source = "rerun"
     if archive is None:
         return None
     labels = ("0",) if setting.quick else tuple("01234")
-    return sample(archive, Path(setting.folder) / "bias-sample", labels, pool, progress)
+    return {"archive": archive, "source": source,
+            "sample": sample(archive, Path(setting.folder) / "bias-sample", labels, pool, progress)}
 
 
 def _planned(setting: object) -> int:
@@ -95,4 +104,5 @@ def _planned(setting: object) -> int:
 
 
 STUDY = Study("bias", "the bias test's cheapest sequence solved again", from_setting, plan=_planned,
-              cost=lambda d: sample_cost_s(d) if d else 0.0, notebook="beyond")
+              cost=lambda d: sample_cost_s(d["sample"]) if d else 0.0, notebook="beyond",
+              parameters={"bias_rerun": (False, (bool,))})
