@@ -32,7 +32,8 @@ def test_the_check_accepts_the_computed_value_and_says_how_far_off_another_is(ca
 
 def test_the_page_shows_questions_with_levels_and_folds_the_answers():
     questions, answers = section("pendulum", PARAMS)
-    assert "*(design: change a parameter or write code)*" in questions and "1. **The free swing**" in questions
+    assert "*(design)*" in questions and "1. **The free swing**" in questions
+    assert "(compute: compute it)" not in questions  # the intro says what a level asks, once
     assert answers.startswith('<details class="answers">') and "k_star = 4.96" in answers
 
 

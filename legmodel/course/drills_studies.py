@@ -153,7 +153,7 @@ EXPLORE: tuple[Exercise, ...] = (
              "de_half = 100 * (at[0.5 * base] / at[base] - 1)", "de_half", _w_time_half, rtol=0.005, atol=0.01),
     Exercise("explore", 4, "design", "Which weight matters, by code",
              "Use `largest_change(sweep, w)` (the configuration and the fraction it moves E_total) for each "
-             "of the three weights: what is the largest change of all [%], and whose weight is it?",
+             "of the three weights: what is the largest change of all [%]? (Print the three to see whose it is.)",
              "largest_pct = ...  # [%]",
              "largest_pct = 100 * max(largest_change(sweep, w)[1] for w in ('w_time', 'w_zmp', 'w_delta_ma'))",
              "largest_pct", _weights_largest, rtol=0.005, atol=0.01),

@@ -76,7 +76,7 @@ def section(chapter: str, params: dict) -> tuple[str, str]:
     from html import escape
 
     exs = exercises_of(chapter)
-    questions = "\n".join(f"{e.number}. **{e.title}** *({e.level}: {LEVELS[e.level]})*. {e.question}" for e in exs)
+    questions = "\n".join(f"{e.number}. **{e.title}** *({e.level})*. {e.question}" for e in exs)  # levels: the intro
     answers = "".join(f"<li>{escape(e.name)} = {_value(e, params)}, from "
                       f"<code>{escape(e.solution.splitlines()[-1])}</code></li>" for e in exs)
     return questions, (f'<details class="answers"><summary><b>Answers (click to show)</b></summary>'
