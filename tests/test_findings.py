@@ -105,3 +105,22 @@ def test_the_box_names_a_quick_build_and_unverified_results(quick):
 def test_a_selection_without_the_baseline_or_config_2_tests_what_it_can():
     s = {c: e for c, e in _paper_like().items() if c in ("1", "3")}
     assert set(_verdicts(s)) == {"Passive muscles"}
+
+
+def test_the_bias_claim_follows_the_archive_and_is_left_out_without_one():
+    from legmodel.report.findings import bias_claim as _bias
+
+    def entry(name, e2, passed=True):
+        return {"name": name, "configs": {lb: {"E_total": e, "objective": e, "converged": True, "passed": passed,
+                                               "nesting_holds": True} for lb, e in zip("01234", [100, 30, e2, 25, 50])}}
+
+    def archive(wins, n, paper2=True):
+        return {"sequences": [entry(f"random-{i:02d}", 20 if i < wins else 40) for i in range(n)]
+                + [entry("paper", 20 if paper2 else 40)]}
+
+    assert _bias(None) is None and _bias({"sequences": [entry("random-00", 20, passed=False)]}) is None
+    assert _bias(archive(4, 4)).verdict == "refuted"
+    c = _bias(archive(1, 4))
+    assert c.verdict == "reproduced" and c.ours.startswith("config 2 uses the least energy on 1 of 4 random")
+    assert c.ours.endswith(", and on our reconstruction of its tasks") and c.evidence[0] == "generated/beyond"
+    assert _bias(archive(3, 4)).verdict == "partly" and _bias(archive(1, 4, paper2=False)).verdict == "partly"

@@ -74,12 +74,13 @@ def findings(folder: Path, params: dict, note: Path = GENERATED / "findings.md")
     from ..report.findings import claims, findings_markdown
     from ..results import ResultsFolder
     from ..search.basins import starts_table
+    from ..studies import bias
 
     results = ResultsFolder(folder)
     labels = [str(c) for c in params["configs"]]
     summary = {c: results.summary()[c] for c in labels}
     starts = starts_table({c: results.read(int(c)).attrs["starts"] for c in labels})
-    text = findings_markdown(claims(summary, starts, params["quick"]), summary, params["quick"])
+    text = findings_markdown(claims(summary, starts, params["quick"], bias.shipped()), summary, params["quick"])
     note.parent.mkdir(parents=True, exist_ok=True)
     if not note.exists() or note.read_text() != text:
         note.write_text(text)

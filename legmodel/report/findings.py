@@ -1,7 +1,8 @@
 """What this build finds, claim by claim: the first page's findings box.
 
 Each of the paper's five headline claims (the savings of Table IV, the ranking, GAS as the energy
-carrier, the passive muscles, the times) is tested on the build's results, and every sentence of the
+carrier, the passive muscles, the times) is tested on the build's results, and Section V's remark on
+a bias of its tasks on the bias test's archive, and every sentence of the
 box is chosen by the condition it states: a verdict is computed, never written in advance, and the
 line on why this build differs is said only where the fact it names holds (a muscle switched off, a
 ratio in a range). A quick build says so, and judges the claims on its test tasks only.
@@ -20,7 +21,7 @@ from ..model.paper import GAS_POWER_SHARE, TABLE_III, TABLE_IV
 from ..search.basins import findings as ranking_findings
 from .tables import design_flag
 
-__all__ = ["Claim", "VERDICTS", "SAVINGS_WITHIN", "PASSIVE_SHARE", "claims", "findings_markdown"]
+__all__ = ["Claim", "VERDICTS", "SAVINGS_WITHIN", "PASSIVE_SHARE", "claims", "bias_claim", "findings_markdown"]
 
 #: The verdicts a claim can get: at the paper's sizes, and (second) in a quick build.
 VERDICTS = {"reproduced": "holds here", "partly": "partly here", "refuted": "fails here",
@@ -191,11 +192,31 @@ def _times(summary: Mapping[str, Mapping], quick: bool) -> Claim | None:
                  ("generated/results", "Results, Table IV"))
 
 
-def claims(summary: Mapping[str, Mapping], starts: pd.DataFrame, quick: bool) -> list[Claim]:
+def bias_claim(archive: Mapping | None) -> Claim | None:
+    """Section V's suspicion that the tasks favour config 2, from the bias test's archive (the same
+    in every build: it is computed once); None without an archive or a counted drawn sequence."""
+    from ..studies import bias
+
+    good = bias.counted(archive) if archive else []
+    if not good:
+        return None
+    wins, n = bias.best_counts(archive)["2"], len(good)
+    paper = next((bias.best(e) for e in bias.counted(archive, drawn=False) if e["name"] == "paper"), None)
+    on_paper = paper is not None and "2" in paper
+    verdict = "refuted" if wins == n else "reproduced" if on_paper and 2 * wins < n else "partly"
+    ours = (f"config 2 uses the least energy on {wins} of {n} random task sequences of the paper's kind"
+            + ("" if paper is None else f", {'and on' if on_paper else 'but not on'} our reconstruction of its tasks"))
+    return Claim("Tasks biased towards config 2 (Section V)",
+                 "config 2 did best every time; the tasks may be biased towards it", ours, verdict, "",
+                 ("generated/beyond", "Beyond the paper, the bias test"))
+
+
+def claims(summary: Mapping[str, Mapping], starts: pd.DataFrame, quick: bool,
+           archive: Mapping | None = None) -> list[Claim]:
     """The paper's claims this build can test (``summary``: label -> summary entry; ``starts``: the
-    start records as ``basins.starts_table``), each with its verdict."""
+    start records as ``basins.starts_table``; ``archive``: the bias test's), each with its verdict."""
     out = [_savings(summary, quick), _ranking(summary, starts, quick), _gas(summary, quick),
-           _passive(summary, quick), _times(summary, quick)]
+           _passive(summary, quick), _times(summary, quick), bias_claim(archive)]
     return [c for c in out if c is not None]
 
 
@@ -216,7 +237,7 @@ def findings_markdown(found: list[Claim], summary: Mapping[str, Mapping], quick:
                   + ". The verdicts that use them are not findings.", ""]
     counts = {v: sum(c.verdict == v for c in found) for v in VERDICTS}
     label = (lambda v: VERDICTS[v]) if quick else (lambda v: v)
-    lines += ["Of the paper's " + str(len(found)) + " headline claims: "
+    lines += ["Of the paper's " + str(len(found)) + " claims tested here: "
               + ", ".join(f"{n} {label(v)}" for v, n in counts.items() if n) + ".", ""]
     for c in found:
         lines.append(f"- **{c.name}: {label(c.verdict)}.** "
