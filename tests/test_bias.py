@@ -19,7 +19,8 @@ def test_a_draw_is_seeded_holdable_and_every_task_moves():
         validate(t, LegParams())  # joint limits, holdable statically, upright at the end
         assert t.n_tasks == bias.WAYPOINTS + 1 and t.waypoints[-1] == (0.0, 0.0)
         way = [(0.0, 0.0), *t.waypoints]
-        assert all(max(abs(x - y) for x, y in zip(p, q, strict=True)) >= bias.MIN_STEP for p, q in zip(way, way[1:]))
+        steps = [max(abs(x - y) for x, y in zip(p, q, strict=True)) for p, q in zip(way[:-1], way[1:], strict=True)]
+        assert min(steps) >= bias.MIN_STEP
         assert all(bias.THETA1[0] <= p[0] <= bias.THETA1[1] and bias.THETA2[0] <= p[1] <= bias.THETA2[1]
                    for p in t.waypoints)
 
@@ -36,7 +37,7 @@ def test_the_specs_bound_the_time_per_task_and_search_on_one_mesh():
     assert {tuple(s.mesh) for s in specs} == {(8,)} and {s.strategy.starts for s in specs} == {3}
 
 
-@pytest.mark.parametrize("field,value", [("sequences", -1), ("segments", 1), ("starts", 0), ("seed", -2)])
+@pytest.mark.parametrize(("field", "value"), [("sequences", -1), ("segments", 1), ("starts", 0), ("seed", -2)])
 def test_a_plan_out_of_range_is_refused_naming_the_field(field, value):
     with pytest.raises(ValueError, match=f"bias: {field} = {value}"):
         bias.Plan(**{field: value})
@@ -105,7 +106,7 @@ def test_a_run_writes_the_archive_after_each_batch_and_resumes(tmp_path, monkeyp
     assert [e["name"] for e in other["sequences"]] == ["random-00"] and len(other["runs"]) == 1  # another plan
 
 
-@pytest.mark.parametrize("argv,message", [
+@pytest.mark.parametrize(("argv", "message"), [
     (["--named", "nope"], "--named 'nope': not a packaged task sequence; choose from alt, ankle-led"),
     (["--sequences", "-1"], "--sequences -1: must be a whole number >= 0"),
     (["--segments", "1"], "--segments 1: must be a whole number >= 2"),

@@ -111,8 +111,9 @@ def test_the_bias_claim_follows_the_archive_and_is_left_out_without_one():
     from legmodel.report.findings import bias_claim as _bias
 
     def entry(name, e2, passed=True):
+        energies = zip("01234", [100, 30, e2, 25, 50], strict=True)
         return {"name": name, "configs": {lb: {"E_total": e, "objective": e, "converged": True, "passed": passed,
-                                               "nesting_holds": True} for lb, e in zip("01234", [100, 30, e2, 25, 50])}}
+                                               "nesting_holds": True} for lb, e in energies}}
 
     def archive(wins, n, paper2=True):
         return {"sequences": [entry(f"random-{i:02d}", 20 if i < wins else 40) for i in range(n)]
