@@ -168,3 +168,26 @@ def test_a_sample_whose_tasks_changed_says_so_without_solving(tmp_path):
     assert not data["agrees"] and not data["configs"] and not any(tmp_path.iterdir())
     assert bias_sample.sample_line(data) == ("The archive could not be tested here: this code makes other "
                                              "waypoints for random-00 than the archive holds.")
+
+
+@pytest.mark.parametrize("paper_ok", [True, False])
+def test_the_bias_caption_names_only_the_markers_the_figure_draws(paper_ok):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from legmodel.report.plots_beyond import bias_caption, plot_bias
+
+    archive = {"sequences": [_entry("random-00", [100, 30, 20, 25, 50]), _entry("random-01", [100, 30, 40, 25, 50]),
+                             _entry("paper", [100, 30, 20, 25, 50], passed=None if paper_ok else {"2": False}),
+                             _entry("ankle-led", [100, 30, 20, 25, 50])]}
+    fig = plot_bias(archive)
+    said = bias_caption(archive)
+    markers = {ln.get_marker() for ax in fig.axes for ln in ax.lines}
+    assert ("*" in markers) is paper_ok and ("black star" in said) is paper_ok
+    assert "D" in markers and "ankle-led (blue diamond)" in said
+    assert "of the 2 fully verified drawn sequences" in said
+    bars = [b.get_height() for b in fig.axes[0].patches]
+    assert bars == [0, 0, 1, 1, 0]  # config 2 on random-00, config 3 on random-01
+    plt.close(fig)

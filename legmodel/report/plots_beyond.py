@@ -160,7 +160,7 @@ def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, floa
 
 
 #: The named sequences' markers in the bias figure.
-NAMED_MARKERS = {"paper": ("*", "k", "the paper's tasks (our reconstruction)"),
+NAMED_MARKERS = {"paper": ("*", "k", "our reconstruction of the paper's tasks"),
                  "ankle-led": ("D", "C0", "ankle-led")}
 
 
