@@ -47,6 +47,13 @@ def _gas_stretch(params: dict) -> float:
     return float(max(r["GAS [cm]"] for r in stretch_rows(load_tasks("paper"), ("GAS",))))
 
 
+def _drawn_gas_stretch(params: dict) -> float:
+    from ..studies.bias import draw_tasks
+    from ..studies.mechanism import stretch_rows
+
+    return float(max(r["GAS [cm]"] for r in stretch_rows(draw_tasks(7, 0), ("GAS",))))
+
+
 def _pretension_saving(params: dict) -> float:
     from ..results import ResultsFolder
     from ..studies.pretension import pairs, rows
@@ -140,6 +147,15 @@ BEYOND: tuple[Exercise, ...] = (
              "pts = [(r.load_kg, r.k['VAS']) for r in robustness.penalties(robust) if r.load_kg is not None]\n"
              "x, y = np.array(pts).T\n"
              "vas_slope = float(np.polyfit(x, y, 1)[0])", "vas_slope", _vas_slope, rtol=0.005),
+    Exercise("beyond", 8, "design", "A sequence of your own",
+             "Draw sequence 0 of seed 7 the way the bias test draws its sequences (`bias.draw_tasks(7, 0)`) and "
+             "compute the largest stretch of GAS over its poses [cm] (`mechanism.stretch_rows(tasks, ('GAS',))`, "
+             "each row's `'GAS [cm]'`). Would config 2's GAS carry energy on it? Try other seeds.",
+             "gas_cm = ...  # [cm]",
+             "from legmodel.studies import mechanism\n"
+             "tasks = bias.draw_tasks(7, 0)\n"
+             "gas_cm = max(r['GAS [cm]'] for r in mechanism.stretch_rows(tasks, ('GAS',)))", "gas_cm",
+             _drawn_gas_stretch, rtol=0.005, atol=0.01),
 )
 
 EXPLORE: tuple[Exercise, ...] = (
