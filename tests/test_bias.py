@@ -191,3 +191,12 @@ def test_the_bias_caption_names_only_the_markers_the_figure_draws(paper_ok):
     bars = [b.get_height() for b in fig.axes[0].patches]
     assert bars == [0, 0, 1, 1, 0]  # config 2 on random-00, config 3 on random-01
     plt.close(fig)
+
+
+def test_the_chapter_takes_bias_rerun_as_a_checked_parameter():
+    from legmodel.book import check_parameters
+    from legmodel.model.params import ParameterError
+
+    assert check_parameters("beyond", {"bias_rerun": True}, quick=True)["bias_rerun"] is True
+    with pytest.raises(ParameterError, match="parameter bias_rerun = 'yes' must be bool"):
+        check_parameters("beyond", {"bias_rerun": "yes"}, quick=True)
