@@ -27,7 +27,7 @@ def test_a_draw_is_seeded_holdable_and_every_task_moves():
 
 def test_a_sequence_is_the_same_whatever_the_number_drawn():
     few, many = bias.sequences(bias.Plan(2, named=())), bias.sequences(bias.Plan(5, named=("paper",)))
-    assert few == many[:2] and many[-1].name == "paper" and len(many) == 6
+    assert few == many[:2] and [t.name for t in many[2:]] == ["paper", "random-02", "random-03", "random-04"]
 
 
 def test_the_specs_bound_the_time_per_task_and_search_on_one_mesh():

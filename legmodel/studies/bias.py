@@ -110,9 +110,10 @@ def draw_tasks(seed: int, index: int, waypoints: int = WAYPOINTS, leg: LegParams
 
 
 def sequences(plan: Plan) -> list[TaskSequence]:
-    """The plan's sequences: the drawn ones, then the named ones."""
-    return [draw_tasks(plan.seed, i, plan.waypoints) for i in range(plan.sequences)] + \
-        [load_tasks(n) for n in plan.named]
+    """The plan's sequences in the order they are solved: two drawn ones, the named ones (so that a
+    run stopped early can already place them), then the other drawn ones."""
+    drawn = [draw_tasks(plan.seed, i, plan.waypoints) for i in range(plan.sequences)]
+    return drawn[:2] + [load_tasks(n) for n in plan.named] + drawn[2:]
 
 
 def specs(tasks: TaskSequence, plan: Plan) -> list[RunSpec]:
