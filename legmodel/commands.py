@@ -9,9 +9,13 @@ import functools
 import signal
 import sys
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from .model.params import METHOD_CHOICES, ParameterError, ProblemSettings, Weights
 from .model.spec import Strategy
+
+if TYPE_CHECKING:
+    from .studies.bias import Plan
 
 __all__ = ["add_commands"]
 
@@ -252,10 +256,11 @@ def _exercises(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bias_plan(**kw: object) -> object:
+def _bias_plan() -> Plan:
+    """The bias test's default plan (imported when the parser is made: the study module is light)."""
     from .studies.bias import Plan
 
-    return Plan(**kw)
+    return Plan()
 
 
 @_one_line
@@ -263,7 +268,7 @@ def _bias(args: argparse.Namespace) -> int:
     from .model.tasks import packaged
     from .results.preflight import check_out
     from .runtime.parallel import executor
-    from .studies import bias
+    from .studies import bias, bias_stats
 
     jobs = _jobs(args)
     named = () if args.named.strip() == "none" else tuple(_list(args.named))
@@ -282,8 +287,8 @@ def _bias(args: argparse.Namespace) -> int:
     command = ["python", "-m", "legmodel", *sys.argv[1:]]
     with executor(jobs, args.scheduler) as pool:
         archive = bias.run(plan, out, pool, argv=command)
-    bad = [e["name"] for e in archive["sequences"] if not bias.fully_verified(e)]
-    counts = bias.best_counts(archive)
+    bad = [e["name"] for e in archive["sequences"] if not bias_stats.fully_verified(e)]
+    counts = bias_stats.best_counts(archive)
     print(f"{out / 'bias.json'}: {len(archive['sequences'])} sequences, {len(bad)} not fully verified"
           f"{' (' + ', '.join(bad) + ')' if bad else ''}; best by E_total over the verified drawn ones: "
           + ", ".join(f"config {lb} {n}" for lb, n in counts.items()))

@@ -8,7 +8,7 @@ import pytest
 from legmodel.cli import main
 from legmodel.model.params import LegParams
 from legmodel.model.tasks import validate
-from legmodel.studies import bias
+from legmodel.studies import bias, bias_stats
 
 
 def test_a_draw_is_seeded_holdable_and_every_task_moves():
@@ -61,16 +61,17 @@ def test_best_counts_leave_out_what_is_not_fully_verified():
                              _entry("random-02", [100, 10, 40, 25, 50], passed={"1": False}),  # left out
                              _entry("random-03", [100, 10, 40, 25, 50], holds=False),  # left out
                              _entry("paper", [100, 30, 10, 25, 50])]}  # named: not drawn
-    assert bias.best_counts(archive) == {"0": 0, "1": 0, "2": 2, "3": 2, "4": 0}
-    assert bias.best(archive["sequences"][2]) == ["2", "3"] and bias.best(archive["sequences"][2], tie=0) == ["3"]
-    assert bias.best_counts(archive, drawn=False) == {"0": 0, "1": 0, "2": 1, "3": 0, "4": 0}
-    assert not bias.fully_verified(archive["sequences"][3]) and not bias.fully_verified(archive["sequences"][4])
+    assert bias_stats.best_counts(archive) == {"0": 0, "1": 0, "2": 2, "3": 2, "4": 0}
+    tied = archive["sequences"][2]
+    assert bias_stats.best(tied) == ["2", "3"] and bias_stats.best(tied, tie=0) == ["3"]
+    assert bias_stats.best_counts(archive, drawn=False) == {"0": 0, "1": 0, "2": 1, "3": 0, "4": 0}
+    assert not any(bias_stats.fully_verified(e) for e in archive["sequences"][3:5])
 
 
 def test_savings_are_against_config_0_and_none_where_unverified():
-    s = bias.savings(_entry("random-00", [100, 30, 20, 25, 150], passed={"3": False}))
+    s = bias_stats.savings(_entry("random-00", [100, 30, 20, 25, 150], passed={"3": False}))
     assert s == pytest.approx({"1": 70.0, "2": 80.0, "3": None, "4": -50.0})
-    assert bias.savings(_entry("random-00", [100, 30, 20, 25, 50], passed={"0": False})) == dict.fromkeys("1234")
+    assert bias_stats.savings(_entry("random-00", [100, 30, 20, 25, 50], passed={"0": False})) == dict.fromkeys("1234")
 
 
 def _summary(tasks, plan):
@@ -101,9 +102,15 @@ def test_a_run_writes_the_archive_after_each_batch_and_resumes(tmp_path, monkeyp
     assert calls == [["random-00", "random-01"], ["random-02"], ["random-02"]]
     assert [e["name"] for e in archive["sequences"]] == ["random-00", "random-01", "random-02"]
     assert len(archive["runs"]) == 2 and archive["plan"] == plan.key()
-    assert all(bias.fully_verified(e) for e in archive["sequences"])
-    other = bias.run(bias.Plan(1, seed=1, segments=4, starts=1, named=()), tmp_path, progress=None)
+    assert all(bias_stats.fully_verified(e) for e in archive["sequences"])
+    more = bias.run(bias.Plan(4, segments=4, starts=1, named=()), tmp_path, progress=None, batch=2)
+    assert calls[-1] == ["random-03"] and len(more["sequences"]) == 4 and len(more["runs"]) == 3  # the three kept
+    said = []
+    other = bias.run(bias.Plan(1, seed=1, segments=4, starts=1, named=()), tmp_path, progress=said.append)
     assert [e["name"] for e in other["sequences"]] == ["random-00"] and len(other["runs"]) == 1  # another plan
+    aside = [p.name for p in tmp_path.glob("bias.json.replaced-*")]
+    assert len(aside) == 1 and said[0] == f"bias: {tmp_path / 'bias.json'} holds another plan's archive; set " \
+                                          f"aside as {aside[0]}"
 
 
 @pytest.mark.parametrize(("argv", "message"), [
@@ -129,34 +136,58 @@ def test_the_command_solves_a_small_plan_and_says_what_is_verified(tmp_path, cap
     archive = json.loads((tmp_path / "bias.json").read_text())
     assert [e["name"] for e in archive["sequences"]] == ["random-00", "short"]
     assert all(set(e["configs"]) == set("01234") for e in archive["sequences"])
-    assert bias.fully_verified(archive["sequences"][1])  # the short tasks pass at 4 segments
+    assert bias_stats.fully_verified(archive["sequences"][1])  # the short tasks pass at 4 segments
     last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert code == (0 if bias.fully_verified(archive["sequences"][0]) else 1)
+    assert code == (0 if bias_stats.fully_verified(archive["sequences"][0]) else 1)
     assert last.startswith(f"{tmp_path / 'bias.json'}: 2 sequences")
     assert main(argv) == code  # resumed: nothing solved again
     assert "bias: sequences" not in capsys.readouterr().out
     from legmodel.studies import bias_sample
 
     data = bias_sample.sample(archive, tmp_path / "sample", labels=("0", "2"), progress=None)
-    assert data["name"] == bias.cheapest(archive)["name"] and set(data["configs"]) == {"0", "2"}
+    assert data["name"] == bias_stats.cheapest(archive)["name"] and set(data["configs"]) == {"0", "2"}
     assert data["agrees"], data  # the same code on the same tasks: the archive's objectives again
-    assert bias_sample.sample_line(data).startswith(f"This build solved {data['name']} again (configs 0, 2): its "
+    assert bias_sample.sample_line(data).startswith(f"This build solved {data['name']} again (configs 0, 2): their "
                                                     "objectives agree with the archive's")
 
 
-def test_the_verdict_follows_the_counts_and_the_paper_tasks():
-    def archive(wins, n, paper_best2):
-        seqs = [_entry(f"random-{i:02d}", [100, 30, 20 if i < wins else 40, 25, 50]) for i in range(n)]
-        return {"sequences": seqs + [_entry("paper", [100, 30, 20 if paper_best2 else 40, 25, 50])]}
+def _archive(wins, n, paper_best2=True, alone=True, plan_sequences=12):
+    """``n`` counted drawn sequences, config 2 best on the first ``wins`` (alone, or tied with config
+    1 within 1 %), and the paper's tasks (config 2 best there, or config 3)."""
+    seqs = [_entry(f"random-{i:02d}", [100, 30 if alone else 20.1, 20 if i < wins else 40, 25, 50]) for i in range(n)]
+    return {"plan": bias.Plan(plan_sequences).key(),
+            "sequences": seqs + [_entry("paper", [100, 30, 20 if paper_best2 else 40, 25, 50])]}
 
-    assert "suspected bias is not there" in bias.answer(archive(4, 4, True))
-    assert "suspicion of a bias is borne out" in bias.answer(archive(1, 4, True))
-    assert "favour it somewhat" in bias.answer(archive(3, 4, True))
-    text = bias.answer(archive(1, 4, False))
-    assert "depends on the tasks" in text and "not best either (config 3)" in text
-    assert "On the paper tasks config 3 is best." in text
-    assert bias.answer({"sequences": [_entry("random-00", [1, 1, 1, 1, 1], passed={"2": False})]}) == (
-        "**Answer.** None of the 1 drawn sequences has every result verified, so this archive gives no verdict.")
+
+def test_the_verdict_follows_the_counts_and_the_paper_tasks():
+    v = bias_stats.verdict
+    assert v(_archive(8, 8)).key == "refuted" and v(_archive(3, 8)).key == "reproduced"
+    assert v(_archive(4, 8)).key == "partly" and v(_archive(6, 8)).key == "partly"  # half is not fewer than half
+    assert v(_archive(1, 8, paper_best2=False)).key == "not tested"  # the premise fails on the paper's tasks
+    assert v(_archive(5, 5)).key == "not tested"  # too few
+    assert v(_archive(8, 8, alone=False)) == bias_stats.Verdict(8, 8, 0, ("2",), "refuted")
+    text = bias_stats.answer(_archive(8, 8))
+    assert "Config 2 is best on every one of them." in text and "suspected bias is not there" in text
+    assert "On our reconstruction of the paper's tasks config 2 is best." in text
+    assert "(0 of them alone, the others shared within 1 %)" in bias_stats.answer(_archive(8, 8, alone=False))
+    assert "suspicion of a bias is borne out" in bias_stats.answer(_archive(3, 8))
+    assert "other tasks favour it often, but not always" in bias_stats.answer(_archive(6, 8))
+    text = bias_stats.answer(_archive(1, 8, paper_best2=False))
+    assert "config 2 is not best (config 3): the remark's premise does not hold here" in text
+    assert "Of 8 (of 12 planned) drawn sequences, 8 have" in text
+    assert "5 counted sequences are too few for a verdict" in bias_stats.answer(_archive(5, 5))
+    none = {"plan": bias.Plan(1).key(), "sequences": [_entry("random-00", [1, 1, 1, 1, 1], passed={"2": False})]}
+    assert bias_stats.answer(none) == ("**Answer.** None of the 1 drawn sequences has every result verified, so "
+                                       "this archive gives no verdict.")
+
+
+def test_a_named_sequence_that_does_not_count_is_named_with_what_failed():
+    archive = _archive(8, 8)
+    archive["sequences"][-1]["configs"]["4"]["passed"] = False
+    archive["sequences"][-1]["configs"]["4"]["failed"] = ["joint_limits_rad"]
+    text = bias_stats.answer(archive)
+    assert text.endswith("Our reconstruction of the paper's tasks did not count (config 4 joint_limits_rad).")
+    assert bias_stats.verdict(archive).key == "not tested"
 
 
 def test_a_sample_whose_tasks_changed_says_so_without_solving(tmp_path):
@@ -186,7 +217,7 @@ def test_the_bias_caption_names_only_the_markers_the_figure_draws(paper_ok):
     said = bias_caption(archive)
     markers = {ln.get_marker() for ax in fig.axes for ln in ax.lines}
     assert ("*" in markers) is paper_ok and ("black star" in said) is paper_ok
-    assert "D" in markers and "ankle-led (blue diamond)" in said
+    assert "D" in markers and "the ankle-led sequence (blue diamond)" in said
     assert "of the 2 fully verified drawn sequences" in said
     bars = [b.get_height() for b in fig.axes[0].patches]
     assert bars == [0, 0, 1, 1, 0]  # config 2 on random-00, config 3 on random-01
@@ -200,3 +231,16 @@ def test_the_chapter_takes_bias_rerun_as_a_checked_parameter():
     assert check_parameters("beyond", {"bias_rerun": True}, quick=True)["bias_rerun"] is True
     with pytest.raises(ParameterError, match="parameter bias_rerun = 'yes' must be bool"):
         check_parameters("beyond", {"bias_rerun": "yes"}, quick=True)
+
+
+def test_the_sample_line_says_agreement_and_verification_apart():
+    from legmodel.studies import bias_sample
+
+    def data(rel, ok=True, labels="0"):
+        return {"name": "random-03", "configs": {lb: {"rel_diff": rel, "verified": ok} for lb in labels}}
+
+    assert bias_sample.sample_line(data(0.0)) == ("This build solved random-03 again (config 0): its objective "
+                                                  "agrees with the archive's exactly (the test: 0.1 %).")
+    assert "their objectives differ from the archive's by up to 5 %" in bias_sample.sample_line(data(0.05, labels="02"))
+    line = bias_sample.sample_line(data(2e-4, ok=False))
+    assert "agrees with the archive's within 0.02 %" in line and line.endswith("; config 0 failed verification here.")

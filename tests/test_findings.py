@@ -108,20 +108,27 @@ def test_a_selection_without_the_baseline_or_config_2_tests_what_it_can():
 
 
 def test_the_bias_claim_follows_the_archive_and_is_left_out_without_one():
-    from legmodel.report.findings import bias_claim as _bias
+    from legmodel.report.findings import bias_claim
+    from legmodel.studies.bias import Plan
 
     def entry(name, e2, passed=True):
         energies = zip("01234", [100, 30, e2, 25, 50], strict=True)
-        return {"name": name, "configs": {lb: {"E_total": e, "objective": e, "converged": True, "passed": passed,
-                                               "nesting_holds": True} for lb, e in energies}}
+        return {"name": name, "waypoints": [[0, 0]],
+                "configs": {lb: {"E_total": e, "objective": e, "converged": True, "passed": passed,
+                                 "nesting_holds": True} for lb, e in energies}}
 
     def archive(wins, n, paper2=True):
-        return {"sequences": [entry(f"random-{i:02d}", 20 if i < wins else 40) for i in range(n)]
+        return {"plan": Plan().key(), "sequences": [entry(f"random-{i:02d}", 20 if i < wins else 40) for i in range(n)]
                 + [entry("paper", 20 if paper2 else 40)]}
 
-    assert _bias(None) is None and _bias({"sequences": [entry("random-00", 20, passed=False)]}) is None
-    assert _bias(archive(4, 4)).verdict == "refuted"
-    c = _bias(archive(1, 4))
-    assert c.verdict == "reproduced" and c.ours.startswith("config 2 uses the least energy on 1 of 4 random")
+    assert bias_claim(None) is None and bias_claim({"plan": Plan().key(),
+                                                   "sequences": [entry("random-00", 20, passed=False)]}) is None
+    assert bias_claim(archive(8, 8)).verdict == "refuted"
+    c = bias_claim(archive(2, 8))
+    assert c.verdict == "reproduced" and c.ours.startswith("in the bias test's archive (computed once, at its own size)"
+                                                           " config 2 uses the least energy on 2 of 8 random")
     assert c.ours.endswith(", and on our reconstruction of its tasks") and c.evidence[0] == "generated/beyond"
-    assert _bias(archive(3, 4)).verdict == "partly" and _bias(archive(1, 4, paper2=False)).verdict == "partly"
+    assert bias_claim(archive(5, 8)).verdict == "partly"
+    assert bias_claim(archive(1, 8, paper2=False)).verdict == "not tested"
+    assert bias_claim(archive(1, 8, paper2=False)).ours.endswith(", but not on our reconstruction of its tasks")
+    assert bias_claim(archive(3, 3)).verdict == "not tested"  # too few to judge

@@ -193,21 +193,21 @@ def _times(summary: Mapping[str, Mapping], quick: bool) -> Claim | None:
 
 
 def bias_claim(archive: Mapping | None) -> Claim | None:
-    """Section V's suspicion that the tasks favour config 2, from the bias test's archive (the same
-    in every build: it is computed once); None without an archive or a counted drawn sequence."""
-    from ..studies import bias
+    """Section V's suspicion that the tasks favour config 2, judged by ``bias_stats.verdict`` on the
+    bias test's archive (computed once, so the same in every build, quick or not); None without an
+    archive or a counted drawn sequence."""
+    from ..studies.bias_stats import verdict
 
-    good = bias.counted(archive) if archive else []
-    if not good:
+    v = verdict(archive) if archive else None
+    if v is None or not v.n:
         return None
-    wins, n = bias.best_counts(archive)["2"], len(good)
-    paper = next((bias.best(e) for e in bias.counted(archive, drawn=False) if e["name"] == "paper"), None)
-    on_paper = paper is not None and "2" in paper
-    verdict = "refuted" if wins == n else "reproduced" if on_paper and 2 * wins < n else "partly"
-    ours = (f"config 2 uses the least energy on {wins} of {n} random task sequences of the paper's kind"
-            + ("" if paper is None else f", {'and on' if on_paper else 'but not on'} our reconstruction of its tasks"))
+    alone = f", {v.alone} of them alone" if v.alone < v.wins else ""
+    where = ("" if v.paper is None else ", and on our reconstruction of its tasks" if "2" in v.paper
+             else ", but not on our reconstruction of its tasks")
+    ours = (f"in the bias test's archive (computed once, at its own size) config 2 uses the least energy on {v.wins} "
+            f"of {v.n} random task sequences of the paper's kind{alone}{where}")
     return Claim("Tasks biased towards config 2 (Section V)",
-                 "config 2 did best every time; the tasks may be biased towards it", ours, verdict, "",
+                 "config 2 did best every time; the tasks may be biased towards it", ours, v.key, "",
                  ("generated/beyond", "Beyond the paper, the bias test"))
 
 

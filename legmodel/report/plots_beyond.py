@@ -9,7 +9,7 @@ import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 
-from ..studies import bias
+from ..studies import bias, bias_stats
 from ..studies.holds import HoldsRow
 from ..studies.pretension import muscle_power
 from ..studies.radii import RadiiRow
@@ -161,7 +161,7 @@ def plot_radii(table: Sequence[RadiiRow], bounds: Mapping[str, Mapping[str, floa
 
 #: The named sequences' markers in the bias figure.
 NAMED_MARKERS = {"paper": ("*", "k", "our reconstruction of the paper's tasks"),
-                 "ankle-led": ("D", "C0", "ankle-led")}
+                 "ankle-led": ("D", "C0", "the ankle-led sequence")}
 
 
 def plot_bias(archive: Mapping) -> plt.Figure:
@@ -169,8 +169,8 @@ def plot_bias(archive: Mapping) -> plt.Figure:
     ``bias.TIE``). Right: each muscle configuration's saving against config 0 on every counted drawn
     sequence (grey dots, jittered), the named sequences marked. Sequences not fully verified are
     left out of both."""
-    counts = bias.best_counts(archive)
-    good = bias.counted(archive)
+    counts = bias_stats.best_counts(archive)
+    good = bias_stats.counted(archive)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 3.4), layout="constrained",
                                  gridspec_kw={"width_ratios": [1, 1.6]})
     labels = list("01234")
@@ -180,12 +180,12 @@ def plot_bias(archive: Mapping) -> plt.Figure:
     ax.yaxis.set_major_locator(mticker.MaxNLocator(integer=True))
     rng = np.random.default_rng(0)
     for i, lb in enumerate("1234"):
-        vals = [v for e in good if (v := bias.savings(e)[lb]) is not None]
+        vals = [v for e in good if (v := bias_stats.savings(e)[lb]) is not None]
         bx.plot(i + rng.uniform(-0.15, 0.15, len(vals)), vals, "o", color="0.45", ms=5, alpha=0.8,
                 label="drawn sequences" if i == 0 else None)
-    for e in bias.counted(archive, drawn=False):
+    for e in bias_stats.counted(archive, drawn=False):
         marker, col, name = NAMED_MARKERS.get(e["name"], ("s", "C2", e["name"]))
-        save = bias.savings(e)
+        save = bias_stats.savings(e)
         bx.plot([i for i, lb in enumerate("1234") if save[lb] is not None],
                 [save[lb] for lb in "1234" if save[lb] is not None], marker, color=col, ms=10, ls="none", label=name)
     bx.set_xticks(range(4), [f"config {lb}" for lb in "1234"])
@@ -197,12 +197,13 @@ def plot_bias(archive: Mapping) -> plt.Figure:
 
 def bias_caption(archive: Mapping, number: int = 1) -> str:
     """``plot_bias``'s caption, naming only the named sequences it draws (those fully verified)."""
-    n = len(bias.counted(archive))
-    named = [NAMED_MARKERS.get(e["name"], ("s", "C2", e["name"])) for e in bias.counted(archive, drawn=False)]
+    n = len(bias_stats.counted(archive))
+    named = [NAMED_MARKERS.get(e["name"], ("s", "C2", e["name"])) for e in bias_stats.counted(archive, drawn=False)]
     marks = {"*": "star", "D": "diamond", "s": "square"}
     colours = {"k": "black", "C0": "blue", "C2": "green"}
     also = (", with " + " and ".join(f"{name} ({colours[c]} {marks[m]})" for m, c, name in named)) if named else ""
-    return (f"**Figure {number}.** Left: on how many of the {n} fully verified drawn sequences each configuration "
-            "uses the least energy (E_total within 1 % of the least: a tie counts for each). Right: each muscle "
+    return (f"**Figure {number}.** Left: on how many of the {n} fully verified drawn sequence{'s' * (n != 1)} each "
+            f"configuration uses the least energy (E_total within {100 * bias.TIE:g} % of the least: a tie counts for "
+            "each). Right: each muscle "
             "configuration's E_total saved against config 0 on each of those sequences (grey dots, spread "
             f"sideways to be seen){also}. Click to enlarge.")

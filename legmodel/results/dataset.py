@@ -23,8 +23,8 @@ from ..ocp.problem import StageProblem, StageResult
 from .integrity import CHECKSUMS, DamagedResult, checked, checksums, damage_of, discard_quietly, encoding
 from .store import atomic, git_commit, jsonable
 
-__all__ = ["PipelineResult", "to_dataset", "write_dataset", "read_result", "result_attrs", "summary_entry",
-           "guess_from_dataset", "spec_of", "muscles", "elongation"]
+__all__ = ["PipelineResult", "netcdf_bytes", "to_dataset", "write_dataset", "read_result", "result_attrs",
+           "summary_entry", "guess_from_dataset", "spec_of", "muscles", "elongation"]
 
 
 @dataclasses.dataclass
@@ -147,9 +147,10 @@ TRANSIENT = frozenset({errno.EAGAIN, errno.EWOULDBLOCK, errno.EMFILE, errno.ENFI
 
 
 def netcdf_bytes(ds: xr.Dataset, enc: dict | None = None) -> bytes:
-    """The file's bytes, made in memory: a full disk is then the OSError of a plain write, not a
-    crash inside HDF5. Under a Dask client xarray would guard the write with a cluster-wide lock
-    named for its target, which an in-memory buffer cannot name; this process's lock is the right one."""
+    """The file's bytes (``enc``: the variables' netCDF encoding, by default ``encoding(ds)``), made
+    in memory: a full disk is then the OSError of a plain write, not a crash inside HDF5. Under a Dask
+    client xarray would guard the write with a cluster-wide lock named for its target, which an
+    in-memory buffer cannot name; this process's lock is the right one."""
     enc = encoding(ds) if enc is None else enc
     try:
         import dask

@@ -34,10 +34,8 @@ from ..model.params import LegParams, ProblemSettings
 from ..model.spec import RunSpec, Strategy
 from ..model.tasks import TaskError, TaskSequence, load_tasks, validate
 
-__all__ = ["THETA1", "THETA2", "MIN_STEP", "WAYPOINTS", "T_PER_TASK", "Plan", "draw_tasks", "sequences",
-           "run", "record", "verified", "fully_verified", "best", "counted", "best_counts", "savings", "shipped",
-           "SHIPPED", "table", "answer", "plan_of", "cheapest", "tasks_of",
-           "config_names", "experiment_line"]
+__all__ = ["THETA1", "THETA2", "MIN_STEP", "WAYPOINTS", "T_PER_TASK", "SIZE", "TIE", "SHIPPED", "Plan",
+           "draw_tasks", "sequences", "specs", "record", "run", "shipped", "plan_of", "tasks_of"]
 
 #: The draw's ranges [rad]: the reconstructed Fig. 6's (``data/tasks-paper.json``), a little wider.
 THETA1 = (-0.85, 0.10)
@@ -140,48 +138,6 @@ def record(tasks: TaskSequence, summary: dict, wall_s: float) -> dict:
             "T_max": T_PER_TASK * tasks.n_tasks, "wall_s": wall_s, "configs": configs}
 
 
-def verified(entry: dict, label: str) -> bool:
-    """A configuration's result on a sequence converged and passed every check."""
-    c = entry["configs"].get(label)
-    return bool(c and c["converged"] and c["passed"])
-
-
-def fully_verified(entry: dict) -> bool:
-    """Every configuration verified and the nesting certificate holding: the sequence counts."""
-    return all(verified(entry, lb) for lb in "01234") and all(c["nesting_holds"] for c in entry["configs"].values())
-
-
-def best(entry: dict, measure: str = "E_total", tie: float = TIE) -> list[str]:
-    """The configurations best on a sequence by ``measure``: the lowest and those within ``tie`` of it."""
-    low = min(entry["configs"][lb][measure] for lb in "01234")
-    return [lb for lb in "01234" if entry["configs"][lb][measure] <= low + tie * abs(low)]
-
-
-def counted(archive: dict, drawn: bool = True) -> list[dict]:
-    """The sequences the statistics count: fully verified (the drawn ones where ``drawn``, else the named)."""
-    return [e for e in archive["sequences"] if fully_verified(e) and e["name"].startswith("random-") == drawn]
-
-
-def best_counts(archive: dict, measure: str = "E_total", drawn: bool = True) -> dict[str, int]:
-    """On how many of the counted sequences each configuration is best by ``measure`` (``objective``
-    or ``E_total``; a tie within ``TIE`` counts for each)."""
-    counts = dict.fromkeys("01234", 0)
-    for e in counted(archive, drawn):
-        for lb in best(e, measure):
-            counts[lb] += 1
-    return counts
-
-
-def savings(entry: dict) -> dict[str, float | None]:
-    """Each muscle configuration's saving of E_total against config 0 [%] (Table IV's), None where
-    either result is not verified."""
-    if not verified(entry, "0"):
-        return dict.fromkeys("1234")
-    e0 = entry["configs"]["0"]["E_total"]
-    return {lb: 100.0 * (1.0 - entry["configs"][lb]["E_total"] / e0) if verified(entry, lb) else None
-            for lb in "1234"}
-
-
 def _provenance(argv: Sequence[str], wall_s: float, old: dict | None) -> dict:
     from .. import __version__
     from ..results.store import git_commit
@@ -202,149 +158,98 @@ def _read(path: Path) -> dict | None:
     return data if isinstance(data, dict) and isinstance(data.get("sequences"), list) else None
 
 
+#: The fields of the plan an archive's entries depend on: a rerun with more sequences or other
+#: named ones keeps the entries it shares (a draw is the same whatever the number drawn).
+SHARED = ("seed", "segments", "starts", "waypoints", "theta1", "theta2", "min_step", "t_per_task")
+
+
+def _resumed(path: Path, plan: Plan, todo: list[TaskSequence], say: Callable[[str], None]) -> tuple[dict, dict | None]:
+    """The entries of an earlier ``bias.json`` this plan shares (by name, with the same waypoints)
+    and that file's data (None where there is none or it is of another plan, which is then set aside
+    with a line)."""
+    old = _read(path)
+    if old is None:
+        return {}, None
+    key = plan.key()
+    if any(old.get("plan", {}).get(k) != key[k] for k in SHARED):
+        aside = path.with_name(f"{path.name}.replaced-{time.strftime('%Y%m%dT%H%M%S')}")
+        path.rename(aside)
+        say(f"bias: {path} holds another plan's archive; set aside as {aside.name}")
+        return {}, None
+    want = {t.name: [list(w) for w in t.waypoints] for t in todo}
+    return {e["name"]: e for e in old["sequences"] if want.get(e["name"]) == e.get("waypoints")}, old
+
+
 def run(plan: Plan, out: str | Path, pool: Executor | object | None = None,
         progress: Callable[[str], None] | None = print, argv: Sequence[str] = (), batch: int = 2) -> dict:
     """Every sequence of ``plan`` solved into ``out/NAME/`` (``reproduce``'s folders, so a rerun loads
     what is done) ``batch`` sequences at a time, the archive ``out/bias.json`` rewritten after each
-    batch. Returns the archive."""
+    batch; an earlier archive's entries that the plan shares are kept, not solved again. Returns the
+    archive. Each entry's ``wall_s`` [s] is its share of its batch's wall time."""
     from ..results import write_json
     from ..search.driver import Group, reproduce_groups
 
-    out = Path(out)
+    out, todo = Path(out), sequences(plan)
     path = out / "bias.json"
-    old = _read(path)
-    old = old if old and old.get("plan") == plan.key() else None
-    done = {e["name"]: e for e in (old or {}).get("sequences", [])}
+    done, old = _resumed(path, plan, todo, progress or (lambda line: None))
     t0 = time.perf_counter()
-    todo = sequences(plan)
+
+    def archive(wall: float) -> dict:
+        return {"plan": plan.key(), **_provenance(argv, wall, old),
+                "sequences": [done[t.name] for t in todo if t.name in done]}
+
     for i in range(0, len(todo), batch):
         chunk = [t for t in todo[i:i + batch] if t.name not in done]
         if not chunk:
             continue
         if progress:
-            progress(f"bias: sequences {', '.join(t.name for t in chunk)} ({i + len(chunk)} of {len(todo)})")
+            progress(f"bias: sequences {', '.join(t.name for t in chunk)} "
+                     f"({sum(t.name in done for t in todo)} of {len(todo)} done)")
         t1 = time.perf_counter()
-        groups = [Group(specs(t, plan), out / t.name) for t in chunk]
-        summaries = reproduce_groups(groups, pool, progress, archives=())
-        wall = (time.perf_counter() - t1) / len(chunk)
+        summaries = reproduce_groups([Group(specs(t, plan), out / t.name) for t in chunk], pool, progress, archives=())
         for t, s in zip(chunk, summaries, strict=True):
-            done[t.name] = record(t, s, wall)
-        archive = {"plan": plan.key(), **_provenance(argv, time.perf_counter() - t0, old),
-                   "sequences": [done[t.name] for t in todo if t.name in done]}
-        write_json(archive, path)
-    archive = _read(path) or {"plan": plan.key(), **_provenance(argv, 0.0, old), "sequences": []}
-    return archive
+            done[t.name] = record(t, s, (time.perf_counter() - t1) / len(chunk))
+        write_json(archive(time.perf_counter() - t0), path)
+    if old is not None and all(t.name in done for t in todo) and len(old["sequences"]) == len(done) \
+            and old.get("plan") == plan.key():
+        return old  # nothing solved: the archive as it was
+    data = archive(time.perf_counter() - t0)
+    write_json(data, path)
+    return data
 
 
-def shipped() -> dict | None:
-    """The archive shipped with the package (None where this copy has none)."""
+def shipped(say: Callable[[str], None] = print) -> dict | None:
+    """The archive shipped with the package (None where this copy has none, or where it does not
+    read: said in one line, so that a damaged file never stops a build)."""
     try:
         text = resources.files("legmodel.studies").joinpath("data", SHIPPED).read_text()
     except (FileNotFoundError, OSError):
         return None
-    data = json.loads(text)
-    return data if isinstance(data, dict) and isinstance(data.get("sequences"), list) else None
-
-
-def config_names(labels: Sequence[str]) -> str:
-    return ("config " if len(labels) == 1 else "configs ") + ", ".join(labels) if labels else "none"
-
-
-def _failures(entry: dict) -> str:
-    """What keeps a sequence out of the statistics, in words."""
-    parts = [f"config {lb} " + ("not converged" if not c["converged"] else ", ".join(c["failed"]) or "failed")
-             for lb, c in entry["configs"].items() if not verified(entry, lb)]
-    if not all(c["nesting_holds"] for c in entry["configs"].values()):
-        parts.append("the nesting certificate")
-    return "; ".join(parts)
-
-
-def table(archive: dict) -> list[dict]:
-    """One row per sequence: its poses, the best configurations by E_total and by the objective, the
-    savings against config 0 [%] and whether it counts (else what failed)."""
-    rows = []
-    for e in archive["sequences"]:
-        ok, save = fully_verified(e), savings(e)
-        rows.append({"sequence": e["name"], "tasks": len(e["waypoints"]),
-                     "poses (theta1, theta2) [rad]": " ".join(f"({a:.2f}, {b:.2f})" for a, b in e["waypoints"][:-1]),
-                     "best by E_total": ", ".join(best(e)) if ok else "",
-                     "best by objective": ", ".join(best(e, "objective")) if ok else "",
-                     **{f"saving {lb} [%]": save[lb] for lb in "1234"},
-                     "counted": "yes" if ok else f"no: {_failures(e)}"})
-    return rows
-
-
-def _verdict(wins: int, n: int, paper: list[str] | None) -> str:
-    """The sentence on the paper's remark: config 2 best on ``wins`` of ``n`` drawn sequences, and
-    the configurations best on the paper's tasks (None: not counted here)."""
-    on_paper = paper is not None and "2" in paper
-    where = ("" if paper is None else " It is best on our reconstruction of the paper's tasks too." if on_paper
-             else f" On our reconstruction of the paper's tasks it is not best either ({config_names(paper)}).")
-    if wins == n:
-        return (f"Config 2 is best on every one of them: its advantage is not the doing of the paper's tasks, so on "
-                f"these draws the suspected bias is not there.{where}")
-    if on_paper and 2 * wins < n:
-        return (f"Config 2 is best on {wins} of {n}, yet on the paper's tasks: those tasks favour it, so the paper's "
-                "suspicion of a bias is borne out.")
-    if on_paper:
-        return (f"Config 2 is best on {wins} of {n}, more often than not, and on the paper's tasks: they favour it "
-                "somewhat, but other tasks mostly do as well.")
-    return (f"Config 2 is best on {wins} of {n}: which configuration is best depends on the tasks, so one sequence "
-            f"cannot settle the ranking.{where}")
-
-
-def answer(archive: dict) -> str:
-    """The verdict on the paper's remark, from the counted drawn sequences; where the named ones fall."""
-    drawn = [e for e in archive["sequences"] if e["name"].startswith("random-")]
-    good = counted(archive)
-    if not good:
-        return (f"**Answer.** None of the {len(drawn)} drawn sequences has every result verified, so this archive "
-                "gives no verdict.")
-    n, counts = len(good), best_counts(archive)
-    text = (f"Of {len(drawn)} drawn sequences, {n} have all five results verified and the nesting certificate "
-            f"holding" + (f" ({len(drawn) - n} left out: see the table)" if n < len(drawn) else "") + ". ")
-    order = sorted((lb for lb in counts if counts[lb]), key=lambda lb: -counts[lb])
-    text += ("Best by E_total (within 1 %): " + ", ".join(f"config {lb} on {counts[lb]}" for lb in order) + ". ")
-    named = {e["name"]: best(e) for e in counted(archive, drawn=False)}
-    paper = named.get("paper")
-    text += _verdict(counts["2"], n, paper)
-    for name, labels in named.items():
-        text += f" On the {name} tasks {config_names(labels)} {'is' if len(labels) == 1 else 'are'} best."
-    return "**Answer.** " + text
+    try:
+        data = json.loads(text)
+    except ValueError as err:
+        say(f"bias: the shipped archive {SHIPPED} does not read ({err}); left out")
+        return None
+    if not (isinstance(data, dict) and isinstance(data.get("sequences"), list) and isinstance(data.get("plan"), dict)):
+        say(f"bias: the shipped archive {SHIPPED} is not an archive of the bias test; left out")
+        return None
+    return data
 
 
 def plan_of(archive: dict) -> Plan:
+    """The plan an archive was computed for."""
     p = archive["plan"]
     return Plan(p["sequences"], p["seed"], p["segments"], p["starts"], p["waypoints"], tuple(p["named"]))
 
 
-def cheapest(archive: dict) -> dict | None:
-    """The fully verified sequence (drawn or named) whose solves cost least (core-s summed), None if none is."""
-    good = counted(archive) + counted(archive, drawn=False)
-    return min(good, key=lambda e: sum(c["total_s"] or 0.0 for c in e["configs"].values())) if good else None
-
-
 def tasks_of(entry: dict, plan: Plan) -> TaskSequence | None:
     """The sequence of an archive entry as this code makes it (drawn again, or the packaged file);
-    None where that gives other waypoints than the archive holds (the draw or the file changed)."""
+    None where that gives other waypoints than the archive holds, or no longer exists (the draw or
+    the file changed)."""
     name = entry["name"]
-    tasks = draw_tasks(plan.seed, int(name.split("-")[1]), plan.waypoints) if name.startswith("random-") \
-        else load_tasks(name)
+    try:
+        tasks = draw_tasks(plan.seed, int(name.split("-")[1]), plan.waypoints) if name.startswith("random-") \
+            else load_tasks(name)
+    except (TaskError, ValueError, OSError):
+        return None
     return tasks if [list(w) for w in tasks.waypoints] == entry["waypoints"] else None
-
-
-def experiment_line(archive: dict, source: str = "shipped") -> str:
-    """What the archive holds and how it was made, in one sentence."""
-    plan, runs = plan_of(archive), archive.get("runs") or [{}]
-    named = [e["name"] for e in archive["sequences"] if not e["name"].startswith("random-")]
-    mesh = f"{plan.segments} segments per task" + (" (from 10)" if plan.segments > 10 else "")
-    m = runs[-1].get("machine") or {}
-    made = ("run again by this build" if source == "rerun" else
-            f"computed once by `{' '.join(runs[-1].get('command') or ['legmodel bias'])}` at commit "
-            f"{str(archive.get('git_commit'))[:8]}")
-    drawn = sum(e["name"].startswith("random-") for e in archive["sequences"])
-    return (f"The archive: {drawn} drawn sequences of {plan.waypoints + 1} tasks (seed {plan.seed})"
-            + (f" and the {' and '.join(named)} tasks" if named else "")
-            + f", every configuration on {mesh} from {plan.starts} starts, {made}, on {m.get('cores', '?')} cores "
-            f"({m.get('cpu', '?')}) in {archive.get('wall_s', 0) / 60:.0f} min of wall"
-            + (f" over {len(runs)} runs" if len(runs) > 1 else "") + ".")

@@ -13,8 +13,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .bias import Plan, cheapest, config_names, plan_of, run, shipped, specs, tasks_of
-from .protocol import Study
+from .bias import Plan, plan_of, run, shipped, specs, tasks_of
+from .bias_stats import cheapest, config_names
+from .protocol import Setting, Study
 
 __all__ = ["SAMPLE_RTOL", "sample", "sample_line", "sample_cost_s", "from_setting", "STUDY"]
 
@@ -51,17 +52,21 @@ def sample(archive: dict, out: str | Path, labels: Sequence[str] = tuple("01234"
 
 
 def sample_line(data: dict) -> str:
-    """The sample's result in one sentence (the book's check of the archive)."""
+    """The sample's result in one sentence (the book's check of the archive): whether the objectives
+    came back, and, apart from that, whether each result passed verification here."""
     if not data["configs"]:
         return f"The archive could not be tested here: {data['why']}."
-    worst = max(abs(r["rel_diff"]) for r in data["configs"].values())
-    labels = ", ".join(data["configs"])
-    verb = "agree with" if data["agrees"] else "do NOT all agree with"
-    unverified = [lb for lb, r in data["configs"].items() if not r["verified"]]
-    within = "exactly" if worst == 0 else f"within {100 * worst:.2g} %"
-    return (f"This build solved {data['name']} again ({config_names(labels.split(', '))}): its objectives {verb} the "
-            f"archive's, {within} (the test: {100 * SAMPLE_RTOL:g} %)"
-            + (f"; {config_names(unverified)} failed verification here" if unverified else "") + ".")
+    rows = data["configs"]
+    worst = max(abs(r["rel_diff"]) for r in rows.values())
+    one = len(rows) == 1
+    came_back = worst <= SAMPLE_RTOL
+    size = "exactly" if worst == 0 else f"within {100 * worst:.2g} %" if came_back else f"by up to {100 * worst:.2g} %"
+    verb = ("agrees with" if one else "agree with") if came_back else ("differs from" if one else "differ from")
+    unverified = [lb for lb, r in rows.items() if not r["verified"]]
+    failed = f"; {config_names(unverified)} failed verification here" if unverified else ""
+    return (f"This build solved {data['name']} again ({config_names(list(rows))}): "
+            f"{'its objective' if one else 'their objectives'} {verb} the archive's {size} (the test: "
+            f"{100 * SAMPLE_RTOL:g} %){failed}.")
 
 
 def sample_cost_s(data: dict) -> float:
@@ -69,7 +74,7 @@ def sample_cost_s(data: dict) -> float:
     return float(sum(r["total_s"] or 0.0 for r in data["configs"].values()))
 
 
-def from_setting(setting: object, pool: object | None, progress: Callable[[str], None] | None,
+def from_setting(setting: Setting, pool: object | None, progress: Callable[[str], None] | None,
                  inputs: dict) -> dict | None:
     """The book's step: the archive the chapter draws (``archive``: the shipped one, or with the
     notebook's ``bias_rerun`` the whole study run again under the build's folder, ``source`` says
@@ -87,7 +92,7 @@ def from_setting(setting: object, pool: object | None, progress: Callable[[str],
             "sample": sample(archive, Path(setting.folder) / "bias-sample", labels, pool, progress)}
 
 
-def _planned(setting: object) -> int:
+def _planned(setting: Setting) -> int:
     from ..search.driver import Group, planned_jobs
 
     archive = shipped()
@@ -99,7 +104,7 @@ def _planned(setting: object) -> int:
     if tasks is None:
         return 0
     todo = specs(tasks, plan)
-    todo = todo[:1] if setting.quick else todo
+    todo = todo[:1] if setting.quick else todo  # a rerun (bias_rerun) is not estimated: hours, not jobs
     return planned_jobs([Group(todo, Path(setting.folder) / "bias-sample")])
 
 
