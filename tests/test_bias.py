@@ -244,3 +244,19 @@ def test_the_sample_line_says_agreement_and_verification_apart():
     assert "their objectives differ from the archive's by up to 5 %" in bias_sample.sample_line(data(0.05, labels="02"))
     line = bias_sample.sample_line(data(2e-4, ok=False))
     assert "agrees with the archive's within 0.02 %" in line and line.endswith("; config 0 failed verification here.")
+
+
+def test_the_shipped_archive_is_what_this_code_draws_and_meets_the_issue_s_floor():
+    """The archive in the package: at least 12 drawn sequences and the named ones, each sequence's
+    waypoints what this code draws (or loads) for it, every configuration on each, and at least 80 %
+    of the results verified."""
+    archive = bias.shipped()
+    assert archive is not None, "no bias archive is shipped (legmodel/studies/data/bias-archive.json)"
+    plan = bias.plan_of(archive)
+    names = [e["name"] for e in archive["sequences"]]
+    assert names == [t.name for t in bias.sequences(plan)] and plan.sequences >= 12
+    assert all(bias.tasks_of(e, plan) is not None for e in archive["sequences"])
+    assert all(set(e["configs"]) == set("01234") for e in archive["sequences"])
+    results = [bias_stats.verified(e, lb) for e in archive["sequences"] for lb in "01234"]
+    assert sum(results) >= 0.8 * len(results)
+    assert archive["runs"] and archive["git_commit"] and archive["package_version"]

@@ -47,6 +47,12 @@ def _gas_stretch(params: dict) -> float:
     return float(max(r["GAS [cm]"] for r in stretch_rows(load_tasks("paper"), ("GAS",))))
 
 
+def _config2_alone(params: dict) -> float:
+    from ..studies.bias_stats import best, counted
+
+    return float(sum(best(e) == ["2"] for e in counted(_study(params, "bias")["archive"])))
+
+
 def _drawn_gas_stretch(params: dict) -> float:
     from ..studies.bias import draw_tasks
     from ..studies.mechanism import stretch_rows
@@ -147,12 +153,19 @@ BEYOND: tuple[Exercise, ...] = (
              "pts = [(r.load_kg, r.k['VAS']) for r in robustness.penalties(robust) if r.load_kg is not None]\n"
              "x, y = np.array(pts).T\n"
              "vas_slope = float(np.polyfit(x, y, 1)[0])", "vas_slope", _vas_slope, rtol=0.005),
-    Exercise("beyond", 8, "design", "A sequence of your own",
+    Exercise("beyond", 8, "compute", "Config 2 alone",
+             "The bias test counts a tie within 1 % as a win for each configuration. On how many of the counted "
+             "drawn sequences is config 2 best alone, with no other configuration within 1 % "
+             "(`bias_stats.counted(bias_study['archive'])`, `bias_stats.best(e)`)?",
+             "alone_2 = ...  # sequences",
+             "alone_2 = sum(bias_stats.best(e) == ['2'] for e in bias_stats.counted(bias_study['archive']))", "alone_2",
+             _config2_alone, rtol=0.0, atol=0.5),
+    Exercise("beyond", 9, "design", "A sequence of your own",
              "Draw sequence 0 of seed 7 the way the bias test draws its sequences (`bias.draw_tasks(7, 0)`) and "
              "compute the largest stretch of GAS over its poses [cm] (`mechanism.stretch_rows(tasks, ('GAS',))`, "
              "each row's `'GAS [cm]'`). Would config 2's GAS carry energy on it? Try other seeds.",
              "gas_cm = ...  # [cm]",
-             "from legmodel.studies import mechanism\n"
+             "from legmodel.studies import bias, mechanism\n"
              "tasks = bias.draw_tasks(7, 0)\n"
              "gas_cm = max(r['GAS [cm]'] for r in mechanism.stretch_rows(tasks, ('GAS',)))", "gas_cm",
              _drawn_gas_stretch, rtol=0.005, atol=0.01),
