@@ -138,13 +138,14 @@ def record(tasks: TaskSequence, summary: dict, wall_s: float) -> dict:
             "T_max": T_PER_TASK * tasks.n_tasks, "wall_s": wall_s, "configs": configs}
 
 
-def _provenance(argv: Sequence[str], wall_s: float, old: dict | None) -> dict:
+def _provenance(argv: Sequence[str], wall_s: float, old: dict | None, commit: str | None) -> dict:
+    """The archive's provenance: every run (its wall time [s], command, the commit it started at,
+    when it last wrote, the machine), the last run's commit and command on top."""
     from .. import __version__
-    from ..results.store import git_commit
     from ..search.index import machine
 
     written = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    runs = [*(old or {}).get("runs", []), {"wall_s": wall_s, "command": list(argv), "git_commit": git_commit(),
+    runs = [*(old or {}).get("runs", []), {"wall_s": wall_s, "command": list(argv), "git_commit": commit,
                                            "written": written, "machine": machine()}]
     return {"package_version": __version__, "git_commit": runs[-1]["git_commit"], "command": list(argv),
             "written": written, "runs": runs, "wall_s": sum(r["wall_s"] for r in runs)}
@@ -187,15 +188,16 @@ def run(plan: Plan, out: str | Path, pool: Executor | object | None = None,
     batch; an earlier archive's entries that the plan shares are kept, not solved again. Returns the
     archive. Each entry's ``wall_s`` [s] is its share of its batch's wall time."""
     from ..results import write_json
+    from ..results.store import git_commit
     from ..search.driver import Group, reproduce_groups
 
     out, todo = Path(out), sequences(plan)
     path = out / "bias.json"
     done, old = _resumed(path, plan, todo, progress or (lambda line: None))
-    t0 = time.perf_counter()
+    t0, commit = time.perf_counter(), git_commit()  # the code that runs, not the commit when it ends
 
     def archive(wall: float) -> dict:
-        return {"plan": plan.key(), **_provenance(argv, wall, old),
+        return {"plan": plan.key(), **_provenance(argv, wall, old, commit),
                 "sequences": [done[t.name] for t in todo if t.name in done]}
 
     for i in range(0, len(todo), batch):

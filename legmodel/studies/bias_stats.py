@@ -207,6 +207,5 @@ def experiment_line(archive: dict, source: str = "shipped") -> str:
     held = f"{drawn} of the {plan.sequences} planned" if drawn < plan.sequences else f"{drawn}"
     return (f"The archive: {held} drawn sequences of {plan.waypoints + 1} tasks (seed {plan.seed})"
             + (f" and the {' and '.join(named)} tasks" if named else "")
-            + f", every configuration on {mesh} from {_s(plan.starts, 'start')}, {made}, with a client on a machine "
-            f"of {m.get('cores', '?')} cores ({m.get('cpu', '?')}), in {archive.get('wall_s', 0) / 60:.0f} min of "
-            "wall.")
+            + f", every configuration on {mesh} from {_s(plan.starts, 'start')}, {made}, on a machine of "
+            f"{m.get('cores', '?')} cores ({m.get('cpu', '?')}), in {archive.get('wall_s', 0) / 60:.0f} min of wall.")
