@@ -155,8 +155,9 @@ BEYOND: tuple[Exercise, ...] = (
              "vas_slope = float(np.polyfit(x, y, 1)[0])", "vas_slope", _vas_slope, rtol=0.005),
     Exercise("beyond", 8, "compute", "Config 2 alone",
              "The bias test counts a tie within 1 % as a win for each configuration. On how many of the counted "
-             "drawn sequences is config 2 best alone, with no other configuration within 1 % "
-             "(`bias_stats.counted(bias_study['archive'])`, `bias_stats.best(e)`)?",
+             "drawn sequences is config 2 best alone, with no other configuration within 1 %? The archive is "
+             "`bias_study['archive']`; `bias_stats.counted(archive)` gives the counted sequences and "
+             "`bias_stats.best(e)` the best of one.",
              "alone_2 = ...  # sequences",
              "alone_2 = sum(bias_stats.best(e) == ['2'] for e in bias_stats.counted(bias_study['archive']))", "alone_2",
              _config2_alone, rtol=0.0, atol=0.5),

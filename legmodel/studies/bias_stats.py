@@ -134,10 +134,10 @@ def table(archive: dict) -> list[dict]:
     for e in archive["sequences"]:
         ok, save = fully_verified(e), savings(e)
         rows.append({"sequence": e["name"], "tasks": len(e["waypoints"]),
-                     "poses (theta1, theta2) [rad]": " ".join(f"({a:.2f}, {b:.2f})" for a, b in e["waypoints"][:-1]),
-                     "best by E_total": ", ".join(best(e)) if ok else "",
-                     "best by objective": ", ".join(best(e, "objective")) if ok else "",
-                     **{f"saving {lb} [%]": save[lb] for lb in "1234"},
+                     "poses (θ1, θ2) [rad]": " ".join(f"({a:.2f}, {b:.2f})" for a, b in e["waypoints"][:-1]),
+                     "least E": ", ".join(best(e)) if ok else "",
+                     "least obj.": ", ".join(best(e, "objective")) if ok else "",
+                     **{f"{lb} saves [%]": save[lb] for lb in "1234"},
                      "counted": "yes" if ok else f"no: {_failures(e)}"})
     return rows
 
