@@ -33,15 +33,18 @@ $(STAMP): environment.txt
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-# make test = lint + the quick book (its solves are cached) + every test, the browser test included.
+# make test = lint + the quick book (its solves are cached) + every test, the browser test included:
+# a test file per core (pytest-xdist), then the tests that time a run's processes, alone.
+PARALLEL := -n auto --dist loadfile
 test: setup chromium
 	$(PY) -m ruff check .
 	$(PY) -m legmodel book --quick
-	$(PY) -m pytest $(PYTEST_ARGS)
+	$(PY) -m pytest $(PARALLEL) -m "not serial" $(PYTEST_ARGS)
+	$(PY) -m pytest -m serial $(PYTEST_ARGS)
 
 # the unit tests alone, without the book and the browser (a fast inner loop)
 test-fast: $(STAMP)
-	$(PY) -m pytest -m "not browser" $(PYTEST_ARGS)
+	$(PY) -m pytest $(PARALLEL) -m "not browser and not serial" $(PYTEST_ARGS)
 
 # Debian's Chromium and its driver for the browser test (Playwright never downloads a browser here)
 chromium:

@@ -233,6 +233,18 @@ def test_the_chapter_takes_bias_rerun_as_a_checked_parameter():
         check_parameters("beyond", {"bias_rerun": "yes"}, quick=True)
 
 
+def test_the_step_plans_the_whole_study_only_when_asked_to_run_it_again(tmp_path):
+    from types import SimpleNamespace
+
+    from legmodel.studies import bias_sample
+
+    read = lambda rerun, quick: bias_sample.STUDY.plan(  # noqa: E731
+        SimpleNamespace(params={"bias_rerun": rerun}, folder=tmp_path, quick=quick))
+    quick, paper, rerun = read(False, True), read(False, False), read(True, False)
+    assert 0 < quick < paper  # config 0 alone, then all five
+    assert rerun > 14 * paper / 2  # every sequence of the study besides the sample
+
+
 def test_the_sample_line_says_agreement_and_verification_apart():
     from legmodel.studies import bias_sample
 

@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data" / "v0.9.3"
 MARK = "LEGMODEL_TEST_RUN"
 linux = pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="finds processes through /proc")
+pytestmark = pytest.mark.serial  # its deadlines (Ctrl-C within 2 s) hold on a machine it does not share
 
 
 def _marked(mark: str) -> list[int]:

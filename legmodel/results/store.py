@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["STALE_AFTER_S", "git_commit", "jsonable", "atomic", "cached_json", "write_json", "remove_stale_temps",
-           "report", "set_aside"]
+__all__ = ["STALE_AFTER_S", "git_commit", "machine", "run_entry", "jsonable", "atomic", "cached_json", "write_json",
+           "remove_stale_temps", "report", "set_aside"]
 
 
 def git_commit() -> str:
@@ -27,6 +27,27 @@ def git_commit() -> str:
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+def machine() -> dict:
+    """What a run ran on: the processor, its cores and the Python (for an archive's provenance)."""
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+            "python": platform.python_version(), "system": platform.system()}
+
+
+def run_entry(wall_s: float, argv: list[str], commit: str | None = None) -> dict:
+    """One run of an archive's provenance (the search's and the bias test's ``runs``): its wall time
+    [s], command, the commit it ran (``commit``, else the checkout's now), when it wrote, the machine."""
+    return {"wall_s": wall_s, "command": list(argv), "git_commit": commit or git_commit(),
+            "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "machine": machine()}
+
 
 def jsonable(obj: object) -> object:
     if isinstance(obj, dict):

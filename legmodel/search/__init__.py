@@ -22,7 +22,7 @@ from .starts import (DESIGN_RANGE, PAPER_START, RETIME_RANGE, START_FACTORS, Sta
                      start_plan, starting_designs)
 from .embedding import embed_result, embed_solution
 from .archive import DamagedUnit, UnitStore, archive_key, read_unit, search_key, unit_key, write_unit
-from .index import archive_index, candidate_files, kendall_tau, machine
+from .index import archive_index, candidate_files, kendall_tau
 from .ahead import Ahead
 from .rebuild import ARCHIVES, Match, archive_folders, covers, find, rebuild_step, shipped
 from .deep import DEFAULT_STARTS, deep_search, distinct_optima, level_step, ranking_level
@@ -46,7 +46,7 @@ __all__ = [
     # the search command and its archive
     "DEFAULT_STARTS", "deep_search", "ranking_level", "distinct_optima", "level_step", "UnitStore", "DamagedUnit",
     "write_unit", "read_unit", "search_key", "unit_key", "kendall_tau", "archive_index", "candidate_files",
-    "archive_key", "machine",
+    "archive_key",
     # reproduce from an archive
     "ARCHIVES", "SOURCE_ATTR", "Match", "Ahead", "shipped", "archive_folders", "covers", "find", "rebuild_step",
     # the basins found

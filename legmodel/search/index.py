@@ -8,19 +8,18 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..model.design import Design
-from ..results.store import git_commit, write_json
+from ..results.store import run_entry, write_json
 from .archive import UnitStore, archive_key, search_key, unit_key, write_unit
 from .ranking import Coarse, start_records
 from .starts import StartPlan
 
-__all__ = ["kendall_tau", "candidate_files", "final_unit", "archive_index", "machine"]
+__all__ = ["kendall_tau", "candidate_files", "final_unit", "archive_index"]
 
 
 def kendall_tau(a: Sequence[float], b: Sequence[float]) -> float | None:
@@ -159,9 +158,8 @@ def archive_index(slots: Sequence, carried: dict[int, list[Coarse]], chosen: dic
             "result": folder.file(sl.spec.config).name, "candidates": files.get(sl.label, []),
             "records": _records(sl, mine, refined, cands, ends)}
     spec = slots[0].spec
-    written = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    runs = [*_runs(folder.path / "archive" / "archive.json", spec.strategy.seed, level),
-            {"wall_s": wall_s, "command": argv, "git_commit": git_commit(), "written": written, "machine": machine()}]
+    runs = [*_runs(folder.path / "archive" / "archive.json", spec.strategy.seed, level), run_entry(wall_s, argv)]
+    written = runs[-1]["written"]
     index = {"package_version": __version__, "git_commit": runs[-1]["git_commit"], "command": argv,
              "seed": spec.strategy.seed, "starts": spec.strategy.starts, "level": level,
              "wall_s": sum(r["wall_s"] for r in runs), "runs": runs, "machine": runs[-1]["machine"],
@@ -185,18 +183,3 @@ def _runs(path: Path, seed: int, level: int) -> list[dict]:
     if isinstance(old.get("wall_s"), int | float):
         return [{k: old.get(k) for k in ("wall_s", "command", "git_commit", "written")}]
     return []
-
-
-def machine() -> dict:
-    """What the search ran on: the processor, its cores and the Python (for the archive's provenance)."""
-    import os
-    import platform
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
-            "python": platform.python_version(), "system": platform.system()}

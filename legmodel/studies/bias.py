@@ -139,16 +139,14 @@ def record(tasks: TaskSequence, summary: dict, wall_s: float) -> dict:
 
 
 def _provenance(argv: Sequence[str], wall_s: float, old: dict | None, commit: str | None) -> dict:
-    """The archive's provenance: every run (its wall time [s], command, the commit it started at,
-    when it last wrote, the machine), the last run's commit and command on top."""
+    """The archive's provenance: every run (``results.run_entry``), the last run's commit and command
+    on top."""
     from .. import __version__
-    from ..search.index import machine
+    from ..results.store import run_entry
 
-    written = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    runs = [*(old or {}).get("runs", []), {"wall_s": wall_s, "command": list(argv), "git_commit": commit,
-                                           "written": written, "machine": machine()}]
+    runs = [*(old or {}).get("runs", []), run_entry(wall_s, list(argv), commit)]
     return {"package_version": __version__, "git_commit": runs[-1]["git_commit"], "command": list(argv),
-            "written": written, "runs": runs, "wall_s": sum(r["wall_s"] for r in runs)}
+            "written": runs[-1]["written"], "runs": runs, "wall_s": sum(r["wall_s"] for r in runs)}
 
 
 def _read(path: Path) -> dict | None:

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .bias import Plan, plan_of, run, shipped, specs, tasks_of
+from .bias import Plan, plan_of, run, sequences, shipped, specs, tasks_of
 from .bias_stats import cheapest, config_names
 from .protocol import Setting, Study
 
@@ -93,19 +93,21 @@ def from_setting(setting: Setting, pool: object | None, progress: Callable[[str]
 
 
 def _planned(setting: Setting) -> int:
+    """The step's jobs: the sample's (config 0 alone in a quick build), and with ``bias_rerun`` every
+    sequence of the study not yet in the build's folder."""
     from ..search.driver import Group, planned_jobs
 
-    archive = shipped()
+    archive = shipped(say=lambda line: None)  # the step itself says what is wrong with it
+    plan = plan_of(archive) if archive else Plan()
+    rerun = [Group(specs(t, plan), Path(setting.folder) / "bias" / t.name) for t in sequences(plan)] \
+        if setting.params.get("bias_rerun") else []
     pick = cheapest(archive) if archive else None
-    if pick is None:
-        return 0
-    plan = plan_of(archive)
-    tasks = tasks_of(pick, plan)
+    tasks = tasks_of(pick, plan) if pick else None
     if tasks is None:
-        return 0
+        return planned_jobs(rerun)
     todo = specs(tasks, plan)
-    todo = todo[:1] if setting.quick else todo  # a rerun (bias_rerun) is not estimated: hours, not jobs
-    return planned_jobs([Group(todo, Path(setting.folder) / "bias-sample")])
+    todo = todo[:1] if setting.quick else todo
+    return planned_jobs([*rerun, Group(todo, Path(setting.folder) / "bias-sample")])
 
 
 STUDY = Study("bias", "the bias test's cheapest sequence solved again", from_setting, plan=_planned,
