@@ -1,4 +1,4 @@
-"""Solve commands of the command line: ``reproduce``, ``search``, ``bias``, ``landscape``, ``book``,
+"""Solve commands of the command line: ``reproduce``, ``search``, ``bias``, ``fit-tasks``, ``landscape``, ``book``,
 ``notebook``, ``exercises``."""
 
 from __future__ import annotations
@@ -213,6 +213,19 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     bp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the solves on this Dask scheduler")
     bp.set_defaults(run=_bias)
 
+    fp = sub.add_parser("fit-tasks", help="the paper's tasks recovered from its tables: the task family's depth, "
+                                          "ankle lead and w_time fitted to Tables III-IV (DIR/fit.json); resumable")
+    fp.add_argument("--train", default="0,1,2,3,4", help="configurations fitted (the others are held out)")
+    fp.add_argument("--base", default="paper", help="the sequence whose poses the family moves (paper, ankle-led)")
+    fp.add_argument("--path-cost", default="sum", help="reading of eq. (24): integral or sum")
+    fp.add_argument("--segments", type=int, default=10, help="collocation segments per task of every search")
+    fp.add_argument("--starts", type=int, default=1, help="starts per configuration of every search")
+    fp.add_argument("--evals", type=int, default=30, help="evaluations (searches of the training set) at most")
+    fp.add_argument("--out", default="runs/fit-tasks", help="output folder")
+    fp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
+    fp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the solves on this Dask scheduler")
+    fp.set_defaults(run=_fit_tasks)
+
     lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
     lp.add_argument("--results", required=True, help="results folder of a reproduction")
     lp.add_argument("--config", default="2", help="configuration (number or name)")
@@ -293,6 +306,30 @@ def _bias(args: argparse.Namespace) -> int:
           f"{' (' + ', '.join(bad) + ')' if bad else ''}; best by E_total over the verified drawn ones: "
           + ", ".join(f"config {lb} {n}" for lb, n in counts.items()))
     return 1 if bad else 0
+
+
+@_one_line
+def _fit_tasks(args: argparse.Namespace) -> int:
+    from .results.preflight import check_out
+    from .runtime.parallel import executor
+    from .studies import task_fit
+
+    jobs, train = _jobs(args), _list(args.train)
+    if not train or not all(c.isdigit() for c in train):
+        raise ParameterError(f"--train {args.train!r}: give configurations among 0-4, e.g. 0,1,2")
+    try:
+        plan = task_fit.FitPlan(tuple(map(int, train)), args.base, args.path_cost, args.segments, args.starts,
+                                args.evals)
+    except ValueError as err:
+        raise ParameterError(str(err).replace("fit-tasks: ", "--").replace("_", "-").replace(" = ", " ")) from None
+    out = check_out(args.out, "--out", logs=2**24)
+    with executor(jobs, args.scheduler) as pool:
+        data = task_fit.fit(plan, out, pool, argv=["python", "-m", "legmodel", *sys.argv[1:]])
+    best = data["best"]
+    print(f"{out / 'fit.json'}: {len(data['evaluations'])} evaluations; "
+          + (f"best loss {best['loss']:.4g}, tasks in {out / 'tasks-fit.json'}" if best else
+             "none converged and passed every check: no task file written"))
+    return 0 if best else 1
 
 
 @_one_line
