@@ -34,17 +34,20 @@ $(STAMP): environment.txt
 	touch $(STAMP)
 
 # make test = lint + the quick book (its solves are cached) + every test, the browser test included:
-# a test file per core (pytest-xdist), then the tests that time a run's processes, alone.
+# a test file per core (pytest-xdist), then the tests that time a run's processes, alone (exit 5:
+# PYTEST_ARGS such as -k left none of them). PYTEST_ARGS takes -k, --durations, ...; not -m.
 PARALLEL := -n auto --dist loadfile
+SERIAL = $(PY) -m pytest -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
 test: setup chromium
 	$(PY) -m ruff check .
 	$(PY) -m legmodel book --quick
 	$(PY) -m pytest $(PARALLEL) -m "not serial" $(PYTEST_ARGS)
-	$(PY) -m pytest -m serial $(PYTEST_ARGS)
+	$(SERIAL)
 
 # the unit tests alone, without the book and the browser (a fast inner loop)
 test-fast: $(STAMP)
 	$(PY) -m pytest $(PARALLEL) -m "not browser and not serial" $(PYTEST_ARGS)
+	$(SERIAL)
 
 # Debian's Chromium and its driver for the browser test (Playwright never downloads a browser here)
 chromium:

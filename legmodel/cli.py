@@ -1,4 +1,5 @@
-"""Command line: ``python -m legmodel info | reproduce | search | landscape | notebook | book``."""
+"""Command line: ``python -m legmodel info | reproduce | search | bias | fit-tasks | landscape | book | notebook |
+exercises``."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Solve commands of the command line: ``reproduce``, ``search``, ``bias``, ``fit-tasks``, ``landscape``, ``book``,
-``notebook``, ``exercises``."""
+"""Solve commands of the command line: ``reproduce``, ``search``, ``landscape``, ``book``, ``notebook``,
+``exercises`` (the studies' ``bias`` and ``fit-tasks``: ``study_commands``)."""
 
 from __future__ import annotations
 
@@ -9,22 +9,18 @@ import functools
 import signal
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 from .model.params import METHOD_CHOICES, ParameterError, ProblemSettings, Weights
 from .model.spec import Strategy
 
-if TYPE_CHECKING:
-    from .studies.bias import Plan
-
-__all__ = ["add_commands"]
+__all__ = ["add_commands", "one_line", "jobs_of", "comma_list"]
 
 
-def _list(text: str) -> list[str]:
+def comma_list(text: str) -> list[str]:
     return [c.strip() for c in text.split(",") if c.strip()]
 
 
-def _one_line(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+def one_line(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
     """A command whose failed file operation (a full disk, a file-size limit) is one line naming the
     file (``cli.main`` prints a ValueError as ``error: ...``, exit 2), not a traceback. A write beyond
     the file-size limit (``ulimit -f``) fails as such an error (EFBIG) instead of killing the process
@@ -41,7 +37,7 @@ def _one_line(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Na
     return wrapped
 
 
-def _jobs(args: argparse.Namespace) -> int | None:
+def jobs_of(args: argparse.Namespace) -> int | None:
     if args.jobs is not None and args.jobs < 1:
         raise ParameterError(f"--jobs {args.jobs}: must be a whole number >= 1 (processes; leave it out for one "
                              "per core)")
@@ -51,7 +47,7 @@ def _jobs(args: argparse.Namespace) -> int | None:
 def _strategy(args: argparse.Namespace) -> Strategy:
     """--mesh, --starts and --seed, refused naming the option."""
     try:
-        mesh = tuple(int(m) for m in _list(args.mesh)) if args.mesh is not None else None
+        mesh = tuple(int(m) for m in comma_list(args.mesh)) if args.mesh is not None else None
     except ValueError:
         raise ParameterError(f"--mesh {args.mesh!r}: write increasing segment counts ending at --segments, "
                              "e.g. --mesh 10,25,50") from None
@@ -74,7 +70,7 @@ def _specs(args: argparse.Namespace) -> list:
                       w_delta_ma=args.w_delta_ma, w_zmp=args.w_zmp, eps_power=args.eps_power)
     settings = ProblemSettings(segments=args.segments, T_max=args.t_max, tol=args.tol, max_iter=args.max_iter)
     method = Method(**{name: getattr(args, name) for name in METHOD_CHOICES})
-    configs, notes = distinct(_list(args.configs))
+    configs, notes = distinct(comma_list(args.configs))
     for note in notes:
         print(f"note: --configs {args.configs}: {note}", file=sys.stderr)
     specs = specs_for(configs, args.tasks, weights, settings, method=method, strategy=_strategy(args),
@@ -86,11 +82,11 @@ def _specs(args: argparse.Namespace) -> list:
     return specs
 
 
-@_one_line
+@one_line
 def _reproduce(args: argparse.Namespace) -> int:
     from .search.driver import reproduce
 
-    jobs = _jobs(args)
+    jobs = jobs_of(args)
     specs = _specs(args)
     archives = _archives(args)
     summary = reproduce(specs, out=args.out, use_cache=not args.no_cache, jobs=jobs, scheduler=args.scheduler,
@@ -135,11 +131,11 @@ def _verdict(specs: list, summary: dict, out: str) -> int:
     return 1 if broken else status
 
 
-@_one_line
+@one_line
 def _search(args: argparse.Namespace) -> int:
     from .search.deep import DEFAULT_STARTS, deep_search, ranking_level
 
-    jobs = _jobs(args)
+    jobs = jobs_of(args)
     args.starts = DEFAULT_STARTS if args.starts is None else args.starts
     specs = _specs(args)
     for s in specs:
@@ -199,32 +195,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                         "before the last of --mesh, e.g. 25 of 10,25,50)")
     q.set_defaults(run=_search, starts=None)  # None: deep.DEFAULT_STARTS
 
-    bp = sub.add_parser("bias", help="the paper's bias test: random task sequences, every configuration co-designed "
-                                     "on each, into an archive (DIR/bias.json); resumable")
-    plan = _bias_plan()
-    bp.add_argument("--sequences", type=int, default=plan.sequences, help="random sequences to draw")
-    bp.add_argument("--seed", type=int, default=plan.seed, help="seed of the draw")
-    bp.add_argument("--segments", type=int, default=plan.segments, help="collocation segments per task")
-    bp.add_argument("--starts", type=int, default=plan.starts, help="starts per configuration")
-    bp.add_argument("--named", default=",".join(plan.named),
-                    help="packaged task files solved beside the drawn ones ('none': no others)")
-    bp.add_argument("--out", default="runs/bias", help="output folder")
-    bp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
-    bp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the solves on this Dask scheduler")
-    bp.set_defaults(run=_bias)
+    from . import study_commands
 
-    fp = sub.add_parser("fit-tasks", help="the paper's tasks recovered from its tables: the task family's depth, "
-                                          "ankle lead and w_time fitted to Tables III-IV (DIR/fit.json); resumable")
-    fp.add_argument("--train", default="0,1,2,3,4", help="configurations fitted (the others are held out)")
-    fp.add_argument("--base", default="paper", help="the sequence whose poses the family moves (paper, ankle-led)")
-    fp.add_argument("--path-cost", default="sum", help="reading of eq. (24): integral or sum")
-    fp.add_argument("--segments", type=int, default=10, help="collocation segments per task of every search")
-    fp.add_argument("--starts", type=int, default=1, help="starts per configuration of every search")
-    fp.add_argument("--evals", type=int, default=30, help="evaluations (searches of the training set) at most")
-    fp.add_argument("--out", default="runs/fit-tasks", help="output folder")
-    fp.add_argument("--jobs", type=int, default=None, help="local processes (default: the cores)")
-    fp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the solves on this Dask scheduler")
-    fp.set_defaults(run=_fit_tasks)
+    study_commands.add(sub)  # bias, fit-tasks
 
     lp = sub.add_parser("landscape", help="a muscle's design landscape around a result (held-design solves)")
     lp.add_argument("--results", required=True, help="results folder of a reproduction")
@@ -260,7 +233,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     e.set_defaults(run=_exercises)
 
 
-@_one_line
+@one_line
 def _exercises(args: argparse.Namespace) -> int:
     from .book.student import student_notebook
 
@@ -269,77 +242,14 @@ def _exercises(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bias_plan() -> Plan:
-    """The bias test's default plan (imported when the parser is made: the study module is light)."""
-    from .studies.bias import Plan
-
-    return Plan()
-
-
-@_one_line
-def _bias(args: argparse.Namespace) -> int:
-    from .model.tasks import packaged
-    from .results.preflight import check_out
-    from .runtime.parallel import executor
-    from .studies import bias, bias_stats
-
-    jobs = _jobs(args)
-    named = () if args.named.strip() == "none" else tuple(_list(args.named))
-    if unknown := [n for n in named if not packaged(n)]:
-        from importlib import resources
-
-        names = sorted(f.name[6:-5] for f in resources.files("legmodel.model").joinpath("data").iterdir()
-                       if f.name.startswith("tasks-"))
-        raise ParameterError(f"--named {unknown[0]!r}: not a packaged task sequence; choose from "
-                             f"{', '.join(names)}, or 'none'")
-    try:
-        plan = bias.Plan(args.sequences, args.seed, args.segments, args.starts, named=named)
-    except ValueError as err:
-        raise ParameterError(str(err).replace("bias: ", "--").replace(" = ", " ")) from None
-    out = check_out(args.out, "--out", logs=2**24)
-    command = ["python", "-m", "legmodel", *sys.argv[1:]]
-    with executor(jobs, args.scheduler) as pool:
-        archive = bias.run(plan, out, pool, argv=command)
-    bad = [e["name"] for e in archive["sequences"] if not bias_stats.fully_verified(e)]
-    counts = bias_stats.best_counts(archive)
-    print(f"{out / 'bias.json'}: {len(archive['sequences'])} sequences, {len(bad)} not fully verified"
-          f"{' (' + ', '.join(bad) + ')' if bad else ''}; best by E_total over the verified drawn ones: "
-          + ", ".join(f"config {lb} {n}" for lb, n in counts.items()))
-    return 1 if bad else 0
-
-
-@_one_line
-def _fit_tasks(args: argparse.Namespace) -> int:
-    from .results.preflight import check_out
-    from .runtime.parallel import executor
-    from .studies import task_fit
-
-    jobs, train = _jobs(args), _list(args.train)
-    if not train or not all(c.isdigit() for c in train):
-        raise ParameterError(f"--train {args.train!r}: give configurations among 0-4, e.g. 0,1,2")
-    try:
-        plan = task_fit.FitPlan(tuple(map(int, train)), args.base, args.path_cost, args.segments, args.starts,
-                                args.evals)
-    except ValueError as err:
-        raise ParameterError(str(err).replace("fit-tasks: ", "--").replace("_", "-").replace(" = ", " ")) from None
-    out = check_out(args.out, "--out", logs=2**24)
-    with executor(jobs, args.scheduler) as pool:
-        data = task_fit.fit(plan, out, pool, argv=["python", "-m", "legmodel", *sys.argv[1:]])
-    best = data["best"]
-    print(f"{out / 'fit.json'}: {len(data['evaluations'])} evaluations; "
-          + (f"best loss {best['loss']:.4g}, tasks in {out / 'tasks-fit.json'}" if best else
-             "none converged and passed every check: no task file written"))
-    return 0 if best else 1
-
-
-@_one_line
+@one_line
 def _landscape(args: argparse.Namespace) -> int:
     from .results import ResultsFolder
     from .results.preflight import check_out
     from .runtime.parallel import executor
     from .studies.landscape import landscape
 
-    jobs = _jobs(args)
+    jobs = jobs_of(args)
     for option, value, least in (("--size", args.size, 2), ("--segments", args.segments, 1)):
         if value < least:
             raise ParameterError(f"{option} {value}: must be a whole number >= {least}")
@@ -354,11 +264,11 @@ def _landscape(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
-@_one_line
+@one_line
 def _book(args: argparse.Namespace) -> int:
     from .book import build
 
-    return build(quick=args.quick, jobs=_jobs(args), html=not args.no_html)
+    return build(quick=args.quick, jobs=jobs_of(args), html=not args.no_html)
 
 
 class _NotebookHelp(argparse.HelpFormatter):
@@ -373,7 +283,7 @@ class _NotebookHelp(argparse.HelpFormatter):
         return super()._get_help_string(action)
 
 
-@_one_line
+@one_line
 def _notebook(args: argparse.Namespace) -> int:
     import ast
 

@@ -13,7 +13,7 @@ TESTS = Path(__file__).resolve().parent
 
 #: The layers, lowest first: a module may import from its own layer and the ones below it.
 LAYERS = (("runtime",), ("model",), ("ocp",), ("results",), ("solve",), ("search",), ("studies", "course"),
-          ("report",), ("book",), ("cli", "commands", "__main__", "__init__"))
+          ("report",), ("book",), ("cli", "commands", "study_commands", "__main__", "__init__"))
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}
 #: The guide's limits (lines).
 MAX_MODULE, MAX_FUNCTION, MAX_CLASS = 400, 80, 260

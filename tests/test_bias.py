@@ -240,9 +240,13 @@ def test_the_step_plans_the_whole_study_only_when_asked_to_run_it_again(tmp_path
 
     read = lambda rerun, quick: bias_sample.STUDY.plan(  # noqa: E731
         SimpleNamespace(params={"bias_rerun": rerun}, folder=tmp_path, quick=quick))
+    from legmodel.search.driver import Group, planned_jobs
+
     quick, paper, rerun = read(False, True), read(False, False), read(True, False)
     assert 0 < quick < paper  # config 0 alone, then all five
-    assert rerun > 14 * paper / 2  # every sequence of the study besides the sample
+    plan = bias.plan_of(bias.shipped())
+    every = [Group(bias.specs(t, plan), tmp_path / "bias" / t.name) for t in bias.sequences(plan)]
+    assert len(every) == 14 and rerun == paper + planned_jobs(every)  # every sequence besides the sample
 
 
 def test_the_sample_line_says_agreement_and_verification_apart():

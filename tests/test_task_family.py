@@ -4,7 +4,7 @@ members; the ankle lead moves the squats' ankles alone; bad parameters are one l
 import numpy as np
 import pytest
 
-from legmodel.model.task_family import GAS_LEAD, KNOWN, TaskFamily, lead_of, member, squats
+from legmodel.model.task_family import GAS_LEAD, KNOWN, TaskFamily, lead_of, limit_excess, member, poses, squats
 from legmodel.model.tasks import TaskError, load_tasks
 
 
@@ -15,8 +15,13 @@ def test_the_packaged_sequences_are_members(name):
     assert got.reading == want.reading
 
 
-def test_gas_is_stretched_only_above_its_radius_ratio_and_the_bases_sit_either_side():
-    assert GAS_LEAD == pytest.approx(0.035 / 0.075)
+@pytest.mark.parametrize("knee", [0.3, 1.0, 1.7])
+def test_a_squat_stretches_gas_exactly_when_its_ankle_leads_by_more_than_gas_lead(knee):
+    from legmodel.model.actuators import elongation, muscle
+
+    gas = muscle("GAS").r
+    for lead, stretched in ((GAS_LEAD * 0.98, False), (GAS_LEAD * 1.02, True)):
+        assert (elongation(0.0, (-lead * knee, knee, 0.0), gas) > 0) is stretched  # eq. (5), hip free
     assert lead_of(load_tasks("paper")) < GAS_LEAD < lead_of(load_tasks("ankle-led"))
 
 
@@ -31,9 +36,11 @@ def test_the_ankle_lead_moves_the_squats_ankles_and_nothing_else():
     assert np.allclose(ratios, ratios[0], atol=1e-4)  # each pose keeps its share of the lead
 
 
-def test_a_member_past_a_joint_limit_is_a_task_error():
+def test_a_member_past_a_joint_limit_is_a_task_error_and_its_excess_is_measured():
     with pytest.raises(TaskError, match="waypoint 5: theta1 = -1.208 rad is outside the joint limits"):
         member(TaskFamily("paper", ankle_lead=0.7))  # the deepest squat's ankle past -1.047 rad
+    assert limit_excess(poses(TaskFamily("paper", ankle_lead=0.7))) == pytest.approx(1.208 - 1.0472, abs=1e-3)
+    assert limit_excess(poses(TaskFamily("paper"))) == 0.0
 
 
 @pytest.mark.parametrize(("field", "value", "message"), [

@@ -1,6 +1,7 @@
-"""The inverse fit of issue 36: the loss against Tables III and IV, a fit that walks to a known
-minimum and resumes (evaluations stood in for by a smooth function: no solve), a real evaluation
-on a coarse mesh written as a task file that loads, and the command's errors before any solve."""
+"""The inverse fit of issue 36: the loss against Tables III and IV, the first simplex within the
+joint limits, a fit that walks to a known minimum, resumes after an interruption and with a larger
+budget without solving a point twice (evaluations stood in for by a smooth function), a real
+evaluation on a coarse mesh, and the command's errors before any solve."""
 
 import json
 import math
@@ -10,7 +11,7 @@ import pytest
 
 from legmodel.cli import main
 from legmodel.model.paper import TABLE_III, TABLE_IV
-from legmodel.model.task_family import TaskFamily, member
+from legmodel.model.task_family import TaskFamily, limit_excess, member, poses
 from legmodel.model.tasks import load_tasks
 from legmodel.studies import task_fit
 
@@ -19,18 +20,22 @@ def _paper_configs(factor=1.0):
     out = {}
     for c in range(5):
         k = {m: kn[0] * factor for m, kn in TABLE_III.get(c, {}).items()}
-        n = {m: (kn[1] or 1.0) * factor for m, kn in TABLE_III.get(c, {}).items()}
+        n = {m: (kn[1] or task_fit.N_MAX) * factor for m, kn in TABLE_III.get(c, {}).items()}
         out[str(c)] = {"E_total": TABLE_IV["E_total"][c] * factor, "T_total": TABLE_IV["T_total"][c] * factor,
                        "k": k, "n": n}
     return out
 
 
-def test_the_loss_is_zero_on_the_paper_s_numbers_and_counts_what_it_prints():
+def test_the_loss_is_zero_on_the_paper_s_numbers_and_reads_none_as_n_max():
     terms = task_fit.loss_terms(_paper_configs(), (0, 2))
     assert task_fit.loss(terms) == 0.0
-    assert sorted(terms) == ["E_total 0", "E_total 2", "T_total 0", "T_total 2", "k GAS 2", "k VAS 2", "n GAS 2"]
+    assert sorted(terms) == ["E_total 0", "E_total 2", "T_total 0", "T_total 2", "k GAS 2", "k VAS 2", "n GAS 2",
+                             "n VAS 2"]
     twice = task_fit.loss_terms(_paper_configs(2.0), (0, 2))
     assert task_fit.loss(twice) == pytest.approx(math.log(2.0) ** 2)
+    below = _paper_configs()
+    below["2"]["n"]["VAS"] = task_fit.N_MAX / 10  # VAS not at its bound: not passive, as the paper's is
+    assert task_fit.loss_terms(below, (2,))["n VAS 2"] == pytest.approx(-math.log(10.0))
 
 
 def test_a_switched_off_muscle_is_a_miss_of_a_factor_of_100_not_infinity():
@@ -39,47 +44,94 @@ def test_a_switched_off_muscle_is_a_miss_of_a_factor_of_100_not_infinity():
     assert task_fit.loss_terms(configs, (2,))["k GAS 2"] == pytest.approx(-math.log(100.0))
 
 
-BEST = (1.1, 0.5, math.log(20.0))  # where the stand-in loss is least
+@pytest.mark.parametrize("base", ["paper", "ankle-led"])
+@pytest.mark.parametrize("path_cost", ["sum", "integral"])
+def test_the_first_simplex_keeps_within_the_joint_limits(base, path_cost):
+    plan = task_fit.FitPlan(base=base, path_cost=path_cost)
+    rows = task_fit.simplex(plan)
+    assert rows.shape == (4, 3) and np.linalg.matrix_rank(rows[1:] - rows[0]) == 3
+    for x in rows:
+        member(task_fit.family_of(x, plan))  # raises where a pose is not a member
 
 
-def _smooth(calls, best=BEST):
-    def evaluate(x, plan, out, pool=None, progress=None):
-        fam = task_fit.family_of(x, plan)
-        calls.append(fam)
-        y = np.array([fam.depth, fam.ankle_lead, math.log(fam.w_time)])
-        value = float(np.sum(((y - best) / task_fit.STEP) ** 2))
-        return {"family": fam.__dict__, "x": y.tolist(), "feasible": True, "good": True, "loss": value,
-                "terms": {"all": value}, "configs": {}, "wall_s": 0.0}
-    return evaluate
-
-
-def test_the_fit_walks_to_the_minimum_records_every_evaluation_and_resumes(tmp_path, monkeypatch):
-    calls = []
-    monkeypatch.setattr(task_fit, "evaluate", _smooth(calls))
-    plan = task_fit.FitPlan(train=(0, 2), path_cost="integral", evals=60)
-    data = task_fit.fit(plan, tmp_path, progress=None, argv=["test"])
-    assert len(data["evaluations"]) == len(calls) <= 60
-    assert data["best"]["loss"] < 1e-2 < data["evaluations"][0]["loss"]
-    on_disk = json.loads((tmp_path / "fit.json").read_text())
-    assert on_disk["plan"] == plan.key() and len(on_disk["runs"]) == 1
-    again = task_fit.fit(plan, tmp_path, progress=None, argv=["test"])  # deterministic: the same walk
-    assert again["best"] == data["best"] and len(again["runs"]) == 2
-    fitted = load_tasks(tmp_path / "tasks-fit.json")
-    assert dict(fitted.reading)["weights.w_time"] == data["best"]["family"]["w_time"]
-    other = task_fit.FitPlan(train=(0,), path_cost="integral", evals=3)
-    task_fit.fit(other, tmp_path, progress=None)
-    assert [p.name.startswith("fit.json.damaged-") for p in tmp_path.iterdir()].count(True) == 1  # set aside
-
-
-def test_a_member_past_the_joint_limits_is_not_solved(tmp_path):
+def test_a_member_past_the_joint_limits_is_not_solved_and_costs_more_the_further_it_is(tmp_path):
     plan = task_fit.FitPlan(train=(0,), path_cost="integral")
-    e = task_fit.evaluate([1.0, 0.7, 0.0], plan, tmp_path)
-    assert not e["feasible"] and e["loss"] == task_fit.PENALTY and "joint limits" in e["why"]
+    near, far = (task_fit.evaluate([1.0, lead, 0.0], plan, tmp_path) for lead in (0.62, 0.7))
+    assert not near["feasible"] and "joint limits" in near["why"]
+    assert task_fit.PENALTY < near["loss"] < far["loss"]
     assert not (tmp_path / "points").exists()
 
 
+BEST = (1.1, 0.5, math.log(20.0))  # where the stand-in loss is least
+
+
+class Smooth:
+    """A stand-in for an evaluation: a bowl around BEST, counting the points it is asked for and
+    stopping the run (as Ctrl-C would) at call ``stop``."""
+
+    def __init__(self, stop=None):
+        self.calls, self.stop = [], stop
+
+    def __call__(self, x, plan, out, pool=None, progress=None):
+        if self.stop is not None and len(self.calls) == self.stop:
+            raise KeyboardInterrupt
+        fam = task_fit.family_of(x, plan)
+        self.calls.append(fam)
+        y = np.array([fam.depth, fam.ankle_lead, math.log(fam.w_time)])
+        value = float(np.sum(((y - BEST) / task_fit.STEP) ** 2))
+        return {"family": fam.__dict__, "x": y.tolist(), "feasible": True, "good": True, "loss": value,
+                "terms": {"all": value}, "configs": {}, "wall_s": 1.0}
+
+
+def _walk(data):
+    return [e["x"] for e in data["evaluations"]]
+
+
+def test_the_fit_walks_to_the_minimum_and_writes_a_task_file_that_loads(tmp_path, monkeypatch):
+    monkeypatch.setattr(task_fit, "evaluate", smooth := Smooth())
+    plan = task_fit.FitPlan(train=(0, 2), path_cost="integral", evals=60)
+    data = task_fit.fit(plan, tmp_path, progress=None, argv=["test"])
+    assert len(smooth.calls) == len(data["evaluations"]) > 20
+    assert data["best"]["loss"] < 1e-2 < data["evaluations"][0]["loss"]
+    assert json.loads((tmp_path / "fit.json").read_text()) == data
+    fitted = load_tasks(tmp_path / "tasks-fit.json")
+    assert dict(fitted.reading)["weights.w_time"] == data["best"]["family"]["w_time"]
+    assert json.loads((tmp_path / "tasks-fit.json").read_text())["fit"]["command"] == ["test"]
+
+
+def test_an_interrupted_fit_resumes_on_the_same_walk_solving_no_point_twice(tmp_path, monkeypatch):
+    plan = task_fit.FitPlan(train=(0,), path_cost="integral", evals=25)
+    monkeypatch.setattr(task_fit, "evaluate", Smooth())
+    whole = task_fit.fit(plan, tmp_path / "whole", progress=None)
+    monkeypatch.setattr(task_fit, "evaluate", Smooth(stop=9))
+    with pytest.raises(KeyboardInterrupt):
+        task_fit.fit(plan, tmp_path / "cut", progress=None)
+    assert len(json.loads((tmp_path / "cut" / "fit.json").read_text())["evaluations"]) == 9
+    monkeypatch.setattr(task_fit, "evaluate", rest := Smooth())
+    resumed = task_fit.fit(plan, tmp_path / "cut", progress=None)
+    assert _walk(resumed) == _walk(whole) and len(rest.calls) == 25 - 9
+    assert resumed["core_s"] == whole["core_s"] == 25.0 and len(resumed["runs"]) == 2
+    monkeypatch.setattr(task_fit, "evaluate", more := Smooth())
+    longer = task_fit.fit(task_fit.FitPlan(train=(0,), path_cost="integral", evals=40), tmp_path / "cut", progress=None)
+    assert _walk(longer)[:25] == _walk(whole) and len(more.calls) == 40 - 25  # a larger budget goes on
+
+
+def test_another_plan_s_fit_and_a_damaged_one_are_set_aside_with_a_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(task_fit, "evaluate", Smooth())
+    lines = []
+    task_fit.fit(task_fit.FitPlan(train=(0,), path_cost="integral", evals=5), tmp_path, progress=lines.append)
+    assert len(lines) == 5 and lines[0].startswith("fit-tasks [1/5] depth 1, ankle lead 0.463711")
+    task_fit.fit(task_fit.FitPlan(train=(0, 2), path_cost="integral", evals=5), tmp_path, progress=lines.append)
+    assert "holds another plan's fit; set aside (with its task file)" in lines[5]
+    assert sorted(p.name.split(".replaced-")[0] for p in tmp_path.glob("*.replaced-*")) == ["fit.json",
+                                                                                           "tasks-fit.json"]
+    (tmp_path / "fit.json").write_text("{not json")
+    task_fit.fit(task_fit.FitPlan(train=(0, 2), path_cost="integral", evals=5), tmp_path, progress=lines.append)
+    assert "does not read as a fit; set aside as fit.json.damaged-" in lines[11]
+
+
 @pytest.mark.slow
-def test_an_evaluation_searches_the_training_set_and_its_member_loads_as_a_task_file(tmp_path):
+def test_an_evaluation_searches_the_training_set_and_is_loaded_the_second_time(tmp_path):
     plan = task_fit.FitPlan(train=(0,), path_cost="integral", segments=3, evals=1)
     e = task_fit.evaluate(task_fit.start(plan), plan, tmp_path)
     assert e["feasible"] and e["configs"]["0"]["converged"] and set(e["terms"]) == {"E_total 0", "T_total 0"}
@@ -89,12 +141,13 @@ def test_an_evaluation_searches_the_training_set_and_its_member_loads_as_a_task_
     assert np.allclose(member(fam).waypoints, load_tasks("paper").waypoints, atol=2e-6)  # the start is ours
     again = task_fit.evaluate(task_fit.start(plan), plan, tmp_path)  # loaded, not solved again
     assert again["configs"] == e["configs"] and again["wall_s"] < e["wall_s"]
+    assert limit_excess(poses(fam)) == 0.0
 
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--train", "0,7"], "error: --train 0,7: give distinct configurations among 0-4"),
     (["--train", "x"], "error: --train 'x': give configurations among 0-4, e.g. 0,1,2"),
-    (["--base", "alt"], "error: --base 'alt': choose one of paper, ankle-led"),
+    (["--base", "ankle_led"], "error: --base 'ankle_led': choose one of paper, ankle-led"),
     (["--path-cost", "mean"], "error: --path-cost 'mean': choose one of integral, sum"),
     (["--evals", "0"], "error: --evals 0: must be a whole number >= 1"),
 ])

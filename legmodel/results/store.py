@@ -28,6 +28,7 @@ def git_commit() -> str:
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
+
 def machine() -> dict:
     """What a run ran on: the processor, its cores and the Python (for an archive's provenance)."""
     import platform
