@@ -5,10 +5,16 @@ from __future__ import annotations
 
 import argparse
 import sys
+from concurrent.futures import Executor
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .commands import comma_list, jobs_of, one_line
 from .model.params import ParameterError
 from .studies import bias
+
+if TYPE_CHECKING:
+    from .studies.task_fit import FitPlan
 
 __all__ = ["add"]
 
@@ -73,6 +79,9 @@ def _add_fit_tasks(sub: argparse._SubParsersAction) -> None:
     fp = sub.add_parser("fit-tasks", help="the paper's tasks recovered from its tables: the task family's depth, "
                                           "ankle lead and w_time fitted to Tables III-IV (DIR/fit.json); resumable")
     fp.add_argument("--train", default="0,1,2,3,4", help="configurations fitted (the others are held out)")
+    fp.add_argument("--held-out", action="store_true",
+                    help="every held-out test instead: fits leaving out one of configs 1-4, and on {0, 2}, each "
+                         "predicting the others at the paper's size (DIR/SPLIT/, DIR/held-out.json)")
     fp.add_argument("--base", default="paper", help="the sequence whose poses the family moves (paper, ankle-led)")
     fp.add_argument("--path-cost", default="sum", help="reading of eq. (24): integral or sum")
     fp.add_argument("--segments", type=int, default=10, help="collocation segments per task of every search")
@@ -99,11 +108,30 @@ def _fit_tasks(args: argparse.Namespace) -> int:
     except ValueError as err:  # "fit-tasks: path_cost = 'mean': ..." -> "--path-cost 'mean': ..."
         field, rest = str(err).removeprefix("fit-tasks: ").split(" = ", 1)
         raise ParameterError(f"--{field.replace('_', '-')} {rest}") from None
-    out = check_out(args.out, "--out", logs=2**24)
+    if args.held_out and args.train != "0,1,2,3,4":
+        raise ParameterError("--held-out: each split has its own training set; leave out --train")
+    out, argv = check_out(args.out, "--out", logs=2**26), ["python", "-m", "legmodel", *sys.argv[1:]]
     with executor(jobs, args.scheduler) as pool:
-        data = task_fit.fit(plan, out, pool, argv=["python", "-m", "legmodel", *sys.argv[1:]])
+        if args.held_out:
+            return _held_out(plan, out, pool, argv)
+        data = task_fit.fit(plan, out, pool, argv=argv)
     best = data["best"]
     print(f"{out / 'fit.json'}: {len(data['evaluations'])} evaluations; "
           + (f"best loss {best['loss']:.4g}, tasks in {out / 'tasks-fit.json'}" if best else
              "none converged and passed every check: no task file written"))
     return 0 if best else 1
+
+
+def _held_out(plan: FitPlan, out: Path, pool: Executor | object | None, argv: list[str]) -> int:
+    """``fit-tasks --held-out``: every split, a line each; 0 where every prediction is verified."""
+    from .studies.task_heldout import held_out
+
+    done = held_out(plan, out, pool, argv=tuple(argv))
+    bad = [n for n, d in done.items() if not d["predicted"] or not all(r["verified"] for r in d["predicted"])]
+    for name, d in done.items():
+        errs = "; ".join(f"config {r['config']}: E_total {r['E_total']['error_pct']:+.0f} %, T_total "
+                         f"{r['T_total']['error_pct']:+.0f} %{'' if r['verified'] else ' (NOT VERIFIED)'}"
+                         for r in d["predicted"]) or "no fit converged and passed: nothing predicted"
+        print(f"{name}: {errs}")
+    print(f"{out}/held-out.json: {len(done)} splits, {len(bad)} with a prediction missing or not verified")
+    return 1 if bad else 0

@@ -150,6 +150,7 @@ def test_an_evaluation_searches_the_training_set_and_is_loaded_the_second_time(t
     (["--base", "ankle_led"], "error: --base 'ankle_led': choose one of paper, ankle-led"),
     (["--path-cost", "mean"], "error: --path-cost 'mean': choose one of integral, sum"),
     (["--evals", "0"], "error: --evals 0: must be a whole number >= 1"),
+    (["--held-out", "--train", "0,2"], "error: --held-out: each split has its own training set; leave out --train"),
 ])
 def test_the_command_refuses_bad_input_in_one_line_before_any_solve(tmp_path, capsys, argv, message):
     assert main(["fit-tasks", *argv, "--out", str(tmp_path / "fit")]) == 2
