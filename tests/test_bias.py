@@ -249,6 +249,24 @@ def test_the_step_plans_the_whole_study_only_when_asked_to_run_it_again(tmp_path
     assert len(every) == 14 and rerun == paper + planned_jobs(every)  # every sequence besides the sample
 
 
+def test_a_rerun_from_scratch_is_recorded_with_how_many_objectives_came_back():
+    plan = bias.Plan(2, named=()).key()
+    runs = lambda cmd: [{"wall_s": 600.0, "command": cmd, "git_commit": "abcdef123", "machine": {"cores": 2}}]  # noqa: E731
+    archive = {"plan": plan, "runs": runs(["legmodel", "bias", "--scheduler", "tcp://x"]), "wall_s": 600.0,
+               "sequences": [_entry("random-00", [100, 30, 20, 25, 50]), _entry("random-01", [100, 30, 40, 25, 50])]}
+    again = {"plan": plan, "runs": runs(["legmodel", "bias", "--jobs", "2"]), "wall_s": 1200.0,
+             "sequences": [_entry("random-00", [100, 30, 20, 25, 50]), _entry("random-01", [100, 30, 40, 25, 51])]}
+    out = bias.rerun(archive, again)
+    r = out["reruns"][0]
+    assert (r["results"], r["agree"]) == (10, 9) and r["largest_rel_diff"] == pytest.approx(1 / 51)
+    line = bias_stats.experiment_line(out)
+    assert "in 10 min of wall on a local Dask cluster." in line
+    assert ("Run again from scratch on local processes at commit abcdef12 (2 cores), the study took 20 min of wall "
+            "and gave the archive's objectives on 9 of its 10 results, within 0.1 % (at most 2 % apart).") in line
+    with pytest.raises(ValueError, match="a rerun must be of the archive's own plan"):
+        bias.rerun(archive, {**again, "plan": bias.Plan(3, named=()).key()})
+
+
 def test_the_sample_line_says_agreement_and_verification_apart():
     from legmodel.studies import bias_sample
 

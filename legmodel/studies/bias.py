@@ -34,8 +34,8 @@ from ..model.params import LegParams, ProblemSettings
 from ..model.spec import RunSpec, Strategy
 from ..model.tasks import TaskError, TaskSequence, load_tasks, validate
 
-__all__ = ["THETA1", "THETA2", "MIN_STEP", "WAYPOINTS", "T_PER_TASK", "SIZE", "TIE", "SHIPPED", "Plan",
-           "draw_tasks", "sequences", "specs", "record", "run", "shipped", "plan_of", "tasks_of"]
+__all__ = ["THETA1", "THETA2", "MIN_STEP", "WAYPOINTS", "T_PER_TASK", "SIZE", "TIE", "SHIPPED", "RERUN_RTOL", "Plan",
+           "draw_tasks", "sequences", "specs", "record", "run", "rerun", "shipped", "plan_of", "tasks_of"]
 
 #: The draw's ranges [rad]: the reconstructed Fig. 6's (``data/tasks-paper.json``), a little wider.
 THETA1 = (-0.85, 0.10)
@@ -57,6 +57,8 @@ SIZE = "10 segments per task misrank configs 1-3 on the paper's tasks; 25 and 50
 TIE = 0.01
 #: The archive shipped with the package.
 SHIPPED = "bias-archive.json"
+#: A rerun of the study agrees with the archive on a result whose objective is within this fraction.
+RERUN_RTOL = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -216,6 +218,24 @@ def run(plan: Plan, out: str | Path, pool: Executor | object | None = None,
     data = archive(time.perf_counter() - t0)
     write_json(data, path)
     return data
+
+
+def rerun(archive: dict, again: dict) -> dict:
+    """``archive`` with ``again`` (the same plan run once more from scratch, another executor say)
+    recorded under ``reruns``: its wall time [s], command, commit and machine, and on how many of the
+    results both hold the objectives agree within ``RERUN_RTOL`` (the largest difference beside it)."""
+    if again.get("plan") != archive.get("plan"):
+        raise ValueError("bias: a rerun must be of the archive's own plan")
+    old = {e["name"]: e for e in archive["sequences"]}
+    diffs = [abs(c["objective"] - old[e["name"]]["configs"][lb]["objective"])
+             / abs(old[e["name"]]["configs"][lb]["objective"])
+             for e in again["sequences"] if e["name"] in old for lb, c in e["configs"].items()]
+    runs = again.get("runs") or []
+    entry = {"wall_s": again["wall_s"], "commands": [r.get("command") for r in runs],
+             "git_commits": [r.get("git_commit") for r in runs], "machine": (runs[-1] if runs else {}).get("machine"),
+             "results": len(diffs), "agree": sum(d <= RERUN_RTOL for d in diffs), "rtol": RERUN_RTOL,
+             "largest_rel_diff": max(diffs, default=None)}
+    return {**archive, "reruns": [*archive.get("reruns", []), entry]}
 
 
 def shipped(say: Callable[[str], None] = print) -> dict | None:

@@ -208,4 +208,24 @@ def experiment_line(archive: dict, source: str = "shipped") -> str:
     return (f"The archive: {held} drawn sequences of {plan.waypoints + 1} tasks (seed {plan.seed})"
             + (f" and the {' and '.join(named)} tasks" if named else "")
             + f", every configuration on {mesh} from {_s(plan.starts, 'start')}, {made}, on a machine of "
-            f"{m.get('cores', '?')} cores ({m.get('cpu', '?')}), in {archive.get('wall_s', 0) / 60:.0f} min of wall.")
+            f"{m.get('cores', '?')} cores ({m.get('cpu', '?')}), in {archive.get('wall_s', 0) / 60:.0f} min of wall"
+            f"{_where(runs)}." + "".join(_rerun_line(r) for r in archive.get("reruns", [])))
+
+
+def _where(runs: list[dict]) -> str:
+    """Where the runs solved: on a Dask cluster (``--scheduler``) or on local processes."""
+    dask = ["--scheduler" in (r.get("command") or []) for r in runs]
+    return " on a local Dask cluster" if all(dask) else " on local processes" if not any(dask) else ""
+
+
+def _rerun_line(r: dict) -> str:
+    """A rerun of the whole study from scratch, and whether it gave the archive's objectives."""
+    runs = [{"command": c} for c in r.get("commands") or []]
+    m = r.get("machine") or {}
+    agree = ("every one of its" if r["agree"] == r["results"] else f"{r['agree']} of its") + f" {r['results']} results"
+    diff = r.get("largest_rel_diff")
+    size = "exactly" if diff == 0 else f"within {100 * r['rtol']:g} %" + (
+        f" (at most {100 * diff:.2g} % apart)" if diff is not None else "")
+    return (f" Run again from scratch{_where(runs)} at commit {str((r.get('git_commits') or ['?'])[-1])[:8]} "
+            f"({m.get('cores', '?')} cores), the study took {r['wall_s'] / 60:.0f} min of wall and gave the "
+            f"archive's objectives on {agree}, {size}.")
