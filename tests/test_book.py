@@ -34,6 +34,34 @@ def test_a_notebook_with_unchanged_inputs_is_kept_and_a_changed_one_runs_again(t
     assert out.stat().st_mtime_ns != stamp  # without reuse (the CLI): always executed
 
 
+def test_a_kernel_that_dies_while_starting_is_started_again_and_other_errors_are_not(tmp_path, monkeypatch, capsys):
+    import papermill
+
+    from legmodel.book import notebooks
+
+    calls = []
+
+    def flaky(src, out, **kw):  # the port race, once; then the notebook runs
+        calls.append(out)
+        if len(calls) == 1:
+            raise RuntimeError("Kernel died before replying to kernel_info")
+        (tmp_path / "pendulum.ipynb").write_text((book.ROOT / "notebooks" / "pendulum.ipynb").read_text())
+
+    monkeypatch.setattr(papermill, "execute_notebook", flaky)
+    monkeypatch.setattr(notebooks.time, "sleep", lambda s: None)
+    assert notebooks.execute("pendulum", out_dir=tmp_path, quick=True) == tmp_path / "pendulum.ipynb"
+    assert len(calls) == 2 and "its kernel died while starting (try 1 of 3" in capsys.readouterr().out
+
+    def broken(src, out, **kw):
+        calls.append(out)
+        raise RuntimeError("a cell failed")
+
+    monkeypatch.setattr(papermill, "execute_notebook", broken)
+    with pytest.raises(RuntimeError, match="a cell failed"):
+        notebooks.execute("pendulum", out_dir=tmp_path, quick=True)
+    assert len(calls) == 3  # not tried again
+
+
 def test_the_inputs_key_follows_the_results_folder(tmp_path):
     params = {**book.defaults(quick=True), "results": str(tmp_path)}
     merged = book.check_parameters("results", params, quick=True)

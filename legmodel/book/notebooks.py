@@ -5,15 +5,21 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from pathlib import Path
 
 from .params import ROOT, defaults, results_dir, specs
 from .registry import REGISTRY
 
-__all__ = ["NOTEBOOKS", "STANDALONE", "EXTRA", "GENERATED", "absolute_paths", "chapter_parameters",
+__all__ = ["NOTEBOOKS", "STANDALONE", "EXTRA", "GENERATED", "KERNEL_STARTS", "absolute_paths", "chapter_parameters",
            "check_parameters", "execute", "inputs_key"]
 
 GENERATED = ROOT / "book" / "generated"
+#: Tries at starting a notebook's kernel. jupyter_client picks free TCP ports before the kernel binds
+#: them, so two kernels started at once (the build runs two notebooks side by side) can draw the
+#: same port; the loser dies before it replies (measured once in a paper-size build here).
+KERNEL_STARTS = 3
+_DIED = "Kernel died before replying to kernel_info"
 
 
 def _chapters(toc: Path = ROOT / "_toc.yml") -> tuple[str, ...]:
@@ -116,8 +122,17 @@ def execute(name: str, params: dict | None = None, out_dir: Path = GENERATED, qu
     key = inputs_key(name, merged)
     if reuse and _stored_key(out) == key:
         return out
-    papermill.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=merged,
-                               kernel_name="python3", cwd=str(ROOT / "notebooks"), progress_bar=False)
+    for attempt in range(1, KERNEL_STARTS + 1):
+        try:
+            papermill.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=merged,
+                                       kernel_name="python3", cwd=str(ROOT / "notebooks"), progress_bar=False)
+            break
+        except RuntimeError as err:
+            if _DIED not in str(err) or attempt == KERNEL_STARTS:
+                raise
+            print(f"book: {name}: its kernel died while starting (try {attempt} of {KERNEL_STARTS}: a port "
+                  "taken by another kernel starting at the same time); starting it again")
+            time.sleep(attempt)
     _fold_parameters(out, key)
     return out
 
