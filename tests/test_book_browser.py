@@ -1,11 +1,13 @@
 """The built book in a real browser: every page loads offline, tables and math show, sliders move.
 
 Needs the book built (``make test`` builds it with QUICK=1 first) and Debian's Chromium.
-Screenshots are kept in ``_build/screenshots``.
+Screenshots of every page at 1280 and 400 px are kept in ``_build/screenshots`` where LEGMODEL_SCREENSHOTS
+is set (`LEGMODEL_SCREENSHOTS=1 make test`): about a quarter of the test's time (1.2-2.5 s of a page's 7-8 s).
 """
 
 import functools
 import http.server
+import os
 import re
 import socketserver
 import threading
@@ -143,6 +145,7 @@ def open_page(browser, url, width: int = 1280):
 
 
 def test_every_page_loads_cleanly(server, browser):
+    shots = bool(os.environ.get("LEGMODEL_SCREENSHOTS"))  # a quarter of the time: when asked for
     SHOTS.mkdir(parents=True, exist_ok=True)
     assert pages()
     for p in pages():
@@ -150,7 +153,8 @@ def test_every_page_loads_cleanly(server, browser):
         for width in (1280, 400):  # a laptop and a phone; the screenshots stay in the build folder
             page, errors, failed = open_page(browser, f"{server}/{rel}", width)
             suffix = "" if width == 1280 else f"-{width}px"
-            page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + suffix + ".png")), full_page=True)
+            if shots:
+                page.screenshot(path=str(SHOTS / (rel.replace("/", "_") + suffix + ".png")), full_page=True)
             page.wait_for_timeout(300)  # fit-tables.js tightens a wide table as its fonts arrive
             wide = page.evaluate(OVERFLOWING)
             page.close()
