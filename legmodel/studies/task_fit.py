@@ -215,7 +215,7 @@ def fit(plan: FitPlan, out: str | Path, pool: Executor | object | None = None,
 
     def f(x: np.ndarray) -> float:
         fam = dataclasses.asdict(family_of(x, plan))
-        e = kept.get(_key(fam)) or evaluate(x, plan, out, pool, None)
+        e = kept.get(_key(fam)) or evaluate(x, plan, out, pool, progress)  # its solves say how they go
         evals.append(e)
         say(_line(len(evals), plan, e, _key(fam) in kept))
         write_json(record(plan, evals, time.perf_counter() - t0, argv, commit, old), path)
