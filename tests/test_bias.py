@@ -170,7 +170,12 @@ def test_the_verdict_follows_the_counts_and_the_paper_tasks():
     assert "Config 2 is best on every one of them." in text and "suspected bias is not there" in text
     assert "On our reconstruction of the paper's tasks config 2 is best." in text
     assert "(0 of them alone, the others shared within 1 %)" in bias_stats.answer(_archive(8, 8, alone=False))
-    assert "suspicion of a bias is borne out" in bias_stats.answer(_archive(3, 8))
+    assert ("Config 2 is among the best on only 3 of the 8, yet among the best on our reconstruction of the paper's "
+            "tasks: those tasks favour it more than most draws do, so the paper's suspicion of a bias is borne out."
+            ) in bias_stats.answer(_archive(3, 8))
+    tied = _archive(3, 8)
+    tied["sequences"][-1]["configs"]["1"]["E_total"] = tied["sequences"][-1]["configs"]["2"]["E_total"]
+    assert "reconstruction of the paper's tasks (tied with config 1): those" in bias_stats.answer(tied)
     assert "other tasks favour it often, but not always" in bias_stats.answer(_archive(6, 8))
     text = bias_stats.answer(_archive(1, 8, paper_best2=False))
     assert "config 2 is not best (config 3): the remark's premise does not hold here" in text

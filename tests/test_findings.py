@@ -125,9 +125,11 @@ def test_the_bias_claim_follows_the_archive_and_is_left_out_without_one():
                                                    "sequences": [entry("random-00", 20, passed=False)]}) is None
     assert bias_claim(archive(8, 8)).verdict == "refuted"
     c = bias_claim(archive(2, 8))
-    assert c.verdict == "reproduced" and c.ours.startswith("in the bias test's archive (computed once, at its own size)"
-                                                           " config 2 uses the least energy on 2 of 8 random")
-    assert c.ours.endswith(", and on our reconstruction of its tasks") and c.evidence[0] == "generated/beyond"
+    assert c.verdict == "reproduced" and c.ours.startswith(
+        "in the bias test's archive (computed once, at its own size) config 2 is among the least-energy "
+        "configurations (within 1 %) on 2 of the 8 fully verified random task sequences of the paper's kind (of 8 "
+        "drawn); config 3 on 6")
+    assert c.ours.endswith("; and on our reconstruction of its tasks") and c.evidence[0] == "generated/beyond"
     assert bias_claim(archive(5, 8)).verdict == "partly"
     assert bias_claim(archive(1, 8, paper2=False)).verdict == "not tested"
     assert bias_claim(archive(1, 8, paper2=False)).ours.endswith(", but not on our reconstruction of its tasks")

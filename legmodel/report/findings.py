@@ -196,16 +196,23 @@ def bias_claim(archive: Mapping | None) -> Claim | None:
     """Section V's suspicion that the tasks favour config 2, judged by ``bias_stats.verdict`` on the
     bias test's archive (computed once, so the same in every build, quick or not); None without an
     archive or a counted drawn sequence."""
-    from ..studies.bias_stats import verdict
+    from ..studies.bias_stats import TIE, best_counts, config_names, verdict
 
     v = verdict(archive) if archive else None
     if v is None or not v.n:
         return None
+    drawn = sum(e["name"].startswith("random-") for e in archive["sequences"])
     alone = f", {v.alone} of them alone" if v.alone < v.wins else ""
-    where = ("" if v.paper is None else ", and on our reconstruction of its tasks" if "2" in v.paper
-             else ", but not on our reconstruction of its tasks")
-    ours = (f"in the bias test's archive (computed once, at its own size) config 2 uses the least energy on {v.wins} "
-            f"of {v.n} random task sequences of the paper's kind{alone}{where}")
+    counts = {lb: n for lb, n in best_counts(archive).items() if lb != "2" and n}
+    top = max(counts, key=lambda lb: counts[lb], default=None)
+    most = f"; config {top} on {counts[top]}" if top is not None and counts[top] > v.wins else ""
+    others = [lb for lb in (v.paper or ()) if lb != "2"]
+    where = ("" if v.paper is None else ", but not on our reconstruction of its tasks" if "2" not in v.paper
+             else f"; and on our reconstruction of its tasks, tied with {config_names(others)}" if others
+             else "; and on our reconstruction of its tasks")
+    ours = (f"in the bias test's archive (computed once, at its own size) config 2 is among the least-energy "
+            f"configurations (within {100 * TIE:g} %) on {v.wins} of the {v.n} fully verified random task sequences "
+            f"of the paper's kind (of {drawn} drawn){alone}{most}{where}")
     return Claim("Tasks biased towards config 2 (Section V)",
                  "config 2 did best every time; the tasks may be biased towards it", ours, v.key, "",
                  ("generated/beyond", "Beyond the paper, the bias test"))

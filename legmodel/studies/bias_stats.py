@@ -157,8 +157,11 @@ def _verdict_sentence(v: Verdict) -> str:
         return (f"Config 2 is among the best on every one of them{shared}, as on the paper's tasks: its place does not "
                 "come from the paper's choice of tasks, so on these draws the suspected bias is not there.")
     if v.key == "reproduced":
-        return (f"Config 2 is among the best on only {v.wins} of {v.n}{shared}, yet on the paper's tasks: those tasks "
-                "favour it, so the paper's suspicion of a bias is borne out.")
+        others = [lb for lb in v.paper if lb != "2"]
+        tied = f" (tied with {config_names(others)})" if others else ""
+        return (f"Config 2 is among the best on only {v.wins} of the {v.n}{shared}, yet among the best on our "
+                f"reconstruction of the paper's tasks{tied}: those tasks favour it more than most draws do, so the "
+                "paper's suspicion of a bias is borne out.")
     return (f"Config 2 is among the best on {v.wins} of {v.n}{shared} and on the paper's tasks: other tasks favour it "
             "often, but not always.")
 
