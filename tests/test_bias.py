@@ -147,8 +147,9 @@ def test_the_command_solves_a_small_plan_and_says_what_is_verified(tmp_path, cap
     data = bias_sample.sample(archive, tmp_path / "sample", labels=("0", "2"), progress=None)
     assert data["name"] == bias_stats.cheapest(archive)["name"] and set(data["configs"]) == {"0", "2"}
     assert data["agrees"], data  # the same code on the same tasks: the archive's objectives again
-    assert bias_sample.sample_line(data).startswith(f"This build solved {data['name']} again (configs 0, 2): their "
-                                                    "objectives agree with the archive's")
+    assert bias_sample.sample_line(data).startswith(f"This build solved {data['name']} again (configs 0, 2, on the "
+                                                    "archive's 4 segments per task): their objectives agree with "
+                                                    "the archive's")
 
 
 def _archive(wins, n, paper_best2=True, alone=True, plan_sequences=12):

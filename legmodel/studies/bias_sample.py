@@ -48,7 +48,8 @@ def sample(archive: dict, out: str | Path, labels: Sequence[str] = tuple("01234"
                     "verified": bool(e["converged"] and (e.get("verification") or {}).get("passed")),
                     "total_s": e.get("total_s")}
     agrees = all(r["agrees"] and r["verified"] for r in rows.values())
-    return {"name": pick["name"], "configs": rows, "agrees": agrees, "why": None, "wall_s": time.perf_counter() - t0}
+    return {"name": pick["name"], "configs": rows, "agrees": agrees, "why": None, "wall_s": time.perf_counter() - t0,
+            "segments": plan.segments}
 
 
 def sample_line(data: dict) -> str:
@@ -64,7 +65,8 @@ def sample_line(data: dict) -> str:
     verb = ("agrees with" if one else "agree with") if came_back else ("differs from" if one else "differ from")
     unverified = [lb for lb, r in rows.items() if not r["verified"]]
     failed = f"; {config_names(unverified)} failed verification here" if unverified else ""
-    return (f"This build solved {data['name']} again ({config_names(list(rows))}): "
+    mesh = f", on the archive's {data['segments']} segments per task" if data.get("segments") else ""
+    return (f"This build solved {data['name']} again ({config_names(list(rows))}{mesh}): "
             f"{'its objective' if one else 'their objectives'} {verb} the archive's {size} (the test: "
             f"{100 * SAMPLE_RTOL:g} %){failed}.")
 

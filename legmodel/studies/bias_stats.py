@@ -212,6 +212,7 @@ def experiment_line(archive: dict, source: str = "shipped") -> str:
             + (f" and the {' and '.join(named)} tasks" if named else "")
             + f", every configuration on {mesh} from {_s(plan.starts, 'start')}, {made}, on a machine of "
             f"{m.get('cores', '?')} cores ({m.get('cpu', '?')}), in {archive.get('wall_s', 0) / 60:.0f} min of wall"
+            f"{' in all' if len(runs) > 1 else ''}"
             f"{_where(runs)}." + "".join(_rerun_line(r) for r in archive.get("reruns", [])))
 
 
