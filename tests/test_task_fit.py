@@ -44,6 +44,15 @@ def test_a_switched_off_muscle_is_a_miss_of_a_factor_of_100_not_infinity():
     assert task_fit.loss_terms(configs, (2,))["k GAS 2"] == pytest.approx(-math.log(100.0))
 
 
+def test_a_search_that_did_not_converge_is_a_miss_on_each_of_its_terms_not_the_whole_point():
+    configs = _paper_configs()
+    configs["4"]["converged"] = False
+    terms = task_fit.loss_terms(configs, (0, 4))
+    assert [terms[t] for t in ("E_total 0", "T_total 0")] == [0.0, 0.0]
+    assert {t: v for t, v in terms.items() if t.endswith(" 4")} == dict.fromkeys(
+        ["E_total 4", "T_total 4", "k GAS 4", "n GAS 4", "k RF 4", "n RF 4", "k HAM 4", "n HAM 4"], task_fit.CLIP)
+
+
 @pytest.mark.parametrize("base", ["paper", "ankle-led"])
 @pytest.mark.parametrize("path_cost", ["sum", "integral"])
 def test_the_first_simplex_keeps_within_the_joint_limits(base, path_cost):

@@ -44,8 +44,9 @@ STEP = np.array([0.1, 0.2, math.log(4.0)])
 #: A log-ratio counts at most this much (a factor of 100): a muscle switched off (k near 0) is a
 #: miss, not an infinite one.
 CLIP = math.log(100.0)
-#: The loss of an evaluation that cannot be used: a pose not holdable, or a search not converged;
-#: past a joint limit, PENALTY x (1 + the excess in rad), so that the optimiser is led back.
+#: The loss of a member that cannot be solved (a pose not holdable); past a joint limit, PENALTY x
+#: (1 + the excess in rad), so that the optimiser is led back. (A search that does not converge
+#: counts as a miss of CLIP on each of its terms: measured, config 4 alone failed at the start.)
 PENALTY = 100.0
 #: The optimiser's tolerances on x and on the loss (scipy's Nelder-Mead ``xatol``, ``fatol``).
 XATOL, FATOL = 1e-3, 1e-4
@@ -125,7 +126,11 @@ def loss_terms(configs: dict[str, dict], train: Sequence[int]) -> dict[str, floa
     that the muscle is passive)."""
     terms = {}
     for c in train:
-        r = configs[str(c)]
+        r = configs.get(str(c))
+        if r is None or not r.get("converged", True):  # a search that did not converge: a miss on every term
+            names = [f"E_total {c}", f"T_total {c}", *(f"{q} {m} {c}" for m in TABLE_III.get(c, {}) for q in "kn")]
+            terms.update(dict.fromkeys(names, CLIP))
+            continue
         terms[f"E_total {c}"] = _ratio(r["E_total"], float(TABLE_IV["E_total"][c]))
         terms[f"T_total {c}"] = _ratio(r["T_total"], float(TABLE_IV["T_total"][c]))
         for m, (k, n) in TABLE_III.get(c, {}).items():
@@ -148,8 +153,8 @@ def _folder(fam: TaskFamily, plan: FitPlan) -> str:
 def evaluate(x: Sequence[float], plan: FitPlan, out: Path, pool: Executor | object | None = None,
              progress: Callable[[str], None] | None = None) -> dict:
     """One evaluation: the member at x, the training configurations searched on it into
-    ``out/points/KEY/`` (loaded where done), and the loss; PENALTY where a pose cannot be held or a
-    search did not converge."""
+    ``out/points/KEY/`` (loaded where done), and the loss; PENALTY where a pose cannot be held. Only
+    an evaluation whose searches all converged and passed every check is ``good`` (can be the answer)."""
     from ..results.store import git_commit
     from ..search.driver import Group, reproduce_groups, specs_for
 
@@ -172,10 +177,10 @@ def evaluate(x: Sequence[float], plan: FitPlan, out: Path, pool: Executor | obje
                     "failed": list((e.get("verification") or {}).get("failed_checks") or [])}
                for lb, e in summary.items()}
     converged = all(str(c) in configs and configs[str(c)]["converged"] for c in plan.train)
-    terms = loss_terms(configs, plan.train) if converged else {}
+    terms = loss_terms(configs, plan.train)
     good = converged and all(r["passed"] for r in configs.values())
     return {**entry, "feasible": True, "folder": folder.name, "configs": configs, "terms": terms,
-            "loss": loss(terms) if converged else PENALTY, "good": good, "wall_s": time.perf_counter() - t0}
+            "loss": loss(terms), "good": good, "wall_s": time.perf_counter() - t0}
 
 
 def _line(i: int, plan: FitPlan, e: dict, kept: bool) -> str:
