@@ -128,13 +128,14 @@ def remove_stale_temps(folder: str | Path) -> list[Path]:
         removed.append(tmp)
     return removed
 
-def set_aside(path: Path, inode: int | None = None) -> Path | None:
-    """Rename a damaged file to ``NAME.damaged-TIMESTAMP`` beside it (kept, never deleted); None
-    when it is gone already or was replaced since it was read (``inode`` then differs)."""
+def set_aside(path: Path, inode: int | None = None, why: str = "damaged") -> Path | None:
+    """Rename a damaged file to ``NAME.damaged-TIMESTAMP`` beside it (``why``: another word, e.g. a
+    file of another plan ``replaced``; kept, never deleted); None when it is gone already or was
+    replaced since it was read (``inode`` then differs)."""
     stamp = time.strftime("%Y%m%dT%H%M%S")
-    new, n = path.with_name(f"{path.name}.damaged-{stamp}"), 1
+    new, n = path.with_name(f"{path.name}.{why}-{stamp}"), 1
     while new.exists():
-        new, n = path.with_name(f"{path.name}.damaged-{stamp}-{n}"), n + 1
+        new, n = path.with_name(f"{path.name}.{why}-{stamp}-{n}"), n + 1
     try:
         if inode is not None and os.stat(path).st_ino != inode:
             return None

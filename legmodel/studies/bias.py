@@ -173,9 +173,10 @@ def _resumed(path: Path, plan: Plan, todo: list[TaskSequence], say: Callable[[st
         return {}, None
     key = plan.key()
     if any(old.get("plan", {}).get(k) != key[k] for k in SHARED):
-        aside = path.with_name(f"{path.name}.replaced-{time.strftime('%Y%m%dT%H%M%S')}")
-        path.rename(aside)
-        say(f"bias: {path} holds another plan's archive; set aside as {aside.name}")
+        from ..results.store import set_aside
+
+        aside = set_aside(path, why="replaced")
+        say(f"bias: {path} holds another plan's archive; set aside as {aside.name if aside else '-'}")
         return {}, None
     want = {t.name: [list(w) for w in t.waypoints] for t in todo}
     return {e["name"]: e for e in old["sequences"] if want.get(e["name"]) == e.get("waypoints")}, old

@@ -284,10 +284,8 @@ def _earlier(path: Path, plan: FitPlan, say: Callable[[str], None]) -> dict | No
         say(f"fit-tasks: {path} does not read as a fit; set aside as {aside.name if aside else '-'}")
         return None
     if data.get("plan") != plan.key():
-        stamp = time.strftime("%Y%m%dT%H%M%S")
-        for p in (path, path.with_name("tasks-fit.json")):
-            if p.exists():
-                p.rename(p.with_name(f"{p.name}.replaced-{stamp}"))
-        say(f"fit-tasks: {path} holds another plan's fit; set aside (with its task file) as *.replaced-{stamp}")
+        aside = [set_aside(p, why="replaced") for p in (path, path.with_name("tasks-fit.json"))]
+        say(f"fit-tasks: {path} holds another plan's fit; set aside (with its task file) as "
+            f"{', '.join(a.name for a in aside if a)}")
         return None
     return data

@@ -33,14 +33,16 @@ PAPER_SEGMENTS = 50
 
 
 def muscle_state(k: float, n: float, ap: ActuatorParams | None = None) -> str:
-    """``switched off`` (k within the nesting certificate's factor of k_min), ``passive`` (n at its
-    bound n_max: the spring does the work, eq. 46) or ``active``."""
+    """``switched off`` (k [N/m] within the nesting certificate's factor of k_min), ``passive`` (n
+    [rad/m] at its bound n_max of eq. (46), as the holds study reads it: the spring does the work) or
+    ``active``."""
     from ..ocp.nesting import OFF_K_FACTOR
+    from .common import AT_BOUND
 
     ap = ap or ActuatorParams()
     if k <= OFF_K_FACTOR * ap.k_min:
         return "switched off"
-    return "passive" if n >= 0.999 * ap.n_max else "active"
+    return "passive" if n * AT_BOUND >= ap.n_max else "active"
 
 
 def compare(label: str, entry: dict) -> dict:
